@@ -1,0 +1,201 @@
+"""The transportation-vehicle case study of Sec. 4: every value, its unit and its reason.
+
+The paper prints no numbers for its case study. Every value below is a choice of
+ours; each field carries its unit, the equation it feeds and the reason for the
+value in its metadata, so that :func:`ledger` can print (and the report can
+quote) the complete assumption ledger. Every reading of an ambiguous or garbled
+passage of the paper is in :data:`READINGS`.
+
+Units are tonnes (t), kilonewtons (kN), metres (m) and seconds (s), so that
+kN / t = m / s^2 and the matrices are of unit scale.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from softland.polyhedra import Polytope
+
+
+def _p(value, unit: str, equation: str, reason: str):
+    return field(default=value, metadata={"unit": unit, "equation": equation, "reason": reason})
+
+
+_FEASIBLE = (
+    "the configuration that the foundation issue reports feasible for the whole design "
+    "(Algorithm 1 passes at U_0); a starting point, not tuned to make a claim hold"
+)
+
+
+@dataclass(frozen=True)
+class CaseStudy:
+    """Parameters of the transportation system of Sec. 4, eqs. (1), (3), (4), (14)."""
+
+    m_min: float = _p(36.0, "t", "(1)", "a 40 t automated vehicle, mass known to +-10 %; " + _FEASIBLE)
+    m_max: float = _p(44.0, "t", "(1)", "see m_min")
+    b_min: float = _p(0.8, "kN s/m", "(1)", "viscous friction 1 kN s/m +-20 %; " + _FEASIBLE)
+    b_max: float = _p(1.2, "kN s/m", "(1)", "see b_min")
+    k_a_min: float = _p(
+        36.0, "kN", "(14b)", "pneumatic actuator: high authority (about 1 m/s^2 at full "
+        "command), gain known to +-10 %; " + _FEASIBLE)
+    k_a_max: float = _p(44.0, "kN", "(14b)", "see k_a_min")
+    k_e_min: float = _p(
+        9.0, "kN", "(14b)", "electric actuator: a quarter of the pneumatic authority, "
+        "+-10 %; with k_e in [18, 22] kN the foundation issue found W_0 outside E(W_0*)")
+    k_e_max: float = _p(11.0, "kN", "(14b)", "see k_e_min")
+    tau_a: float = _p(
+        2.0, "s", "(14a)", "slow pneumatic actuator (four samples); taken as exactly known "
+        "because the paper lists only m, b, k_a, k_e as uncertain")
+    dt: float = _p(0.5, "s", "(3)", "sample period: a quarter of tau_a; " + _FEASIBLE)
+    gamma_min: float = _p(0.15, "1/s", "(4)", "slowest allowed approach: speed 0.15 m/s per "
+                          "metre to go; " + _FEASIBLE)
+    gamma_max: float = _p(0.6, "1/s", "(4)", "fastest allowed approach: 0.6 m/s per metre "
+                          "to go; " + _FEASIBLE)
+    x_min: float = _p(-2.0, "m", "Sec. 4, T", "printed in Sec. 4: target |y| <= 2 m")
+    x_max: float = _p(2.0, "m", "Sec. 4, T", "printed in Sec. 4")
+    q_e_levels: tuple[float, ...] = _p((-1.0, 0.0, 1.0), "1 (normalized command)", "Sec. 4, Q",
+                                       "printed in Sec. 4: brake, idle, full throttle")
+    q_a_levels: tuple[float, ...] = _p((-1.0, -0.5, 0.0, 0.5, 1.0), "1 (normalized command)",
+                                       "Sec. 4, Q", "printed in Sec. 4")
+
+    def __post_init__(self) -> None:
+        for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_a_min", "k_a_max"),
+                       ("k_e_min", "k_e_max")):
+            if not 0.0 < getattr(self, lo) <= getattr(self, hi):
+                raise ValueError(f"need 0 < {lo} <= {hi}, got {getattr(self, lo)}, "
+                                 f"{getattr(self, hi)}")
+        if not (self.tau_a > 0 and self.dt > 0):
+            raise ValueError("tau_a and dt must be positive")
+        if not 0.0 < self.gamma_min < self.gamma_max:
+            raise ValueError(f"eq. (4) needs 0 < gamma_min < gamma_max, got "
+                             f"gamma_min={self.gamma_min}, gamma_max={self.gamma_max}")
+        if not self.x_min < 0.0 < self.x_max:
+            raise ValueError("the target set needs x_min < 0 < x_max")
+
+    # -- derived values -------------------------------------------------------------
+    @property
+    def nominal(self) -> dict[str, float]:
+        """Nominal parameters (the estimate xi-hat of (11b)): interval midpoints."""
+        return {
+            "m": 0.5 * (self.m_min + self.m_max),
+            "b": 0.5 * (self.b_min + self.b_max),
+            "k_a": 0.5 * (self.k_a_min + self.k_a_max),
+            "k_e": 0.5 * (self.k_e_min + self.k_e_max),
+        }
+
+    @property
+    def intervals(self) -> dict[str, tuple[float, float]]:
+        """Parameter intervals [lower, upper] of Sec. 4."""
+        return {
+            "m": (self.m_min, self.m_max),
+            "b": (self.b_min, self.b_max),
+            "k_a": (self.k_a_min, self.k_a_max),
+            "k_e": (self.k_e_min, self.k_e_max),
+        }
+
+    @property
+    def Q(self) -> np.ndarray:
+        """The finite input set Q = {-1, 0, 1} x {-1, -0.5, 0, 0.5, 1}, rows q = [q_e, q_a]."""
+        return np.array(list(itertools.product(self.q_e_levels, self.q_a_levels)), dtype=float)
+
+    @property
+    def X(self) -> Polytope:
+        """State constraint set (5), X = S x R, as H-representation in x = [y, y', x_q].
+
+        The soft-landing cone (4) reads
+        ``gamma_max y + y' <= gamma_max x_max`` and
+        ``-gamma_min y - y' <= -gamma_min x_min``. The set is unbounded (a wedge times a
+        free filter state), so it is returned without vertices.
+        """
+        A = np.array([[self.gamma_max, 1.0, 0.0], [-self.gamma_min, -1.0, 0.0]])
+        b = np.array([self.gamma_max * self.x_max, -self.gamma_min * self.x_min])
+        return Polytope.from_halfspaces(A, b, bounded=False)
+
+    @property
+    def units(self) -> dict[str, str]:
+        return {f.name: f.metadata["unit"] for f in fields(self)}
+
+    def parameters(self) -> dict[str, object]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def ledger(case: CaseStudy | None = None) -> list[dict[str, object]]:
+    """The assumption ledger: one row per value, with unit, equation and reason."""
+    case = CaseStudy() if case is None else case
+    return [
+        {"name": f.name, "value": getattr(case, f.name), **f.metadata}
+        for f in fields(case)
+    ]
+
+
+#: Readings of ambiguous, garbled or mistyped passages of the paper, with the reason.
+READINGS: tuple[dict[str, str], ...] = (
+    {
+        "passage": "eq. (14a)/(14b): input columns [1/tau_a, 0] and [0, k_e]",
+        "reading": "B_q = [0, 1/tau_a], D_q = [k_e, 0]: the pneumatic command q_a is filtered, "
+                   "the electric command q_e acts directly",
+        "reason": "the text calls the pneumatic actuator slow and the electric one fast, and "
+                  "Fig. 3 shows q_a tracking u_a; as printed the fast actuator would be filtered",
+    },
+    {
+        "passage": "Sec. 4: 'full-braking q_e = -1' in the list of pneumatic settings",
+        "reading": "q_a = -1",
+        "reason": "the sentence lists the five pneumatic settings; Q is {-1,0,1} x {-1,...,1}",
+    },
+    {
+        "passage": "eq. (3): A = [[A_m, B_m C_q], [0, A_q]], B = [B_m D_q; B_q] from separately "
+                   "discretized subsystems",
+        "reading": "exact zero-order hold of the continuous cascade (1)+(2)",
+        "reason": "composing separately discretized blocks ignores that the filter state moves "
+                  "within a sample; the exact ZOH is what a held command produces and what the "
+                  "simulated plant does",
+    },
+    {
+        "passage": "eq. (6): vertex systems (A_i, B_i) whose hull covers every realization",
+        "reading": "a constructed cover (model.polytopic_cover) that provably contains the ZOH of "
+                   "every parameter in the box, not the ZOH models of the box vertices",
+        "reason": "the ZOH is nonlinear in b/m; the ZOH models of the 16 parameter-box vertices "
+                  "miss most realizations by ~1e-5 relative",
+    },
+    {
+        "passage": "problem (10b)-(10d) as printed (garbled blocks, K* in (10c)/(10d))",
+        "reading": "S-procedure LMI [[(1-a)X, 0, (AX+BZ)'], [0, aY, (BY)'], [AX+BZ, BY, X]] >= 0 "
+                   "per vertex; h'Xh <= k^2 per state half-space; [[k^2, h'Z], [Z'h, X]] >= 0 per "
+                   "input half-space; K* = K^2",
+        "reason": "this is the standard ellipsoidal invariance condition for x+ = (A+BF)x + Bw, "
+                  "x'Px <= 1, w'Ww <= 1, written in X = P^-1, Y = W^-1, Z = F X (Theorem 1)",
+    },
+    {
+        "passage": "Minkowski function Phi(w) = ||w||_{W*}^2",
+        "reading": "the gauge is ||w||_{W*} (no square); the rounding rule is unchanged because "
+                   "argmin of a norm and of its square coincide",
+        "reason": "a gauge is positively homogeneous of degree one",
+    },
+    {
+        "passage": "Algorithm 1: 'until W_k not in E(W_k*); U = U_k'",
+        "reading": "return the last U_k that passes W_k in E(W_k*); also stop at a fixed point "
+                   "or an iteration cap; raise if U_0 already fails",
+        "reason": "as printed it returns the U of the failing iteration, for which Corollary 2 "
+                  "gives no guarantee",
+    },
+    {
+        "passage": "Theorem 1: input constraint F* E(P*) in conv(U)",
+        "reading": "U is a polytope (convex), so conv(U) = U",
+        "reason": "Algorithm 1 only produces convex U_k",
+    },
+    {
+        "passage": "rounding rule (7) on a tie between two points of Q",
+        "reading": "the point listed first in Q wins",
+        "reason": "deterministic; ties have measure zero and both choices lie in the error set",
+    },
+    {
+        "passage": "model uncertainty in (m, b, k_a, k_e), Sec. 4",
+        "reading": "the cover is built on the box of the ratios b/m, k_a/m, k_e/m, which "
+                   "contains every (m, b, k_a, k_e) of the intervals",
+        "reason": "the continuous dynamics depend only on these ratios; the box forgets that "
+                  "all three share m (conservative, and simple to cover exactly)",
+    },
+)

@@ -1,0 +1,77 @@
+"""Every numerical threshold and solver default of softland, in one place.
+
+Each value says what it guards and why it has the size it has. Algorithms take a
+:class:`Tolerances` argument (default :data:`DEFAULT`) instead of bare literals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Thresholds used by the geometry, the SDP (10) and Algorithm 1.
+
+    Attributes
+    ----------
+    geometry : float
+        Slack allowed in ``A x <= b`` when a point is declared inside a polytope
+        (vertices returned by cdd in float arithmetic are exact to ~1e-12 on the
+        unit-scale sets used here; 1e-9 leaves three orders of margin).
+    interior : float
+        Minimum Chebyshev radius for "0 lies in the interior of conv(Q)".
+    hull_lp : float
+        Residual allowed in the LP that writes a matrix as a convex combination
+        of vertex matrices (HiGHS primal feasibility is 1e-7 by default; entries
+        of the case-study matrices are of order 1e-3 to 1).
+    lmi_margin : float
+        Smallest eigenvalue, relative to the matrix norm, accepted for an LMI of
+        problem (10) when it is re-evaluated at the returned solution. Clarabel
+        solves to ~1e-8 relative gap; -1e-7 flags a solve that is wrong, not one
+        that is merely on the boundary.
+    sdp_solver_eps : float
+        Clarabel's ``tol_gap_abs``/``tol_gap_rel``/``tol_feas``.
+    sdp_max_iter : int
+        Clarabel iteration cap: a good alpha converges in ~20 iterations, so a
+        run reaching 200 is a failed (infeasible or ill-posed) alpha.
+    alpha_grid : int
+        Points of the coarse alpha grid that brackets the maximum of log det Y.
+    alpha_tol : float
+        Width of the final golden-section bracket on alpha.
+    alpha_bounds : tuple[float, float]
+        The open interval (0, 1) of (10b), kept away from its ends where one of
+        the diagonal blocks of (10b) vanishes and the LMI has no interior.
+    containment : float
+        Slack in the test ``W inside E(W*)`` of Algorithm 1 (max w' W* w <= 1 + slack).
+    fixed_point : float
+        Algorithm 1 stops when U_{k+1} and U_k differ by less than this in Hausdorff
+        distance (the inputs are of unit scale).
+    max_algorithm1_iterations : int
+        Cap on Algorithm 1; the case study needs about five.
+    cover_safety : float
+        Relative enlargement of the curvature term of the polytopic cover (6),
+        absorbing floating-point error in the second derivatives it uses (their
+        finite-difference check agrees to ~1e-7 relative).
+    structural_zero : float
+        Relative size below which a second derivative of the ZOH in the cover is
+        rounding noise of an exactly a-independent entry (seen: 5.6e-17 / 0.25).
+    """
+
+    geometry: float = 1e-9
+    interior: float = 1e-9
+    hull_lp: float = 1e-9
+    lmi_margin: float = 1e-7
+    sdp_solver_eps: float = 1e-9
+    sdp_max_iter: int = 200
+    alpha_grid: int = 9
+    alpha_tol: float = 2e-3
+    alpha_bounds: tuple[float, float] = (0.01, 0.99)
+    containment: float = 1e-9
+    fixed_point: float = 1e-6
+    max_algorithm1_iterations: int = 20
+    cover_safety: float = 1e-3
+    structural_zero: float = 1e-12
+
+
+DEFAULT = Tolerances()
