@@ -1,0 +1,167 @@
+"""The offline design pipeline of the case study and its export to ``design.json``.
+
+Runs, in order: the polytopic cover (6), Algorithm 1 with problem (10) and the error
+set (9); writes everything a reader (or a later stage) needs into one JSON file
+whose H-representations are ``{"A": [[...]], "b": [...]}`` meaning ``A x <= b``.
+
+The file doubles as the cache of the design: it carries ``input_hash``, a hash of
+the case-study parameters, the tolerances and the package version, and is reused
+when the hash matches. ``python -m softland.design --force`` rebuilds it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from softland import __version__
+from softland.case_study import READINGS, CaseStudy, ledger
+from softland.model import PolytopicSystem, nominal_model, polytopic_cover, ratio_box
+from softland.polyhedra import Polytope
+from softland.relaxed_input import RelaxedInputSet, algorithm1
+from softland.rounding import RoundingRule
+from softland.tolerances import DEFAULT, Tolerances
+
+log = logging.getLogger(__name__)
+
+DEFAULT_PATH = Path("figures/data/design.json")
+
+
+def input_hash(case: CaseStudy, tol: Tolerances) -> str:
+    """Hash of everything the design depends on (parameters, tolerances, version)."""
+    payload = json.dumps({"case": case.parameters(), "tol": dataclasses.asdict(tol),
+                          "version": __version__}, sort_keys=True, default=list)
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True, eq=False)
+class OfflineDesign:
+    """Everything the offline stage computes for one case study."""
+
+    case: CaseStudy
+    systems: PolytopicSystem
+    nominal: tuple[np.ndarray, np.ndarray]
+    algorithm1: RelaxedInputSet
+    seconds: dict[str, float]
+    tol: Tolerances = DEFAULT
+
+    def to_json(self) -> dict[str, object]:
+        case, alg1 = self.case, self.algorithm1
+        d = alg1.design
+        A_nom, B_nom = self.nominal
+        return {
+            "softland_version": __version__,
+            "input_hash": input_hash(case, self.tol),
+            "parameters": case.parameters(),
+            "units": case.units,
+            "ledger": ledger(case),
+            "readings": list(READINGS),
+            "ratio_box": ratio_box(case),
+            "dt": case.dt,
+            "state": ["y [m]", "y' [m/s]", "x_q [kN-equivalent command]"],
+            "input": ["q_e", "q_a"],
+            "Q": case.Q.tolist(),
+            "nominal_system": {"A": A_nom.tolist(), "B": B_nom.tolist()},
+            "vertex_systems": self.systems.to_json(),
+            "X": {"A": case.X.A.tolist(), "b": case.X.b.tolist()},
+            "U": alg1.U.to_json(),
+            "W_star": d.W.tolist(),
+            "P_star": d.P.tolist(),
+            "F_star": d.F.tolist(),
+            "alpha": d.alpha,
+            "logdet_Y": d.logdet_Y,
+            "sdp_certificate": d.certificate.to_json(),
+            "error_set_vertices": alg1.error_set.vertices.tolist(),
+            "error_set": alg1.error_set.to_json(),
+            "max_wWw": alg1.chosen.max_wWw,
+            "algorithm1": [it.to_json() for it in alg1.history],
+            "algorithm1_chosen_k": alg1.chosen.k,
+            "algorithm1_stop_reason": alg1.stop_reason,
+            "seconds": self.seconds,
+        }
+
+
+def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT) -> OfflineDesign:
+    """Run the offline design (cover, Algorithm 1) for a case study."""
+    case = CaseStudy() if case is None else case
+    t0 = time.perf_counter()
+    systems = polytopic_cover(case, tol)
+    t1 = time.perf_counter()
+    alg1 = algorithm1(case.Q, systems, case.X, tol)
+    t2 = time.perf_counter()
+    seconds = {"cover_s": t1 - t0, "algorithm1_s": t2 - t1, "total_s": t2 - t0}
+    return OfflineDesign(case, systems, nominal_model(case), alg1, seconds, tol)
+
+
+def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
+                 tol: Tolerances = DEFAULT, force: bool = False) -> dict[str, object]:
+    """Compute the design and write it to ``path``, unless a file with the same hash exists."""
+    case = CaseStudy() if case is None else case
+    path = Path(path)
+    if not force and path.exists():
+        old = json.loads(path.read_text())
+        if old.get("input_hash") == input_hash(case, tol):
+            log.info("design cache hit: %s (hash %s)", path, old["input_hash"])
+            return old
+    data = compute_design(case, tol).to_json()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1) + "\n")
+    log.info("wrote %s in %.1f s", path, data["seconds"]["total_s"])
+    return data
+
+
+@dataclass(frozen=True, eq=False)
+class DesignData:
+    """The exported design read back as arrays and polytopes (for notebooks and tests)."""
+
+    raw: dict
+    Q: np.ndarray
+    W_star: np.ndarray
+    P_star: np.ndarray
+    F_star: np.ndarray
+    U: Polytope
+    X: Polytope
+    error_set: Polytope
+    systems: PolytopicSystem
+
+    @property
+    def rule(self) -> RoundingRule:
+        return RoundingRule(self.Q, self.W_star)
+
+
+def load_design(path: Path = DEFAULT_PATH) -> DesignData:
+    """Read ``design.json`` into arrays and polytopes."""
+    raw = json.loads(Path(path).read_text())
+    arr = np.asarray
+    U = Polytope(arr(raw["U"]["A"]), arr(raw["U"]["b"]), arr(raw["U"]["vertices"]))
+    X = Polytope(arr(raw["X"]["A"]), arr(raw["X"]["b"]))
+    E = Polytope(arr(raw["error_set"]["A"]), arr(raw["error_set"]["b"]),
+                 arr(raw["error_set"]["vertices"]))
+    systems = PolytopicSystem(arr([s["A"] for s in raw["vertex_systems"]]),
+                              arr([s["B"] for s in raw["vertex_systems"]]))
+    return DesignData(raw, arr(raw["Q"]), arr(raw["W_star"]), arr(raw["P_star"]),
+                      arr(raw["F_star"]), U, X, E, systems)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Offline design of the softland case study")
+    parser.add_argument("--out", type=Path, default=DEFAULT_PATH)
+    parser.add_argument("--force", action="store_true", help="recompute even on a cache hit")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
+    data = write_design(args.out, force=args.force)
+    print(f"W* = {np.array(data['W_star']).round(4).tolist()}, alpha* = {data['alpha']:.4f}, "
+          f"Algorithm 1 chose k = {data['algorithm1_chosen_k']} "
+          f"({data['algorithm1_stop_reason']}), {data['seconds']['total_s']:.1f} s")
+
+
+if __name__ == "__main__":
+    main()

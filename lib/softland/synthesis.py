@@ -1,0 +1,232 @@
+"""Design of the rounding weight W* by the SDP (10) and a line search on alpha.
+
+For vertex systems (A_i, B_i), a polyhedral state set X = {h' x <= k} and relaxed
+input set U = {g' u <= l}, and a fixed alpha in (0, 1), problem (10) reads, in
+X = P^-1, Y = W^-1, Z = F X,
+
+    maximize    log det Y                                                   (10a)
+    subject to  [[(1-alpha) X, 0,         (A_i X + B_i Z)'],
+                 [0,           alpha Y,   (B_i Y)'        ],
+                 [A_i X + B_i Z, B_i Y,    X               ]] >= 0   for all i  (10b)
+                h' X h <= k^2                for each row of X              (10c)
+                [[l^2, g' Z], [Z' g, X]] >= 0  for each row of U            (10d)
+
+(10b) is the S-procedure certificate of x+' P x+ <= (1-alpha) x'Px + alpha w'Ww for
+x+ = (A_i + B_i F) x + B_i w; with x'Px <= 1 and w'Ww <= 1 it keeps x+'Px+ <= 1.
+(10c) puts E(P) = {x'Px <= 1} inside X and (10d) puts F E(P) inside U. The optimal
+E(W*) = {w' W* w <= 1} is the largest ellipsoid of rounding errors that a linear
+law u = F x rejects inside the constraints (Theorem 1).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+
+from softland.model import PolytopicSystem
+from softland.polyhedra import Polytope
+from softland.tolerances import DEFAULT, Tolerances
+
+log = logging.getLogger(__name__)
+
+
+class InfeasibleDesignError(RuntimeError):
+    """No alpha in the search interval makes problem (10) feasible."""
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """Re-evaluation of every constraint of (10) at a returned solution.
+
+    ``invariance`` holds the smallest eigenvalue of each (10b) matrix divided by its
+    norm, ``state`` the relative slack 1 - h'Xh/k^2 of each (10c) row, ``input`` the
+    smallest eigenvalue (relative) of each (10d) matrix. ``margin`` is the smallest
+    of all; the design is accepted when ``margin >= -tol.lmi_margin``.
+    """
+
+    invariance: np.ndarray
+    state: np.ndarray
+    input: np.ndarray
+
+    @property
+    def margin(self) -> float:
+        return float(min(self.invariance.min(), self.state.min(), self.input.min()))
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "margin": self.margin,
+            "invariance_min_eig_rel": self.invariance.tolist(),
+            "state_slack_rel": self.state.tolist(),
+            "input_min_eig_rel": self.input.tolist(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class EllipsoidalDesign:
+    """Solution of (10) at the best alpha: W*, P*, F* with the certificate and the curve."""
+
+    alpha: float
+    W: np.ndarray
+    P: np.ndarray
+    F: np.ndarray
+    logdet_Y: float
+    certificate: Certificate
+    alpha_curve: list[dict[str, object]] = field(default_factory=list)
+    solves: int = 0
+    seconds: float = 0.0
+
+    def contains_errors(self, points, tol: Tolerances = DEFAULT) -> tuple[bool, float]:
+        """Whether all ``points`` lie in E(W*), and max of w' W* w over them."""
+        w = np.atleast_2d(points)
+        value = float(np.max(np.einsum("ij,jk,ik->i", w, self.W, w)))
+        return value <= 1.0 + tol.containment, value
+
+
+def _lmi_blocks(systems: PolytopicSystem, X, Y, Z, alpha):
+    n, m = systems.n, systems.m
+    blocks = []
+    for A, B in zip(systems.A, systems.B):
+        AXBZ = A @ X + B @ Z
+        BY = B @ Y
+        blocks.append(cp.bmat([
+            [(1 - alpha) * X, np.zeros((n, m)), AXBZ.T],
+            [np.zeros((m, n)), alpha * Y, BY.T],
+            [AXBZ, BY, X],
+        ]))
+    return blocks
+
+
+class Problem10:
+    """Problem (10) built once with alpha as a cvxpy Parameter (DPP), solved by Clarabel.
+
+    Parameters
+    ----------
+    systems : PolytopicSystem
+        Vertex systems (A_i, B_i) of (6).
+    X : Polytope
+        State constraint set, ``X.A x <= X.b`` with ``X.b > 0`` (0 in the interior).
+    U : Polytope
+        Relaxed input set, ``U.A u <= U.b`` with ``U.b > 0``.
+    """
+
+    def __init__(self, systems: PolytopicSystem, X: Polytope, U: Polytope,
+                 tol: Tolerances = DEFAULT) -> None:
+        n, m = systems.n, systems.m
+        if X.dim != n or U.dim != m:
+            raise ValueError(f"X must live in R^{n} and U in R^{m}; got R^{X.dim}, R^{U.dim}")
+        for name, S in (("X", X), ("U", U)):
+            if np.min(S.b) <= 0.0:
+                raise ValueError(f"problem (10) needs 0 in the interior of {name} (all b > 0)")
+        self.systems, self.Xset, self.Uset, self.tol = systems, X, U, tol
+        self.alpha = cp.Parameter(nonneg=True, value=0.5)
+        self.Xv = cp.Variable((n, n), symmetric=True)
+        self.Yv = cp.Variable((m, m), symmetric=True)
+        self.Zv = cp.Variable((m, n))
+        cons = [blk >> 0 for blk in _lmi_blocks(systems, self.Xv, self.Yv, self.Zv, self.alpha)]
+        cons += [h @ self.Xv @ h <= k**2 for h, k in zip(X.A, X.b)]
+        cons += [cp.bmat([[np.array([[l**2]]), (g @ self.Zv)[None, :]],
+                          [(g @ self.Zv)[:, None], self.Xv]]) >> 0 for g, l in zip(U.A, U.b)]
+        self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Yv)), cons)
+
+    def solve(self, alpha: float) -> tuple[float, tuple[np.ndarray, ...] | None, str]:
+        """Solve at one alpha; a failed or inaccurate solve counts as infeasible (-inf)."""
+        self.alpha.value = alpha
+        eps = self.tol.sdp_solver_eps
+        try:
+            with warnings.catch_warnings():  # an inaccurate solve is reported by status
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
+                                   tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps)
+        except cp.error.SolverError as err:
+            log.debug("alpha=%.4f: solver error %s", alpha, err)
+            return -math.inf, None, "solver_error"
+        status = self.problem.status
+        if status != cp.OPTIMAL or self.Yv.value is None:
+            return -math.inf, None, str(status)
+        return float(self.problem.value), (self.Xv.value, self.Yv.value, self.Zv.value), status
+
+    def certificate(self, alpha: float, Xs, Ys, Zs) -> Certificate:
+        """Smallest eigenvalues of every LMI of (10), re-evaluated in numpy."""
+        n, m = self.systems.n, self.systems.m
+        inv = []
+        for A, B in zip(self.systems.A, self.systems.B):
+            AXBZ, BY = A @ Xs + B @ Zs, B @ Ys
+            M = np.block([[(1 - alpha) * Xs, np.zeros((n, m)), AXBZ.T],
+                          [np.zeros((m, n)), alpha * Ys, BY.T],
+                          [AXBZ, BY, Xs]])
+            inv.append(_rel_min_eig(M))
+        state = np.array([1.0 - h @ Xs @ h / k**2 for h, k in zip(self.Xset.A, self.Xset.b)])
+        inp = np.array([_rel_min_eig(np.block([[np.array([[l**2]]), (g @ Zs)[None, :]],
+                                               [(g @ Zs)[:, None], Xs]]))
+                        for g, l in zip(self.Uset.A, self.Uset.b)])
+        return Certificate(np.array(inv), state, inp)
+
+
+def _rel_min_eig(M: np.ndarray) -> float:
+    M = 0.5 * (M + M.T)
+    return float(np.linalg.eigvalsh(M)[0] / max(np.linalg.norm(M, 2), 1e-300))
+
+
+def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
+                  tol: Tolerances = DEFAULT) -> EllipsoidalDesign:
+    """W*, P*, F* of problem (10) with a line search on alpha.
+
+    The search evaluates a coarse grid of ``tol.alpha_grid`` points in
+    ``tol.alpha_bounds``, brackets the best feasible one by its neighbours and
+    refines by golden section until the bracket is narrower than ``tol.alpha_tol``
+    (log det Y is taken unimodal in alpha on the bracket; the evaluated curve is
+    returned so that this can be inspected). A failed solve is an infeasible alpha.
+
+    Raises
+    ------
+    InfeasibleDesignError
+        If no alpha gives a feasible, certified solution.
+    """
+    t0 = time.perf_counter()
+    prob = Problem10(systems, X, U, tol)
+    cache: dict[float, tuple[float, tuple | None, str]] = {}
+
+    def g(alpha: float) -> float:
+        if alpha not in cache:
+            cache[alpha] = prob.solve(alpha)
+        return cache[alpha][0]
+
+    lo, hi = tol.alpha_bounds
+    grid = np.linspace(lo, hi, tol.alpha_grid)
+    values = [g(float(a)) for a in grid]
+    best = int(np.argmax(values))
+    if not math.isfinite(values[best]):
+        raise InfeasibleDesignError(
+            f"problem (10) is infeasible (or failed) for every alpha on the grid {grid.round(3)}; "
+            "the constraints X and U leave no room for an invariant ellipsoid")
+    a, b = float(grid[max(best - 1, 0)]), float(grid[min(best + 1, len(grid) - 1)])
+    invphi = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - invphi * (b - a), a + invphi * (b - a)
+    while b - a > tol.alpha_tol:
+        if g(c) >= g(d):
+            b, d = d, c
+            c = b - invphi * (b - a)
+        else:
+            a, c = c, d
+            d = a + invphi * (b - a)
+    alpha_star = max(cache, key=lambda k: cache[k][0])
+    value, sol, _ = cache[alpha_star]
+    Xs, Ys, Zs = sol
+    cert = prob.certificate(alpha_star, Xs, Ys, Zs)
+    if cert.margin < -tol.lmi_margin:
+        raise InfeasibleDesignError(
+            f"the solution of (10) at alpha={alpha_star:.4f} fails its certificate "
+            f"(smallest relative eigenvalue {cert.margin:.2e} < -{tol.lmi_margin:g})")
+    P, W = np.linalg.inv(Xs), np.linalg.inv(Ys)
+    curve = [{"alpha": k, "logdet_Y": v[0] if math.isfinite(v[0]) else None, "status": v[2]}
+             for k, v in sorted(cache.items())]
+    return EllipsoidalDesign(
+        alpha=alpha_star, W=0.5 * (W + W.T), P=0.5 * (P + P.T), F=Zs @ P, logdet_Y=value,
+        certificate=cert, alpha_curve=curve, solves=len(cache),
+        seconds=time.perf_counter() - t0)
