@@ -1,0 +1,73 @@
+"""Plots of the paper's figures from computed data (no computation of results here)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from softland.polyhedra import Polytope
+from softland.rounding import RoundingRule
+
+
+def polygon(vertices: np.ndarray) -> np.ndarray:
+    """Vertices of a convex polygon ordered counter-clockwise (closed: first repeated)."""
+    c = vertices.mean(axis=0)
+    order = np.argsort(np.arctan2(vertices[:, 1] - c[1], vertices[:, 0] - c[0]))
+    v = vertices[order]
+    return np.vstack([v, v[:1]])
+
+
+def ellipse(W: np.ndarray, num: int = 400) -> np.ndarray:
+    """Boundary points of E(W) = {w : w' W w <= 1} (W = L L', w = L^-T z, |z| = 1)."""
+    L = np.linalg.cholesky(W)
+    t = np.linspace(0.0, 2.0 * np.pi, num)
+    return np.linalg.solve(L.T, np.vstack([np.cos(t), np.sin(t)])).T
+
+
+def draw_polytope(ax, P: Polytope, **kwargs):
+    v = polygon(P.vertices)
+    return ax.fill(v[:, 0], v[:, 1], **kwargs)
+
+
+def draw_cells(ax, rule: RoundingRule, U: Polytope, title: str) -> None:
+    """Voronoi cells V(q, Q) of the rule, clipped to U, with the points of Q (Fig. 1a/b)."""
+    colors = plt.cm.tab20(np.linspace(0.0, 1.0, len(rule.Q)))
+    for cell, color in zip(rule.cells(U), colors):
+        draw_polytope(ax, cell, facecolor=color, edgecolor="k", linewidth=0.6, alpha=0.55)
+    u = polygon(U.vertices)
+    ax.plot(u[:, 0], u[:, 1], "k-", linewidth=1.4, label=r"$\mathcal{U}$")
+    ax.plot(rule.Q[:, 0], rule.Q[:, 1], "o", mfc="white", mec="k", ms=6,
+            label=r"$\mathcal{Q}$")
+    _axes(ax, title, r"$u_e$", r"$u_a$")
+
+
+def draw_error_sets(ax, rule: RoundingRule, U: Polytope, W_star: np.ndarray, title: str) -> None:
+    """Shifted cells V(q, Q) - q, their hull W (9) and the ellipse E(W*) (Fig. 1c)."""
+    for cell, q in zip(rule.cells(U), rule.Q):
+        draw_polytope(ax, Polytope(cell.A, cell.b, cell.vertices - q), facecolor="tab:blue",
+                      edgecolor="tab:blue", linewidth=0.5, alpha=0.12)
+    hull = polygon(rule.error_set(U).vertices)
+    ax.plot(hull[:, 0], hull[:, 1], "k-", linewidth=1.4, label=r"$\mathcal{W}$")
+    e = ellipse(W_star)
+    ax.plot(e[:, 0], e[:, 1], "r--", linewidth=1.4, label=r"$\mathcal{E}(W^*)$")
+    _axes(ax, title, r"$w_e$", r"$w_a$")
+
+
+def _axes(ax, title: str, xlabel: str, ylabel: str) -> None:
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_aspect("equal")
+    ax.grid(True, linewidth=0.3)
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+
+
+def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
+    """Fig. 1: (a) designed rule, (b) naive rule W = I, (c) E(W*) and the error set."""
+    designed, naive = RoundingRule(Q, W_star), RoundingRule(Q, np.eye(Q.shape[1]))
+    fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.6), constrained_layout=True)
+    draw_cells(axes[0], designed, U, r"(a) rounding rule (7) with $W^*$")
+    draw_cells(axes[1], naive, U, r"(b) naive rounding, $W = I$")
+    draw_error_sets(axes[2], designed, U, W_star,
+                    r"(c) $\mathcal{V}(q,\mathcal{Q}) - q$, $\mathcal{W}$ and $\mathcal{E}(W^*)$")
+    return fig
