@@ -113,7 +113,8 @@ def algorithm1(Q, systems: PolytopicSystem, X: Polytope,
     for k in range(tol.max_algorithm1_iterations):
         t = time.perf_counter()
         try:
-            design = design_weight(systems, X, U, tol)
+            design = design_weight(systems, X, U, tol,
+                                   alpha_hint=history[-1].design.alpha if history else None)
         except InfeasibleDesignError:
             if k == 0:
                 raise

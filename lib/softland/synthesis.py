@@ -135,21 +135,41 @@ class Problem10:
         self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Yv)), cons)
 
     def solve(self, alpha: float) -> tuple[float, tuple[np.ndarray, ...] | None, str]:
-        """Solve at one alpha; a failed or inaccurate solve counts as infeasible (-inf)."""
+        """Solve at one alpha: returns (log det Y, (X, Y, Z), status).
+
+        Clarabel sometimes stops with a numerical error at an alpha that is feasible
+        (seen at alpha = 0.13 on the case study); such a solve is retried once with a
+        shorter interior-point step (``max_step_fraction``), which recovered every such
+        case seen. A solution is accepted only if its certificate holds (so an
+        "optimal_inaccurate" that certifies is kept); anything else is an infeasible
+        alpha (log det Y = -inf), never an exception.
+        """
         self.alpha.value = alpha
         eps = self.tol.sdp_solver_eps
-        try:
-            with warnings.catch_warnings():  # an inaccurate solve is reported by status
-                warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
-                                   tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps)
-        except cp.error.SolverError as err:
-            log.debug("alpha=%.4f: solver error %s", alpha, err)
-            return -math.inf, None, "solver_error"
-        status = self.problem.status
-        if status != cp.OPTIMAL or self.Yv.value is None:
-            return -math.inf, None, str(status)
-        return float(self.problem.value), (self.Xv.value, self.Yv.value, self.Zv.value), status
+        attempts = (
+            ("optimal", {}),
+            ("optimal_after_retry", {"max_step_fraction": 0.9}),
+        )
+        status = "failed"
+        for label, extra in attempts:
+            try:
+                with warnings.catch_warnings():  # an inaccurate solve is judged below
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
+                                       tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps, **extra)
+            except cp.error.SolverError:
+                status = "solver_error"
+                continue
+            status = str(self.problem.status)
+            if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.Yv.value is None:
+                continue
+            sol = (self.Xv.value, self.Yv.value, self.Zv.value)
+            if self.certificate(alpha, *sol).margin < -self.tol.lmi_margin:
+                status = "certificate_failed"
+                continue
+            return float(self.problem.value), sol, label
+        log.debug("alpha=%.4f: no certified solution (%s)", alpha, status)
+        return -math.inf, None, status
 
     def certificate(self, alpha: float, Xs, Ys, Zs) -> Certificate:
         """Smallest eigenvalues of every LMI of (10), re-evaluated in numpy."""
@@ -174,7 +194,8 @@ def _rel_min_eig(M: np.ndarray) -> float:
 
 
 def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
-                  tol: Tolerances = DEFAULT) -> EllipsoidalDesign:
+                  tol: Tolerances = DEFAULT, alpha_hint: float | None = None
+                  ) -> EllipsoidalDesign:
     """W*, P*, F* of problem (10) with a line search on alpha.
 
     The search evaluates a coarse grid of ``tol.alpha_grid`` points in
@@ -182,6 +203,9 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     refines by golden section until the bracket is narrower than ``tol.alpha_tol``
     (log det Y is taken unimodal in alpha on the bracket; the evaluated curve is
     returned so that this can be inspected). A failed solve is an infeasible alpha.
+    With ``alpha_hint`` (the alpha* of a neighbouring problem, as in Algorithm 1) the
+    bracket is first tried as hint +- ``tol.alpha_hint_radius``; the full grid is used
+    if the hint is not the best of the three.
 
     Raises
     ------
@@ -198,9 +222,16 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
         return cache[alpha][0]
 
     lo, hi = tol.alpha_bounds
-    grid = np.linspace(lo, hi, tol.alpha_grid)
-    values = [g(float(a)) for a in grid]
-    best = int(np.argmax(values))
+    grid, values, best = None, None, -1
+    if alpha_hint is not None:
+        r = tol.alpha_hint_radius
+        grid = np.array([max(lo, alpha_hint - r), alpha_hint, min(hi, alpha_hint + r)])
+        values = [g(float(a)) for a in grid]
+        best = int(np.argmax(values))
+    if best != 1:
+        grid = np.linspace(lo, hi, tol.alpha_grid)
+        values = [g(float(a)) for a in grid]
+        best = int(np.argmax(values))
     if not math.isfinite(values[best]):
         raise InfeasibleDesignError(
             f"problem (10) is infeasible (or failed) for every alpha on the grid {grid.round(3)}; "

@@ -38,7 +38,11 @@ class Tolerances:
     alpha_grid : int
         Points of the coarse alpha grid that brackets the maximum of log det Y.
     alpha_tol : float
-        Width of the final golden-section bracket on alpha.
+        Width of the final golden-section bracket on alpha (log det Y moves by
+        ~1e-3 over 5e-3 of alpha near the optimum of the case study).
+    alpha_hint_radius : float
+        Half-width of the first bracket around a hinted alpha (Algorithm 1 passes
+        the previous alpha*, which moved by < 0.12 between iterations).
     alpha_bounds : tuple[float, float]
         The open interval (0, 1) of (10b), kept away from its ends where one of
         the diagonal blocks of (10b) vanishes and the LMI has no interior.
@@ -65,7 +69,8 @@ class Tolerances:
     sdp_solver_eps: float = 1e-9
     sdp_max_iter: int = 200
     alpha_grid: int = 9
-    alpha_tol: float = 2e-3
+    alpha_tol: float = 5e-3
+    alpha_hint_radius: float = 0.1
     alpha_bounds: tuple[float, float] = (0.01, 0.99)
     containment: float = 1e-9
     fixed_point: float = 1e-6
