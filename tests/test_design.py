@@ -1,0 +1,70 @@
+"""The exported design.json: keys, self-consistency, round trip, cache."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from softland import design as design_mod
+from softland.case_study import READINGS, CaseStudy, ledger
+from softland.design import input_hash, load_design, write_design
+from softland.tolerances import DEFAULT
+
+KEYS = {"parameters", "units", "dt", "Q", "nominal_system", "vertex_systems", "X", "U",
+        "W_star", "P_star", "F_star", "alpha", "error_set_vertices", "algorithm1"}
+
+
+@pytest.fixture(scope="module")
+def exported(offline, tmp_path_factory):
+    path = tmp_path_factory.mktemp("data") / "design.json"
+    data = offline.to_json()
+    path.write_text(json.dumps(data))
+    return path, json.loads(path.read_text())
+
+
+def test_keys_and_plain_json(exported):
+    _, data = exported
+    assert KEYS <= set(data)
+    assert len(data["Q"]) == 15 and len(data["vertex_systems"]) > 16
+    assert set(data["units"]) == set(data["parameters"])
+    assert all({"A", "B"} == set(s) for s in data["vertex_systems"])
+
+
+def test_exported_sets_are_consistent(exported):
+    """U contains conv(Q) and Q + W; the error set lies in E(W*); H-reps hold at vertices."""
+    path, data = exported
+    d = load_design(path)
+    assert np.all(d.U.contains(d.Q, 1e-9))
+    assert np.all(d.error_set.contains(np.asarray(data["error_set_vertices"]), 1e-9))
+    w = np.asarray(data["error_set_vertices"])
+    assert np.max(np.einsum("ij,jk,ik->i", w, d.W_star, w)) <= 1.0 + 1e-9
+    # The rule read back from JSON reproduces the exported error set.
+    E = d.rule.error_set(d.U)
+    assert np.allclose(np.sort(E.support(np.eye(2)), axis=None),
+                       np.sort(d.error_set.support(np.eye(2)), axis=None), atol=1e-9)
+
+
+def test_ledger_is_complete():
+    rows = ledger(CaseStudy())
+    assert {r["name"] for r in rows} == set(CaseStudy().parameters())
+    assert all(r["unit"] and r["equation"] and r["reason"] for r in rows)
+    assert all(set(r) == {"passage", "reading", "reason"} for r in READINGS)
+
+
+def test_cache_hit_and_force(tmp_path, monkeypatch, offline):
+    calls = []
+
+    def fake_compute(case, tol):
+        calls.append(1)
+        return offline
+
+    monkeypatch.setattr(design_mod, "compute_design", fake_compute)
+    path = tmp_path / "design.json"
+    write_design(path)
+    write_design(path)
+    assert len(calls) == 1
+    write_design(path, force=True)
+    assert len(calls) == 2
+    assert input_hash(CaseStudy(gamma_max=0.5), DEFAULT) != input_hash(CaseStudy(), DEFAULT)

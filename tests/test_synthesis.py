@@ -1,0 +1,120 @@
+"""Problem (10): certificate, the properties of Theorem 1, the line search, bad inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from softland.model import PolytopicSystem
+from softland.polyhedra import Polytope
+from softland.synthesis import InfeasibleDesignError, Problem10, design_weight
+
+# Clarabel solves to ~1e-9; constraints re-evaluated in numpy hold to 1e-7 relative.
+TOL = 1e-7
+
+
+@pytest.fixture(scope="module")
+def U0(case):
+    return Polytope.from_vertices(case.Q)
+
+
+@pytest.fixture(scope="module")
+def design0(case, cover, U0):
+    return design_weight(cover, case.X, U0)
+
+
+def _ellipsoid_boundary(P, num=64):
+    """Points x with x'Px = 1 (for n = 3: a Fibonacci sphere mapped by L^-T)."""
+    k = np.arange(num) + 0.5
+    phi, theta = np.arccos(1 - 2 * k / num), np.pi * (1 + 5**0.5) * k
+    z = np.c_[np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)]
+    return np.linalg.solve(np.linalg.cholesky(P).T, z.T).T
+
+
+def test_certificate_holds(design0):
+    assert design0.certificate.margin >= -TOL
+    assert 0.0 < design0.alpha < 1.0
+    assert np.all(np.linalg.eigvalsh(design0.W) > 0)
+    assert np.all(np.linalg.eigvalsh(design0.P) > 0)
+
+
+def test_ellipsoid_in_state_and_input_sets(case, U0, design0):
+    """E(P*) inside X (10c) and F* E(P*) inside U (10d): support functions and samples."""
+    Xinv = np.linalg.inv(design0.P)
+    # Support of E(P) in direction h is sqrt(h' P^-1 h).
+    assert np.all(np.sqrt(np.einsum("ij,jk,ik->i", case.X.A, Xinv, case.X.A))
+                  <= case.X.b * (1 + TOL))
+    G = U0.A @ design0.F
+    assert np.all(np.sqrt(np.einsum("ij,jk,ik->i", G, Xinv, G)) <= U0.b * (1 + TOL))
+    x = _ellipsoid_boundary(design0.P)
+    assert np.all(case.X.contains(x, tol=1e-7))
+    assert np.all(U0.contains(x @ design0.F.T, tol=1e-7))
+
+
+def test_s_procedure_in_P_W_form(cover, design0):
+    """Independent form of (10b): diag((1-a)P, aW) - [A+BF, B]' P [A+BF, B] >= 0."""
+    a, P, W, F = design0.alpha, design0.P, design0.W, design0.F
+    for A, B in zip(cover.A, cover.B):
+        M = np.hstack([A + B @ F, B])
+        S = np.block([[(1 - a) * P, np.zeros((3, 2))], [np.zeros((2, 3)), a * W]]) - M.T @ P @ M
+        assert np.linalg.eigvalsh(S)[0] >= -TOL * np.linalg.norm(S, 2)
+
+
+@settings(max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_ellipsoid_is_invariant_under_time_varying_xi_and_errors(cover, design0, seed):
+    """Corollary 2: x in E(P*), w in E(W*), xi(k) anywhere in the simplex => stays in E(P*)."""
+    rng = np.random.default_rng(seed)
+    P, W, F = design0.P, design0.W, design0.F
+    Lp, Lw = np.linalg.cholesky(P), np.linalg.cholesky(W)
+    z = rng.normal(size=3)
+    x = np.linalg.solve(Lp.T, z / np.linalg.norm(z) * rng.random() ** (1 / 3))
+    for _ in range(30):
+        xi = rng.dirichlet(np.full(len(cover), 0.3))
+        A, B = cover.realization(xi)
+        v = rng.normal(size=2)
+        w = np.linalg.solve(Lw.T, v / np.linalg.norm(v) * np.sqrt(rng.random()))
+        x = A @ x + B @ (F @ x - w)  # q = u - w with u = F x
+        assert x @ P @ x <= 1.0 + 1e-7
+
+
+def test_line_search_agrees_with_a_dense_grid(case, cover, U0, design0):
+    """The golden-section optimum is not beaten by a 25-point grid (by more than 2e-3)."""
+    prob = Problem10(cover, case.X, U0)
+    grid = [prob.solve(a)[0] for a in np.linspace(0.02, 0.98, 25)]
+    assert design0.logdet_Y >= max(grid) - 2e-3
+    evaluated = [p["logdet_Y"] for p in design0.alpha_curve if p["logdet_Y"] is not None]
+    assert design0.logdet_Y == pytest.approx(max(evaluated))
+
+
+def test_scalar_case_against_its_closed_form():
+    """x+ = u - w, |x| <= 1, |u| <= 1: (10b) needs y <= alpha (s - z^2/((1-alpha) s)).
+
+    With s = P^-1 <= 1 the optimum is z = 0, s = 1, y = alpha: so W* = 1/alpha* and
+    alpha* sits at the upper end of the search interval.
+    """
+    sys1 = PolytopicSystem(np.zeros((1, 1, 1)), np.ones((1, 1, 1)))
+    box = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
+    d = design_weight(sys1, box, box)
+    assert d.alpha >= 0.99 - 5e-3
+    assert d.W[0, 0] == pytest.approx(1.0 / d.alpha, rel=1e-5)
+    assert d.P[0, 0] == pytest.approx(1.0, rel=1e-5)
+
+
+def test_infeasible_problem_raises_clear_error():
+    """x+ = 1.5 x + 0.01 u with |u| <= 0.01, |x| <= 1 cannot be held in any ellipsoid."""
+    sys1 = PolytopicSystem(np.full((1, 1, 1), 1.5), np.full((1, 1, 1), 0.01))
+    X = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
+    U = Polytope.from_halfspaces([[1.0], [-1.0]], [0.01, 0.01])
+    with pytest.raises(InfeasibleDesignError, match="infeasible"):
+        design_weight(sys1, X, U)
+
+
+def test_bad_inputs(case, cover, U0):
+    shifted = Polytope.from_halfspaces(case.X.A, case.X.b - 10.0, bounded=False)
+    with pytest.raises(ValueError, match="interior of X"):
+        Problem10(cover, shifted, U0)
+    with pytest.raises(ValueError, match="R\\^2"):
+        Problem10(cover, case.X, Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0]))
