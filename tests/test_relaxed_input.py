@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -32,7 +33,7 @@ def test_history_is_consistent(offline):
         # U_k grows: U_k inside U_{k+1}; U_0 = conv(Q).
         assert it.U.contains(alg1.Q, GEOM).all()
         assert (it.max_wWw <= 1.0 + DEFAULT.containment) == it.contained
-    for a, b in zip(hist, hist[1:]):
+    for a, b in itertools.pairwise(hist):
         assert b.U.contains_polytope(a.U, GEOM)
 
 
@@ -47,7 +48,7 @@ def test_max_wWw_recomputed_independently(offline):
 def test_update_is_conv_of_Q_plus_W(offline):
     """Each vertex of U_{k+1} is q + w for some q in Q and vertex w of W_k."""
     Q = offline.algorithm1.Q
-    for a, b in zip(offline.algorithm1.history, offline.algorithm1.history[1:]):
+    for a, b in itertools.pairwise(offline.algorithm1.history):
         sums = (Q[:, None, :] + a.error_set.vertices[None]).reshape(-1, 2)
         for v in b.U.vertices:
             assert np.min(np.max(np.abs(sums - v), axis=1)) <= 1e-9

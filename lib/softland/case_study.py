@@ -34,7 +34,8 @@ _FEASIBLE = (
 class CaseStudy:
     """Parameters of the transportation system of Sec. 4, eqs. (1), (3), (4), (14)."""
 
-    m_min: float = _p(36.0, "t", "(1)", "a 40 t automated vehicle, mass known to +-10 %; " + _FEASIBLE)
+    m_min: float = _p(36.0, "t", "(1)",
+                      "a 40 t automated vehicle, mass known to +-10 %; " + _FEASIBLE)
     m_max: float = _p(44.0, "t", "(1)", "see m_min")
     b_min: float = _p(0.8, "kN s/m", "(1)", "viscous friction 1 kN s/m +-20 %; " + _FEASIBLE)
     b_max: float = _p(1.2, "kN s/m", "(1)", "see b_min")

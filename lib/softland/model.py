@@ -174,7 +174,7 @@ def _stacked(a: float, case: CaseStudy) -> tuple[np.ndarray, np.ndarray]:
         E = expm(big)
         blocks.append(E[:n, :k])
         second.append(2.0 * E[:n, 2 * k:2 * k + k])
-    M0, Ma, Me = blocks
+    M0 = blocks[0]
     F = np.stack([M0, blocks[1] - M0, blocks[2] - M0])
     F2 = np.stack([second[0], second[1] - second[0], second[2] - second[0]])
     return F, F2

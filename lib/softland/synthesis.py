@@ -9,7 +9,7 @@ X = P^-1, Y = W^-1, Z = F X,
                  [0,           alpha Y,   (B_i Y)'        ],
                  [A_i X + B_i Z, B_i Y,    X               ]] >= 0   for all i  (10b)
                 h' X h <= k^2                for each row of X              (10c)
-                [[l^2, g' Z], [Z' g, X]] >= 0  for each row of U            (10d)
+                [[k^2, g' Z], [Z' g, X]] >= 0  for each row of U            (10d)
 
 (10b) is the S-procedure certificate of x+' P x+ <= (1-alpha) x'Px + alpha w'Ww for
 x+ = (A_i + B_i F) x + B_i w; with x'Px <= 1 and w'Ww <= 1 it keeps x+'Px+ <= 1.
@@ -130,8 +130,8 @@ class Problem10:
         self.Zv = cp.Variable((m, n))
         cons = [blk >> 0 for blk in _lmi_blocks(systems, self.Xv, self.Yv, self.Zv, self.alpha)]
         cons += [h @ self.Xv @ h <= k**2 for h, k in zip(X.A, X.b)]
-        cons += [cp.bmat([[np.array([[l**2]]), (g @ self.Zv)[None, :]],
-                          [(g @ self.Zv)[:, None], self.Xv]]) >> 0 for g, l in zip(U.A, U.b)]
+        cons += [cp.bmat([[np.array([[k**2]]), (g @ self.Zv)[None, :]],
+                          [(g @ self.Zv)[:, None], self.Xv]]) >> 0 for g, k in zip(U.A, U.b)]
         self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Yv)), cons)
 
     def solve(self, alpha: float) -> tuple[float, tuple[np.ndarray, ...] | None, str]:
@@ -182,9 +182,9 @@ class Problem10:
                           [AXBZ, BY, Xs]])
             inv.append(_rel_min_eig(M))
         state = np.array([1.0 - h @ Xs @ h / k**2 for h, k in zip(self.Xset.A, self.Xset.b)])
-        inp = np.array([_rel_min_eig(np.block([[np.array([[l**2]]), (g @ Zs)[None, :]],
+        inp = np.array([_rel_min_eig(np.block([[np.array([[k**2]]), (g @ Zs)[None, :]],
                                                [(g @ Zs)[:, None], Xs]]))
-                        for g, l in zip(self.Uset.A, self.Uset.b)])
+                        for g, k in zip(self.Uset.A, self.Uset.b)])
         return Certificate(np.array(inv), state, inp)
 
 
