@@ -36,11 +36,19 @@ def _h_matrix(A: np.ndarray, b: np.ndarray):
                                  rep_type=cdd.RepType.INEQUALITY)
 
 
+def _cdd(call, *args):
+    # pycddlib raises a bare RuntimeError on numerical trouble (e.g. degenerate input).
+    try:
+        return call(*args)
+    except RuntimeError as err:
+        raise GeometryError(f"cdd failed: {err}") from err
+
+
 def vertices_of(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT) -> np.ndarray:
     """Vertices of the bounded polyhedron ``{x : A x <= b}`` (H to V by cdd)."""
     A = np.atleast_2d(np.asarray(A, dtype=float))
     b = np.asarray(b, dtype=float).reshape(-1)
-    gen = cdd.copy_generators(cdd.polyhedron_from_matrix(_h_matrix(A, b)))
+    gen = _cdd(cdd.copy_generators, _cdd(cdd.polyhedron_from_matrix, _h_matrix(A, b)))
     G = np.array(gen.array, dtype=float).reshape(-1, A.shape[1] + 1)
     if G.shape[0] == 0:
         raise GeometryError("the polyhedron is empty")
@@ -52,6 +60,24 @@ def vertices_of(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT) -> np.n
     return V
 
 
+def irredundant(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``A x <= b`` that are not implied by the others (cdd's LP test)."""
+    mat = _h_matrix(A, b)
+    _cdd(cdd.matrix_canonicalize, mat)
+    if mat.lin_set:
+        raise GeometryError("the inequalities imply an equality: the set is not full-dimensional")
+    M = np.array(mat.array, dtype=float).reshape(-1, A.shape[1] + 1)
+    return -M[:, 1:], M[:, 0]
+
+
+def extreme_points(V: np.ndarray) -> np.ndarray:
+    """The points of ``V`` that are vertices of conv(V) (cdd's LP test on generators)."""
+    mat = cdd.matrix_from_array(np.hstack([np.ones((len(V), 1)), V]).tolist(),
+                                rep_type=cdd.RepType.GENERATOR)
+    _cdd(cdd.matrix_canonicalize, mat)
+    return np.array(mat.array, dtype=float).reshape(-1, V.shape[1] + 1)[:, 1:]
+
+
 def halfspaces_of(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Irredundant inequalities ``A x <= b`` of conv(V) (V to H by cdd).
 
@@ -61,10 +87,10 @@ def halfspaces_of(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     V = np.atleast_2d(np.asarray(V, dtype=float))
     mat = cdd.matrix_from_array(np.hstack([np.ones((V.shape[0], 1)), V]).tolist(),
                                 rep_type=cdd.RepType.GENERATOR)
-    H = cdd.copy_inequalities(cdd.polyhedron_from_matrix(mat))
+    H = _cdd(cdd.copy_inequalities, _cdd(cdd.polyhedron_from_matrix, mat))
     if H.lin_set:
         raise GeometryError("conv(V) is not full-dimensional")
-    cdd.matrix_canonicalize(H)
+    _cdd(cdd.matrix_canonicalize, H)
     M = np.array(H.array, dtype=float).reshape(-1, V.shape[1] + 1)
     return -M[:, 1:], M[:, 0]
 
@@ -89,18 +115,16 @@ class Polytope:
                         tol: Tolerances = DEFAULT) -> Polytope:
         A, b = _normalize(np.atleast_2d(np.asarray(A, dtype=float)),
                           np.asarray(b, dtype=float).reshape(-1))
-        V = vertices_of(A, b, tol) if bounded else None
-        if V is not None:
-            A, b = _drop_redundant_rows(A, b, V, tol)
-        return cls(A, b, V)
+        A, b = _normalize(*irredundant(A, b))
+        return cls(A, b, vertices_of(A, b, tol) if bounded else None)
 
     @classmethod
     def from_vertices(cls, V, tol: Tolerances = DEFAULT) -> Polytope:
         V = np.atleast_2d(np.asarray(V, dtype=float))
         A, b = _normalize(*halfspaces_of(V))
-        # Keep only the extreme points: those tight on at least dim inequalities.
-        tight = np.abs(A @ V.T - b[:, None]) <= tol.geometry * max(1.0, np.max(np.abs(b)))
-        V = _unique_rows(V[tight.sum(axis=0) >= V.shape[1]], tol)
+        V = extreme_points(V)
+        if np.max(A @ V.T - b[:, None]) > tol.geometry * max(1.0, np.max(np.abs(b))):
+            raise GeometryError("cdd returned inequalities that cut off a vertex")
         return cls(A, b, V)
 
     @property
@@ -140,23 +164,3 @@ class Polytope:
         if self.vertices is not None:
             out["vertices"] = self.vertices.tolist()
         return out
-
-
-def _unique_rows(V: np.ndarray, tol: Tolerances) -> np.ndarray:
-    keep: list[np.ndarray] = []
-    for v in V:
-        if all(np.max(np.abs(v - w)) > 1e3 * tol.geometry for w in keep):
-            keep.append(v)
-    return np.array(keep)
-
-
-def _drop_redundant_rows(A, b, V, tol: Tolerances):
-    # In a bounded full-dimensional polytope an irredundant row is tight on at least
-    # dim vertices; rows tight on fewer are redundant (or define a lower-dim face).
-    tight = np.abs(A @ V.T - b[:, None]) <= tol.geometry * max(1.0, np.max(np.abs(b)))
-    keep = tight.sum(axis=1) >= A.shape[1]
-    # Drop duplicated rows (same normal and offset).
-    rows = np.hstack([A[keep], b[keep, None]])
-    _, idx = np.unique(np.round(rows, 12), axis=0, return_index=True)
-    idx = np.sort(idx)
-    return A[keep][idx], b[keep][idx]
