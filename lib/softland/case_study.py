@@ -62,6 +62,15 @@ class CaseStudy:
     q_a_levels: tuple[float, ...] = _p((-1.0, -0.5, 0.0, 0.5, 1.0), "1 (normalized command)",
                                        "Sec. 4, Q", "printed in Sec. 4")
 
+    rci_y_min: float = _p(
+        -100.0, "m", "X_rci (Algorithm 2)", "X is unbounded; Algorithm 2 starts from X cut at "
+        "y >= -100 m, twice as far as the farthest landing start (50 m): an RCI set of a "
+        "subset of X is RCI for X")
+    rci_xq_max: float = _p(
+        1.5, "1 (filter state)", "X_rci (Algorithm 2)", "bound |x_q| <= 1.5 on the free filter "
+        "state: implemented commands are in [-1, 1], so |x_q| <= 1 is invariant for the "
+        "plant; the bound leaves room and keeps X_rci bounded")
+
     def __post_init__(self) -> None:
         for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_a_min", "k_a_max"),
                        ("k_e_min", "k_e_max")):
@@ -75,6 +84,8 @@ class CaseStudy:
                              f"gamma_min={self.gamma_min}, gamma_max={self.gamma_max}")
         if not self.x_min < 0.0 < self.x_max:
             raise ValueError("the target set needs x_min < 0 < x_max")
+        if not (self.rci_y_min < self.x_min and self.rci_xq_max > 0):
+            raise ValueError("X_rci needs rci_y_min < x_min and rci_xq_max > 0")
 
     # -- derived values -------------------------------------------------------------
     @property
@@ -114,6 +125,14 @@ class CaseStudy:
         A = np.array([[self.gamma_max, 1.0, 0.0], [-self.gamma_min, -1.0, 0.0]])
         b = np.array([self.gamma_max * self.x_max, -self.gamma_min * self.x_min])
         return Polytope.from_halfspaces(A, b, bounded=False)
+
+    @property
+    def X_rci(self) -> Polytope:
+        """X cut to a box (``rci_y_min <= y``, ``|x_q| <= rci_xq_max``): Algorithm 2's start."""
+        X = self.X
+        A = np.vstack([X.A, [[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]])
+        b = np.r_[X.b, -self.rci_y_min, self.rci_xq_max, self.rci_xq_max]
+        return Polytope.from_halfspaces(A, b)
 
     @property
     def units(self) -> dict[str, str]:

@@ -1,7 +1,8 @@
 """The offline design pipeline of the case study and its export to ``design.json``.
 
 Runs, in order: the polytopic cover (6), Algorithm 1 with problem (10) and the error
-set (9); writes everything a reader (or a later stage) needs into one JSON file
+set (9), Algorithm 2 with its certificate and the admissible set C_xu (13); writes
+everything a reader (or a later stage) needs into one JSON file
 whose H-representations are ``{"A": [[...]], "b": [...]}`` meaning ``A x <= b``.
 
 The file doubles as the cache of the design: it carries ``input_hash``, a hash of
@@ -24,7 +25,14 @@ import numpy as np
 
 from softland import __version__
 from softland.case_study import READINGS, CaseStudy, ledger
-from softland.model import PolytopicSystem, nominal_model, polytopic_cover, ratio_box
+from softland.invariance import RCISet, ReducedModel, admissible_set, algorithm2, reduce_cover
+from softland.model import (
+    RATIO_BOX_CORNERS,
+    PolytopicSystem,
+    nominal_model,
+    polytopic_cover,
+    ratio_box,
+)
 from softland.polyhedra import Polytope
 from softland.relaxed_input import RelaxedInputSet, algorithm1
 from softland.rounding import RoundingRule
@@ -50,6 +58,9 @@ class OfflineDesign:
     systems: PolytopicSystem
     nominal: tuple[np.ndarray, np.ndarray]
     algorithm1: RelaxedInputSet
+    reduced: ReducedModel
+    rci: RCISet
+    C_xu: Polytope
     seconds: dict[str, float]
     tol: Tolerances = DEFAULT
 
@@ -85,6 +96,13 @@ class OfflineDesign:
             "algorithm1": [it.to_json() for it in alg1.history],
             "algorithm1_chosen_k": alg1.chosen.k,
             "algorithm1_stop_reason": alg1.stop_reason,
+            "X_rci": self.rci.X_rci.to_json(),
+            "pre_model": {**self.reduced.to_json(), "kept_vertex_systems":
+                          [int(i) for i in RATIO_BOX_CORNERS]},
+            "C": self.rci.C.to_json(),
+            "C_xu": self.C_xu.to_json(),
+            "algorithm2": {**self.rci.to_json(), "tolerance": self.tol.rci_stop,
+                           "merge": self.tol.rci_merge},
             "seconds": self.seconds,
         }
 
@@ -97,8 +115,18 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT) -> 
     t1 = time.perf_counter()
     alg1 = algorithm1(case.Q, systems, case.X, tol)
     t2 = time.perf_counter()
-    seconds = {"cover_s": t1 - t0, "algorithm1_s": t2 - t1, "total_s": t2 - t0}
-    return OfflineDesign(case, systems, nominal_model(case), alg1, seconds, tol)
+    X_rci = case.X_rci
+    reduced = reduce_cover(systems, RATIO_BOX_CORNERS, X_rci, Polytope.from_vertices(case.Q))
+    rci = algorithm2(reduced, X_rci, alg1.U, alg1.error_set, tol)
+    t3 = time.perf_counter()
+    C_xu = admissible_set(rci.C, reduced, alg1.U, alg1.error_set, tol)
+    t4 = time.perf_counter()
+    seconds = {"cover_s": t1 - t0, "algorithm1_s": t2 - t1,
+               "algorithm2_s": t3 - t2 - rci.certificate.seconds,
+               "certificate_s": rci.certificate.seconds, "admissible_set_s": t4 - t3,
+               "total_s": t4 - t0}
+    return OfflineDesign(case, systems, nominal_model(case), alg1, reduced, rci, C_xu,
+                         seconds, tol)
 
 
 def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
@@ -131,6 +159,9 @@ class DesignData:
     X: Polytope
     error_set: Polytope
     systems: PolytopicSystem
+    C: Polytope
+    X_rci: Polytope
+    C_xu: Polytope
 
     @property
     def rule(self) -> RoundingRule:
@@ -141,14 +172,15 @@ def load_design(path: Path = DEFAULT_PATH) -> DesignData:
     """Read ``design.json`` into arrays and polytopes."""
     raw = json.loads(Path(path).read_text())
     arr = np.asarray
-    U = Polytope(arr(raw["U"]["A"]), arr(raw["U"]["b"]), arr(raw["U"]["vertices"]))
-    X = Polytope(arr(raw["X"]["A"]), arr(raw["X"]["b"]))
-    E = Polytope(arr(raw["error_set"]["A"]), arr(raw["error_set"]["b"]),
-                 arr(raw["error_set"]["vertices"]))
+    def poly(key: str) -> Polytope:
+        P = raw[key]
+        return Polytope(arr(P["A"]), arr(P["b"]), arr(P["vertices"]) if "vertices" in P else None)
+
     systems = PolytopicSystem(arr([s["A"] for s in raw["vertex_systems"]]),
                               arr([s["B"] for s in raw["vertex_systems"]]))
     return DesignData(raw, arr(raw["Q"]), arr(raw["W_star"]), arr(raw["P_star"]),
-                      arr(raw["F_star"]), U, X, E, systems)
+                      arr(raw["F_star"]), poly("U"), poly("X"), poly("error_set"), systems,
+                      poly("C"), poly("X_rci"), poly("C_xu"))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -158,9 +190,12 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     data = write_design(args.out, force=args.force)
+    a2 = data["algorithm2"]
     print(f"W* = {np.array(data['W_star']).round(4).tolist()}, alpha* = {data['alpha']:.4f}, "
           f"Algorithm 1 chose k = {data['algorithm1_chosen_k']} "
-          f"({data['algorithm1_stop_reason']}), {data['seconds']['total_s']:.1f} s")
+          f"({data['algorithm1_stop_reason']}); C: {a2['iterations']} iterations, "
+          f"{a2['facets']} facets, {a2['vertices']} vertices, certificate slack "
+          f"{a2['certificate']['min_slack']:.2e}; {data['seconds']['total_s']:.1f} s")
 
 
 if __name__ == "__main__":

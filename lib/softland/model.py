@@ -244,6 +244,11 @@ def polytopic_cover(case: CaseStudy, tol: Tolerances = DEFAULT) -> PolytopicSyst
     return PolytopicSystem(np.array(As), np.array(Bs))
 
 
+#: Indices, in :func:`polytopic_cover`, of the systems at the corners of the ratio box
+#: (a in {lo, hi} x the four (c_a, c_e) corners); the others are the curvature "tent".
+RATIO_BOX_CORNERS = np.arange(8)
+
+
 def corner_models(case: CaseStudy) -> PolytopicSystem:
     """ZOH models at the 16 vertices of the physical parameter box (NOT a cover; for tests)."""
     As, Bs = [], []

@@ -1,22 +1,28 @@
-"""Polytopes in H- and V-representation, on pycddlib (float) with checks.
+"""Polytopes in H- and V-representation, on pycddlib (float) and Qhull, with checks.
 
 A :class:`Polytope` stores the inequalities ``A x <= b`` (rows normalized to unit
-Euclidean norm) and, when it is bounded, its vertices. Conversions use pycddlib's
-double description method in floating point; each conversion is checked against
-the other representation (every vertex satisfies every inequality, every
-inequality is tight at some vertex) so that a wrong answer from float cdd raises
-instead of propagating.
+Euclidean norm) and, when it is bounded, its vertices. Small conversions use
+pycddlib's double description method in floating point, checked against the other
+representation so that a wrong answer from float cdd raises instead of propagating.
+
+The large, degenerate polyhedra of the predecessor iteration (Algorithm 2) go through
+Qhull instead (:func:`intersect_halfspaces`, :func:`hull_of_points`): float cdd was
+measured to return wrong generators there, exact ``cdd.gmp`` took minutes.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import cdd
 import numpy as np
 from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from softland.tolerances import DEFAULT, Tolerances
+
+log = logging.getLogger(__name__)
 
 
 class GeometryError(RuntimeError):
@@ -95,6 +101,80 @@ def halfspaces_of(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return -M[:, 1:], M[:, 0]
 
 
+def chebyshev_center(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Centre and radius of the largest ball in ``{x : A x <= b}`` (an LP, HiGHS).
+
+    Returns radius ``inf`` for an unbounded ball and raises :class:`GeometryError` when
+    the set is empty.
+    """
+    d = A.shape[1]
+    norms = np.linalg.norm(A, axis=1)
+    res = linprog(np.r_[np.zeros(d), -1.0], A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
+                  bounds=[(None, None)] * d + [(0, None)], method="highs")
+    if res.status == 3:
+        return np.zeros(d), float("inf")
+    if res.status != 0:
+        raise GeometryError(f"the polyhedron is empty (Chebyshev LP: {res.message})")
+    return res.x[:d], float(res.x[-1])
+
+
+def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT,
+                         rows: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Vertices of the bounded ``{x : A x <= b}`` and the indices of its irredundant rows.
+
+    Qhull's halfspace intersection around the Chebyshev centre; the irredundant rows
+    (a second hull, of the dual points) only when ``rows`` is true. Raises
+    :class:`GeometryError` if the set is empty, flat or unbounded.
+    """
+    center, radius = chebyshev_center(A, b)
+    if not np.isfinite(radius):
+        raise GeometryError("the polyhedron is unbounded")
+    if radius <= tol.interior:
+        raise GeometryError(f"the polyhedron has no interior (Chebyshev radius {radius:.2e})")
+    halfspaces = np.hstack([A, -b[:, None]])
+    try:
+        hs = HalfspaceIntersection(halfspaces, center)
+    except QhullError:
+        # Nearly coincident halfspaces can make Qhull's merging fail ("dupridge",
+        # seen in Algorithm 2 in 5-D). Joggling the input ('QJ', ~1e-11 relative)
+        # removes the degeneracy; callers carry margins far above that.
+        log.info("Qhull halfspace intersection failed on %d rows; retrying with 'QJ'", len(b))
+        try:
+            hs = HalfspaceIntersection(halfspaces, center, qhull_options="QJ")
+        except QhullError as err:
+            raise GeometryError(f"Qhull halfspace intersection failed: {err}") from err
+    V = hs.intersections
+    if not np.all(np.isfinite(V)):
+        raise GeometryError("the polyhedron is unbounded (Qhull returned points at infinity)")
+    if not rows:
+        return V, None
+    # Irredundant rows are the vertices of the hull of the dual points (scipy's own
+    # dual_vertices fails on non-simplicial dual facets).
+    try:
+        idx = ConvexHull(hs.dual_points).vertices
+    except QhullError as err:
+        raise GeometryError(f"Qhull dual hull failed: {err}") from err
+    return V, np.sort(idx)
+
+
+def hull_of_points(V: np.ndarray, merge: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Facets ``A x <= b`` (unit rows) of conv(V) by Qhull, coplanar triangles grouped.
+
+    ``merge > 0`` lets Qhull merge facets whose centrums lie within ``merge`` of their
+    neighbours ('C' option): the result may lie outside conv(V) by a few ``merge``
+    (measured: up to ~5x), which callers must cover by a margin.
+    """
+    options = "Qt" if merge <= 0.0 else f"Qt C{merge:g}"
+    try:
+        hull = ConvexHull(V, qhull_options=options)
+    except QhullError as err:
+        raise GeometryError(f"Qhull convex hull failed: {err}") from err
+    eq = hull.equations  # rows [a, c] with a'x + c <= 0, |a| = 1
+    eq = eq[np.lexsort(np.round(eq, 9).T)]
+    keep = np.r_[True, np.any(np.abs(np.diff(eq, axis=0)) > 1e-9, axis=1)]
+    return eq[keep, :-1], -eq[keep, -1]
+
+
 @dataclass(frozen=True, eq=False)
 class Polytope:
     """The polyhedron ``{x : A x <= b}``; ``vertices`` is None when it is unbounded.
@@ -144,14 +224,15 @@ class Polytope:
 
     def chebyshev_radius(self) -> float:
         """Radius of the largest ball inside the polytope (an LP, HiGHS)."""
-        d = self.dim
-        res = linprog(np.r_[np.zeros(d), -1.0], A_ub=np.hstack([self.A, np.ones((len(self.b), 1))]),
-                      b_ub=self.b, bounds=[(None, None)] * d + [(0, None)], method="highs")
-        if res.status == 3:
-            return float("inf")
-        if res.status != 0:
-            raise GeometryError(f"Chebyshev LP failed: {res.message}")
-        return float(res.x[-1])
+        return chebyshev_center(self.A, self.b)[1]
+
+    def project(self, dims) -> Polytope:
+        """Projection onto the coordinates ``dims`` (vertex projection, then Qhull hull)."""
+        if self.vertices is None:
+            raise ValueError("projection needs a bounded polytope")
+        V = self.vertices[:, list(dims)]
+        A, b = hull_of_points(V)
+        return Polytope(A, b, V[ConvexHull(V).vertices])
 
     def support(self, directions) -> np.ndarray:
         """Support function h(d) = max over the polytope of d'x, from the vertices."""

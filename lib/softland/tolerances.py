@@ -57,6 +57,21 @@ class Tolerances:
         Relative enlargement of the curvature term of the polytopic cover (6),
         absorbing floating-point error in the second derivatives it uses (their
         finite-difference check agrees to ~1e-7 relative).
+    rci_margin : float
+        Tightening of every Pre row in Algorithm 2 (unit-norm rows, so metres or
+        command units). It pays for the facet merging and the stopping tolerance
+        below; measured certificate slack ~8e-4 with these three values.
+    rci_merge : float
+        Qhull centrum merge radius ('C' option) for the projected hull. Merged
+        facets were measured to move by up to ~5x this; 2e-4 broke the certificate,
+        no merging grew C to 870 facets.
+    rci_stop : float
+        Algorithm 2 stops when Omega_k lies within this of Omega_{k+1}.
+    rci_max_iterations : int
+        Cap on Algorithm 2 (the case study converges in ~27).
+    lp_roundoff : float
+        Round-off accepted in an LP optimum that is exactly zero in exact arithmetic
+        (C in X, where C carries the rows of X: seen -5e-15).
     structural_zero : float
         Relative size below which a second derivative of the ZOH in the cover is
         rounding noise of an exactly a-independent entry (seen: 5.6e-17 / 0.25).
@@ -77,6 +92,11 @@ class Tolerances:
     max_algorithm1_iterations: int = 20
     cover_safety: float = 1e-3
     structural_zero: float = 1e-12
+    lp_roundoff: float = 1e-12
+    rci_margin: float = 1e-3
+    rci_merge: float = 5e-5
+    rci_stop: float = 5e-4
+    rci_max_iterations: int = 100
 
 
 DEFAULT = Tolerances()

@@ -1,0 +1,303 @@
+"""The robust control invariant set C: Pre (12), Algorithm 2, its certificate, C_xu (13).
+
+For vertex systems (A_i, B_i), relaxed inputs u in U and rounding errors w in the
+error polytope W (9), the predecessor operator (12) is
+
+    Pre(Omega) = {x : exists u in U, A_i x + B_i u - B_i w + d in Omega
+                      for all i, all w in W and all d in D}.
+
+``D`` is an optional additive box. softland uses it to run Pre on a few vertex
+systems while keeping the guarantee for a larger cover: :func:`reduce_cover` writes
+every dropped vertex system as a convex combination of the kept ones plus a residual,
+and bounds the residual's effect on the successor over a bounded state domain and the
+inputs Q by the box D (with D = 0 this is exactly (12)).
+
+Algorithm 2 iterates Omega_{k+1} = Pre(Omega_k) ∩ Omega_k from Omega_0 = X_rci. Every
+Pre row is tightened by ``tol.rci_margin``; this margin pays for Qhull's facet merging
+(which keeps the facet count bounded) and for stopping at a fixed point met only to
+``tol.rci_stop``. The returned set is then checked by an independent certificate: for
+every vertex v of C an LP finds u in U with H_C (A_i v + B_i u - B_i w) + h_D(H_C) <= K_C
+for every i and every vertex w of W; only certified sets are returned.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import highspy
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+
+from softland.model import PolytopicSystem
+from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
+from softland.tolerances import DEFAULT, Tolerances
+
+log = logging.getLogger(__name__)
+
+
+class InvarianceError(RuntimeError):
+    """Algorithm 2 did not produce a certified robust control invariant set."""
+
+
+@dataclass(frozen=True, eq=False)
+class ReducedModel:
+    """Vertex systems used by Pre, with the additive box D that covers the dropped ones.
+
+    Attributes
+    ----------
+    systems : PolytopicSystem
+        The kept vertex systems.
+    D : (n,) array
+        Half-widths of the additive box: the successor of any realization of the full
+        cover is in conv{A_i x + B_i q : kept i} + [-D, D] for x in the state domain and
+        q in the input domain given to :func:`reduce_cover`.
+    max_residual : float
+        Largest entry of the residual matrices (0 if nothing was dropped).
+    """
+
+    systems: PolytopicSystem
+    D: np.ndarray
+    max_residual: float = 0.0
+
+    @classmethod
+    def exact(cls, systems: PolytopicSystem) -> ReducedModel:
+        return cls(systems, np.zeros(systems.n))
+
+    def to_json(self) -> dict[str, object]:
+        return {"n_systems": len(self.systems), "D": self.D.tolist(),
+                "max_residual": self.max_residual}
+
+
+def reduce_cover(cover: PolytopicSystem, keep, state_domain: Polytope,
+                 input_domain: Polytope) -> ReducedModel:
+    """Keep the vertex systems ``keep`` of ``cover``; bound the others by an additive box.
+
+    Each dropped system j is written as sum_i lambda_ji (A_i, B_i) + (dA_j, dB_j) with
+    the residual of least max-norm (an LP); then for x in ``state_domain`` and q in
+    ``input_domain`` (both bounded) row r of the successor error is at most
+    D_r = max_j max_{+-} [h_X(+-dA_j[r]) + h_Q(+-dB_j[r])].
+    """
+    keep = np.asarray(keep, dtype=int)
+    kept = PolytopicSystem(cover.A[keep], cover.B[keep])
+    if state_domain.vertices is None or input_domain.vertices is None:
+        raise ValueError("reduce_cover needs bounded state and input domains")
+    D = np.zeros(cover.n)
+    worst = 0.0
+    for j in np.setdiff1d(np.arange(len(cover)), keep):
+        _, lam = kept.hull_residual(cover.A[j], cover.B[j])
+        dA = cover.A[j] - np.tensordot(lam, kept.A, 1)
+        dB = cover.B[j] - np.tensordot(lam, kept.B, 1)
+        worst = max(worst, float(np.max(np.abs(np.hstack([dA, dB])))))
+        for sign in (1.0, -1.0):
+            bound = state_domain.support(sign * dA) + input_domain.support(sign * dB)
+            D = np.maximum(D, bound)
+    return ReducedModel(kept, D, worst)
+
+
+def _error_support(H: np.ndarray, B: np.ndarray, W: Polytope) -> np.ndarray:
+    """max over w in W of -H B w, row by row (from the vertices of W)."""
+    return np.max(-(H @ B) @ W.vertices.T, axis=1)
+
+
+def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+                       margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of {(x, u) : x in Omega, u in U, successors in Omega - margin} in R^{n+m}.
+
+    Pre(Omega) ∩ Omega (12) is the projection of this set onto x.
+    """
+    H, K = Omega.A, Omega.b
+    n, m = model.systems.n, model.systems.m
+    hD = np.abs(H) @ model.D
+    rows, rhs = [], []
+    for A, B in zip(model.systems.A, model.systems.B):
+        rows.append(np.hstack([H @ A, H @ B]))
+        rhs.append(K - _error_support(H, B, W) - hD - margin)
+    rows += [np.hstack([np.zeros((len(U.b), n)), U.A]), np.hstack([H, np.zeros((len(K), m))])]
+    rhs += [U.b, K]
+    Al, bl = np.vstack(rows), np.concatenate(rhs)
+    norms = np.linalg.norm(Al, axis=1)
+    return Al / norms[:, None], bl / norms
+
+
+def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+                X: Polytope, tol: Tolerances = DEFAULT, margin: float | None = None) -> Polytope:
+    """One step of Algorithm 2: Pre(Omega) ∩ Omega with the rows of X kept exactly.
+
+    The lifted polytope's vertices (Qhull halfspace intersection) are projected onto x
+    and their hull taken with facet merging ``tol.rci_merge``; the rows of X are then
+    appended exactly, so the result lies in X whatever the merging did.
+    """
+    margin = tol.rci_margin if margin is None else margin
+    n = model.systems.n
+    Al, bl = predecessor_lifted(Omega, model, U, W, margin)
+    V, _ = intersect_halfspaces(Al, bl, tol, rows=False)
+    A, b = hull_of_points(V[:, :n], merge=tol.rci_merge)
+    A, b = np.vstack([A, X.A]), np.r_[b, X.b]
+    V, rows = intersect_halfspaces(A, b, tol)
+    return Polytope(A[rows], b[rows], V)
+
+
+@dataclass(frozen=True, eq=False)
+class InvarianceCertificate:
+    """Per-vertex slacks of the invariance LP and the containment C in X.
+
+    ``slack[j]`` is the largest s such that some u in U puts every successor of vertex j
+    (all vertex systems, all vertices of W, the box D) inside C with every row of C
+    satisfied with margin s (rows of unit norm). C is robust control invariant iff
+    ``min_slack >= 0``; ``X_slack`` is min over rows of X of (k - max over C of h'x).
+    """
+
+    slack: np.ndarray
+    inputs: np.ndarray
+    X_slack: float
+    seconds: float
+
+    @property
+    def min_slack(self) -> float:
+        return float(np.min(self.slack))
+
+    @property
+    def holds(self) -> bool:
+        # X_slack is an LP optimum over rows that C shares with X: round-off ~1e-15.
+        return self.min_slack >= 0.0 and self.X_slack >= -DEFAULT.lp_roundoff
+
+    def to_json(self) -> dict[str, object]:
+        return {"min_slack": self.min_slack, "X_slack": self.X_slack,
+                "vertices": len(self.slack), "seconds": self.seconds}
+
+
+def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope):
+    """G u + s <= R0 - RA v: the rows of the vertex LP, stacked over the vertex systems."""
+    hD = np.abs(C.A) @ model.D
+    G, R0, RA = [], [], []
+    for A, B in zip(model.systems.A, model.systems.B):
+        G.append(C.A @ B)
+        R0.append(C.b - _error_support(C.A, B, W) - hD)
+        RA.append(C.A @ A)
+    return np.vstack(G), np.concatenate(R0), np.vstack(RA)
+
+
+def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+            X: Polytope) -> InvarianceCertificate:
+    """Independent check that C is robust control invariant and lies in X.
+
+    One LP per vertex v of C in (u, s): maximize s subject to
+    H_C B_i u + s <= K_C - h_W(-B_i' H_C') - h_D(H_C) - H_C A_i v for all i, and u in U.
+    Only the right-hand side changes between vertices, so a single HiGHS model is
+    re-solved with a warm-started dual simplex. C in X: one LP per row of X.
+    """
+    t0 = time.perf_counter()
+    G, R0, RA = _invariance_rows(C, model, W)
+    m = G.shape[1]
+    M = sp.csc_matrix(np.vstack([np.hstack([G, np.ones((len(G), 1))]),
+                                 np.hstack([U.A, np.zeros((len(U.b), 1))])]))
+    inf = highspy.kHighsInf
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = m + 1, M.shape[0]
+    lp.col_cost_ = np.r_[np.zeros(m), -1.0]
+    lp.col_lower_, lp.col_upper_ = np.full(m + 1, -inf), np.full(m + 1, inf)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = M.indptr, M.indices, M.data
+    lower = np.full(M.shape[0], -inf)
+    lp.row_lower_, lp.row_upper_ = lower, np.r_[R0 - RA @ C.vertices[0], U.b]
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.passModel(lp)
+    idx = np.arange(M.shape[0], dtype=np.int32)
+    slack, inputs = np.empty(len(C.vertices)), np.empty((len(C.vertices), m))
+    for j, v in enumerate(C.vertices):
+        h.changeRowsBounds(M.shape[0], idx, lower, np.r_[R0 - RA @ v, U.b])
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            slack[j], inputs[j] = -np.inf, np.nan  # no u in U at all: not invariant
+            continue
+        x = np.asarray(h.getSolution().col_value)
+        slack[j], inputs[j] = x[m], x[:m]
+    # C inside X: maximize each row of X over C (HiGHS), independent of C's vertices.
+    X_slack = np.inf
+    for hx, kx in zip(X.A, X.b):
+        res = linprog(-hx, A_ub=C.A, b_ub=C.b, bounds=[(None, None)] * C.dim, method="highs")
+        X_slack = min(X_slack, kx + res.fun if res.status == 0 else -np.inf)
+    return InvarianceCertificate(slack, inputs, float(X_slack), time.perf_counter() - t0)
+
+
+@dataclass(frozen=True, eq=False)
+class RCISet:
+    """A certified robust control invariant set and how Algorithm 2 reached it."""
+
+    C: Polytope
+    X_rci: Polytope
+    certificate: InvarianceCertificate
+    iterations: list[dict[str, float]] = field(default_factory=list)
+    margin: float = 0.0
+    seconds: float = 0.0
+
+    def to_json(self) -> dict[str, object]:
+        return {"iterations": len(self.iterations), "per_iteration": self.iterations,
+                "facets": len(self.C.b), "vertices": len(self.C.vertices),
+                "margin": self.margin, "seconds": self.seconds,
+                "certificate": self.certificate.to_json()}
+
+
+def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope,
+               tol: Tolerances = DEFAULT) -> RCISet:
+    """Algorithm 2 from Omega_0 = X_rci, stopped at a certified fixed point.
+
+    Stops when every vertex of Omega_k satisfies the rows of Omega_{k+1} to within
+    ``tol.rci_stop`` (Omega_{k+1} ⊆ Omega_k holds by construction). If the certificate
+    fails, the iteration is repeated once with a doubled margin (logged); a set that
+    still does not certify raises :class:`InvarianceError`, as does an empty set or
+    hitting ``tol.rci_max_iterations``.
+    """
+    t0 = time.perf_counter()
+    if X_rci.vertices is None:
+        raise ValueError("Algorithm 2 starts from a bounded X_rci (intersect X with a box)")
+    if W.vertices is None or U.vertices is None:
+        raise ValueError("U and the error set W must be bounded polytopes with vertices")
+    margin = tol.rci_margin
+    for _attempt in range(2):
+        Omega, iterations = X_rci, []
+        for k in range(tol.rci_max_iterations):
+            t = time.perf_counter()
+            try:
+                new = predecessor(Omega, model, U, W, X_rci, tol, margin)
+            except GeometryError as err:
+                raise InvarianceError(
+                    f"Algorithm 2, iteration {k + 1}: Pre(Omega) ∩ Omega is empty or "
+                    f"degenerate ({err}); no robust control invariant set inside X_rci") from err
+            gap = float(max(0.0, np.max(Omega.vertices @ new.A.T - new.b)))
+            iterations.append({"k": k + 1, "facets": len(new.b), "vertices": len(new.vertices),
+                               "gap": gap, "seconds": time.perf_counter() - t})
+            Omega = new
+            if gap <= tol.rci_stop:
+                break
+        else:
+            raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
+                                  f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
+        cert = certify(Omega, model, U, W, X_rci)
+        log.info("Algorithm 2: %d iterations, %d facets, %d vertices, min slack %.2e",
+                 len(iterations), len(Omega.b), len(Omega.vertices), cert.min_slack)
+        if cert.holds:
+            return RCISet(Omega, X_rci, cert, iterations, margin, time.perf_counter() - t0)
+        log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack %.2e) with "
+                    "margin %.1e; recomputing with margin %.1e", cert.min_slack,
+                    cert.X_slack, margin, 2 * margin)
+        margin *= 2.0
+    raise InvarianceError(f"Algorithm 2 produced a set that fails its certificate "
+                          f"(min slack {cert.min_slack:.2e}) even with margin {margin / 2:.1e}")
+
+
+def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+                   tol: Tolerances = DEFAULT) -> Polytope:
+    """The admissible set C_xu (13) intersected with C x U, irredundant, in (x, u).
+
+    H_C A_i x + H_C B_i u <= K_C - max_w(-H_C B_i w) - h_D(H_C) for every vertex system i
+    (the rounding-error term of (13), which the paper's last display drops); x in C and
+    u in U are required by (11c) anyway and make the set bounded.
+    """
+    Al, bl = predecessor_lifted(C, model, U, W, margin=0.0)
+    V, rows = intersect_halfspaces(Al, bl, tol)
+    return Polytope(Al[rows], bl[rows], V)
