@@ -97,12 +97,14 @@ def reduce_cover(cover: PolytopicSystem, keep, state_domain: Polytope,
     return ReducedModel(kept, D, worst)
 
 
-def _error_support(H: np.ndarray, B: np.ndarray, W: Polytope) -> np.ndarray:
-    """max over w in W of -H B w, row by row (from the vertices of W)."""
+def _error_support(H: np.ndarray, B: np.ndarray, W: Polytope | None) -> np.ndarray:
+    """max over w in W of -H B w, row by row (from the vertices of W; 0 if W is None)."""
+    if W is None:
+        return np.zeros(len(H))
     return np.max(-(H @ B) @ W.vertices.T, axis=1)
 
 
-def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                        margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Rows of {(x, u) : x in Omega, u in U, successors in Omega - margin} in R^{n+m}.
 
@@ -122,7 +124,7 @@ def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Pol
     return Al / norms[:, None], bl / norms
 
 
-def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                 X: Polytope, tol: Tolerances = DEFAULT, margin: float | None = None) -> Polytope:
     """One step of Algorithm 2: Pre(Omega) ∩ Omega with the rows of X kept exactly.
 
@@ -169,7 +171,7 @@ class InvarianceCertificate:
                 "vertices": len(self.slack), "seconds": self.seconds}
 
 
-def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope):
+def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
     """G u + s <= R0 - RA v: the rows of the vertex LP, stacked over the vertex systems."""
     hD = np.abs(C.A) @ model.D
     G, R0, RA = [], [], []
@@ -180,7 +182,7 @@ def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope):
     return np.vstack(G), np.concatenate(R0), np.vstack(RA)
 
 
-def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
             X: Polytope) -> InvarianceCertificate:
     """Independent check that C is robust control invariant and lies in X.
 
@@ -242,7 +244,7 @@ class RCISet:
                 "certificate": self.certificate.to_json()}
 
 
-def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope,
+def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
                tol: Tolerances = DEFAULT) -> RCISet:
     """Algorithm 2 from Omega_0 = X_rci, stopped at a certified fixed point.
 
@@ -255,7 +257,7 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope,
     t0 = time.perf_counter()
     if X_rci.vertices is None:
         raise ValueError("Algorithm 2 starts from a bounded X_rci (intersect X with a box)")
-    if W.vertices is None or U.vertices is None:
+    if U.vertices is None or (W is not None and W.vertices is None):
         raise ValueError("U and the error set W must be bounded polytopes with vertices")
     margin = tol.rci_margin
     for _attempt in range(2):
@@ -290,7 +292,7 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope,
                           f"(min slack {cert.min_slack:.2e}) even with margin {margin / 2:.1e}")
 
 
-def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope,
+def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                    tol: Tolerances = DEFAULT) -> Polytope:
     """The admissible set C_xu (13) intersected with C x U, irredundant, in (x, u).
 

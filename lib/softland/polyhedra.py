@@ -131,6 +131,8 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
         raise GeometryError("the polyhedron is unbounded")
     if radius <= tol.interior:
         raise GeometryError(f"the polyhedron has no interior (Chebyshev radius {radius:.2e})")
+    if A.shape[1] == 1:  # an interval; Qhull needs dimension >= 2
+        return _interval(A[:, 0], b, rows)
     halfspaces = np.hstack([A, -b[:, None]])
     try:
         hs = HalfspaceIntersection(halfspaces, center)
@@ -157,6 +159,16 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
     return V, np.sort(idx)
 
 
+def _interval(a: np.ndarray, b: np.ndarray, rows: bool):
+    """Vertices and irredundant rows of {x in R : a x <= b} (a bounded interval)."""
+    up, down = np.flatnonzero(a > 0), np.flatnonzero(a < 0)
+    if len(up) == 0 or len(down) == 0:
+        raise GeometryError("the interval is unbounded")
+    i, j = up[np.argmin(b[up] / a[up])], down[np.argmax(b[down] / a[down])]
+    V = np.array([[b[j] / a[j]], [b[i] / a[i]]])
+    return V, (np.sort([i, j]) if rows else None)
+
+
 def hull_of_points(V: np.ndarray, merge: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Facets ``A x <= b`` (unit rows) of conv(V) by Qhull, coplanar triangles grouped.
 
@@ -164,6 +176,8 @@ def hull_of_points(V: np.ndarray, merge: float = 0.0) -> tuple[np.ndarray, np.nd
     neighbours ('C' option): the result may lie outside conv(V) by a few ``merge``
     (measured: up to ~5x), which callers must cover by a margin.
     """
+    if V.shape[1] == 1:
+        return np.array([[1.0], [-1.0]]), np.array([V.max(), -V.min()])
     options = "Qt" if merge <= 0.0 else f"Qt C{merge:g}"
     try:
         hull = ConvexHull(V, qhull_options=options)

@@ -1,0 +1,211 @@
+"""Pre (12), Algorithm 2, the certificate and the admissible set (13)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from softland.invariance import (
+    InvarianceError,
+    ReducedModel,
+    algorithm2,
+    certify,
+    predecessor,
+    predecessor_lifted,
+)
+from softland.model import PolytopicSystem, discrete_model, sample_parameters
+from softland.polyhedra import Polytope
+from softland.tolerances import DEFAULT
+
+# Membership in C after one step: C's rows are unit-norm; the certificate guarantees a
+# margin of its min slack (~8e-4), so 1e-9 only absorbs floating-point error.
+MEMBER = 1e-9
+EXACT = dataclasses.replace(DEFAULT, rci_merge=0.0)
+
+
+def box(*half_widths) -> Polytope:
+    d = len(half_widths)
+    A = np.vstack([np.eye(d), -np.eye(d)])
+    return Polytope.from_halfspaces(A, np.r_[half_widths, half_widths])
+
+
+def _admissible_input(design, x):
+    """Some u in U with (x, u) in C_xu (an LP on the exported rows), or None."""
+    G = design.C_xu.A
+    res = linprog(np.zeros(2), A_ub=G[:, 3:], b_ub=design.C_xu.b - G[:, :3] @ x,
+                  bounds=[(None, None)] * 2, method="highs")
+    return res.x if res.status == 0 else None
+
+
+@pytest.fixture(scope="module")
+def design(offline):
+    from softland.design import DesignData
+
+    d = offline
+    return DesignData({}, d.case.Q, d.algorithm1.design.W, d.algorithm1.design.P,
+                      d.algorithm1.design.F, d.algorithm1.U, d.case.X, d.algorithm1.error_set,
+                      d.systems, d.rci.C, d.rci.X_rci, d.C_xu)
+
+
+def test_case_study_set_is_certified(offline):
+    cert = offline.rci.certificate
+    assert cert.holds and cert.min_slack > 0.0
+    C, X = offline.rci.C, offline.case.X
+    # C lies in X and in X_rci: every vertex, to round-off (X's rows are rows of C).
+    assert np.all(X.contains(C.vertices, tol=1e-12))
+    assert np.all(offline.rci.X_rci.contains(C.vertices, tol=1e-12))
+    assert np.all(C.contains(C.vertices, tol=1e-9))
+
+
+def test_certificate_is_independent_of_the_reduction(offline):
+    """Re-certify C directly against all vertex systems of the cover (D = 0)."""
+    full = ReducedModel.exact(offline.systems)
+    C = offline.rci.C
+    sub = Polytope(C.A, C.b, C.vertices[::7])  # every 7th vertex keeps this under ~10 s
+    cert = certify(sub, full, offline.algorithm1.U, offline.algorithm1.error_set, offline.case.X)
+    assert cert.min_slack >= 0.0
+
+
+@settings(max_examples=40)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_successor_stays_in_C_for_sampled_xi_and_w(design, offline, seed):
+    """x in C, u admissible, xi anywhere in the simplex of the full cover, w in W."""
+    rng = np.random.default_rng(seed)
+    C, W = design.C, design.error_set
+    lam = rng.dirichlet(np.full(len(C.vertices), 0.05))
+    x = lam @ C.vertices
+    u = _admissible_input(design, x)
+    assert u is not None, "no admissible input at a state of C"
+    for _ in range(5):
+        xi = rng.dirichlet(np.full(len(design.systems), 0.2))
+        A, B = design.systems.realization(xi)
+        w = rng.dirichlet(np.ones(len(W.vertices))) @ W.vertices
+        assert C.contains(A @ x + B @ (u - w), tol=MEMBER)[0]
+
+
+@settings(max_examples=25)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_closed_loop_with_true_plant_and_rounding_stays_in_C(design, offline, seed):
+    """True parameters (exact ZOH), designed rounding of an admissible u: x stays in C."""
+    rng = np.random.default_rng(seed)
+    case, rule, C = offline.case, design.rule, design.C
+    x = rng.dirichlet(np.full(len(C.vertices), 0.05)) @ C.vertices
+    for _ in range(10):
+        A, B = discrete_model(case, *sample_parameters(case, rng, 1)[0])  # time-varying
+        u = _admissible_input(design, x)
+        assert u is not None
+        # Any admissible u would do; a random point of the admissible slice tests more.
+        x = A @ x + B @ rule(u[None])[0]
+        assert C.contains(x, tol=MEMBER)[0]
+
+
+def test_pre_contains_every_state_mapped_inside(offline):
+    """x with some u whose successors all lie in Omega is in Pre(Omega) ∩ Omega, and back."""
+    model, U, W, X = offline.reduced, offline.algorithm1.U, offline.algorithm1.error_set, \
+        offline.rci.X_rci
+    Omega = offline.rci.X_rci
+    P = predecessor(Omega, model, U, W, X, EXACT, margin=0.0)
+    Al, bl = predecessor_lifted(Omega, model, U, W, 0.0)
+    rng = np.random.default_rng(3)
+    inside = outside = 0
+    for x in rng.uniform(Omega.vertices.min(0), Omega.vertices.max(0), size=(300, 3)):
+        res = linprog(np.zeros(2), A_ub=Al[:, 3:], b_ub=bl - Al[:, :3] @ x,
+                      bounds=[(None, None)] * 2, method="highs")
+        feasible = res.status == 0
+        in_P = P.contains(x, tol=1e-7)[0]
+        strictly = P.contains(x, tol=-1e-7)[0]
+        if feasible:
+            inside += 1
+            assert in_P
+        elif strictly:
+            pytest.fail(f"{x} is strictly inside the computed Pre but has no input")
+        else:
+            outside += 1
+    assert inside > 10 and outside > 10  # both branches were exercised
+
+
+def test_projection_agrees_with_support_function_lps(offline):
+    """Projection by vertices + Qhull equals the LP support function of the lifted set."""
+    model, U, W, X = offline.reduced, offline.algorithm1.U, offline.algorithm1.error_set, \
+        offline.rci.X_rci
+    P = predecessor(X, model, U, W, X, EXACT, margin=0.0)
+    Al, bl = predecessor_lifted(X, model, U, W, 0.0)
+    rng = np.random.default_rng(5)
+    for c in rng.normal(size=(40, 3)):
+        res = linprog(-np.r_[c, 0.0, 0.0], A_ub=Al, b_ub=bl,
+                      bounds=[(None, None)] * 5, method="highs")
+        assert P.support(c)[0] == pytest.approx(-res.fun, abs=1e-7)
+
+
+def test_golden_pre_of_borrelli_bemporad_morari():
+    """BBM, Predictive Control for Linear and Hybrid Systems (2017), Example 10.2.
+
+    x+ = [[1.5, 0], [1, -1.5]] x + [1, 0]' u, |x_i| <= 10, |u| <= 5 gives
+    Pre(X) ∩ X = {|x_1| <= 10, |x_2| <= 10, |x_1 - 1.5 x_2| <= 10}.
+    """
+    sys1 = PolytopicSystem(np.array([[1.5, 0.0], [1.0, -1.5]]), np.array([[1.0], [0.0]]))
+    X = box(10.0, 10.0)
+    P = predecessor(X, ReducedModel.exact(sys1), box(5.0), None, X, EXACT, margin=0.0)
+    expected = Polytope.from_halfspaces(
+        [[1, 0], [-1, 0], [0, 1], [0, -1], [1, -1.5], [-1, 1.5]], [10, 10, 10, 10, 10, 10])
+    assert P.contains_polytope(expected, 1e-9) and expected.contains_polytope(P, 1e-9)
+
+
+def test_golden_scalar_robust_invariant_set():
+    """x+ = 2x + u - w, |x| <= 1, |u| <= 1, |w| <= 1/4: the maximal RCI set is |x| <= 3/4.
+
+    Closed form for C = [-c, c]: x = c needs 2c - 1 + 1/4 <= c, so c <= 3/4 (and x = 0
+    needs c >= 1/4). With the margin eps on every Pre row the fixed point of
+    c -> (c + 3/4 - eps)/2 is 3/4 - eps, reached within the stopping tolerance.
+    """
+    sys1 = PolytopicSystem(np.full((1, 1), 2.0), np.ones((1, 1)))
+    res = algorithm2(ReducedModel.exact(sys1), box(1.0), box(1.0), box(0.25), DEFAULT)
+    c = res.C.vertices.max()
+    assert res.C.vertices.min() == pytest.approx(-c, abs=1e-12)
+    assert 0.75 - DEFAULT.rci_margin <= c <= 0.75 - DEFAULT.rci_margin + 2 * DEFAULT.rci_stop
+    assert res.certificate.holds
+
+
+def test_empty_invariant_set_raises():
+    """x+ = 2x + u - w with |w| <= 1 > |u| <= 1: no robust invariant set exists."""
+    sys1 = PolytopicSystem(np.full((1, 1), 2.0), np.ones((1, 1)))
+    with pytest.raises(InvarianceError, match="empty"):
+        algorithm2(ReducedModel.exact(sys1), box(1.0), box(1.0), box(1.0), DEFAULT)
+
+
+def test_unbounded_start_is_rejected(offline):
+    with pytest.raises(ValueError, match="bounded X_rci"):
+        algorithm2(offline.reduced, offline.case.X, offline.algorithm1.U,
+                   offline.algorithm1.error_set)
+
+
+def test_admissible_set_has_the_rounding_margin(design, offline):
+    """C_xu rows are H_C A_i x + H_C B_i u <= K_C - max_w(-H_C B_i w) - h_D: check one row."""
+    C, W, red = design.C, design.error_set, offline.reduced
+    x = C.vertices.mean(axis=0)
+    u = _admissible_input(design, x)
+    assert u is not None
+    A, B = red.systems.A[0], red.systems.B[0]
+    for w in W.vertices:
+        assert np.all(C.A @ (A @ x + B @ (u - w)) <= C.b - np.abs(C.A) @ red.D + 1e-9)
+
+
+def test_reduction_box_bounds_the_residual(offline):
+    """Every dropped vertex system's successor is a kept combination plus d, |d| <= D."""
+    red, cover = offline.reduced, offline.systems
+    X_rci, Q = offline.rci.X_rci, offline.case.Q
+    rng = np.random.default_rng(11)
+    kept = PolytopicSystem(red.systems.A, red.systems.B)
+    for j in range(8, len(cover)):
+        _, lam = kept.hull_residual(cover.A[j], cover.B[j])
+        dA = cover.A[j] - np.tensordot(lam, kept.A, 1)
+        dB = cover.B[j] - np.tensordot(lam, kept.B, 1)
+        x = rng.dirichlet(np.full(len(X_rci.vertices), 0.1), size=20) @ X_rci.vertices
+        q = Q[rng.integers(len(Q), size=20)]
+        assert np.all(np.abs(x @ dA.T + q @ dB.T) <= red.D + 1e-15)
+    assert np.all(red.D < 1e-3)  # small against the margin and the set (metres, m/s)
