@@ -1,4 +1,4 @@
-"""Sessions of softland: ``nox -s tests`` (default), ``nox -s figures``, ``nox -s lint``.
+"""Sessions of softland: ``nox -s tests`` (default), ``figures``, ``bench``, ``lint``.
 
 Each session installs the pinned environment of ``requirements/figures.lock`` and the
 package itself, so a fresh machine needs only Python >= 3.11, a C compiler (for
@@ -40,6 +40,13 @@ def figures(session: nox.Session) -> None:
     session.run("python", "-m", "softland.design", *session.posargs, env=ENV)
     for nb in NOTEBOOKS:
         session.run("python", nb, env=ENV)
+
+
+@nox.session(python=PYTHON[0], default=False)
+def bench(session: nox.Session) -> None:
+    """Timings of the offline design into figures/data/bench.json (not a test)."""
+    _install(session)
+    session.run("python", "-m", "softland.benchmark", *session.posargs, env=ENV)
 
 
 @nox.session(python=PYTHON[0], default=False)

@@ -100,7 +100,8 @@ class OfflineDesign:
             "pre_model": {**self.reduced.to_json(), "kept_vertex_systems":
                           [int(i) for i in RATIO_BOX_CORNERS]},
             "C": self.rci.C.to_json(),
-            "C_xu": self.C_xu.to_json(),
+            # H-representation only: its vertices (thousands, in R^5) are not needed.
+            "C_xu": {"A": self.C_xu.A.tolist(), "b": self.C_xu.b.tolist()},
             "algorithm2": {**self.rci.to_json(), "tolerance": self.tol.rci_stop,
                            "merge": self.tol.rci_merge},
             "seconds": self.seconds,

@@ -303,3 +303,12 @@ def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | 
     Al, bl = predecessor_lifted(C, model, U, W, margin=0.0)
     V, rows = intersect_halfspaces(Al, bl, tol)
     return Polytope(Al[rows], bl[rows], V)
+
+
+def phase_plane(X_rci: Polytope, C: Polytope) -> tuple[Polytope, Polytope]:
+    """Fig. 2's background: X_rci and C projected onto (position, velocity).
+
+    X = S x R projects onto the cone S (4); X_rci is S cut at the position bound, which
+    is what a plot can show of the unbounded wedge.
+    """
+    return X_rci.project([0, 1]), C.project([0, 1])

@@ -71,3 +71,14 @@ def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
     draw_error_sets(axes[2], designed, U, W_star,
                     r"(c) $\mathcal{V}(q,\mathcal{Q}) - q$, $\mathcal{W}$ and $\mathcal{E}(W^*)$")
     return fig
+
+
+def draw_phase_plane_sets(ax, X_proj: Polytope, C_proj: Polytope) -> None:
+    """Projected state constraints X and invariant set C on the (y, y') plane (Fig. 2)."""
+    draw_polytope(ax, X_proj, facecolor="0.88", edgecolor="0.4", linewidth=0.8,
+                  label=r"$\mathcal{X}$ (projected)")
+    draw_polytope(ax, C_proj, facecolor="tab:green", edgecolor="darkgreen", alpha=0.35,
+                  linewidth=0.8, label=r"$\mathcal{C}$ (projected)")
+    ax.set_xlabel(r"position $y$ [m]")
+    ax.set_ylabel(r"velocity $\dot y$ [m/s]")
+    ax.grid(True, linewidth=0.3)
