@@ -139,6 +139,9 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
     A, b = hull_of_points(V[:, :n], merge=tol.rci_merge)
     A, b = np.vstack([A, X.A]), np.r_[b, X.b]
     V, rows = intersect_halfspaces(A, b, tol)
+    # Keep the rows of X even where Qhull's dual hull calls one redundant because a
+    # merged facet nearly coincides with it: then C lies in X exactly.
+    rows = np.union1d(rows, np.arange(len(b) - len(X.b), len(b)))
     return Polytope(A[rows], b[rows], V)
 
 
@@ -163,7 +166,8 @@ class InvarianceCertificate:
 
     @property
     def holds(self) -> bool:
-        # X_slack is an LP optimum over rows that C shares with X: round-off ~1e-15.
+        # X_slack is an LP optimum over rows that C shares with X (exactly 0 in exact
+        # arithmetic), so only the LP's own tolerance separates it from 0.
         return self.min_slack >= 0.0 and self.X_slack >= -DEFAULT.lp_roundoff
 
     def to_json(self) -> dict[str, object]:

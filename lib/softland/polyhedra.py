@@ -133,6 +133,8 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
         raise GeometryError(f"the polyhedron has no interior (Chebyshev radius {radius:.2e})")
     if A.shape[1] == 1:  # an interval; Qhull needs dimension >= 2
         return _interval(A[:, 0], b, rows)
+    if not _bounded(A):
+        raise GeometryError("the polyhedron is unbounded (its recession cone is not {0})")
     halfspaces = np.hstack([A, -b[:, None]])
     try:
         hs = HalfspaceIntersection(halfspaces, center)
@@ -157,6 +159,27 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
     except QhullError as err:
         raise GeometryError(f"Qhull dual hull failed: {err}") from err
     return V, np.sort(idx)
+
+
+def _bounded(A: np.ndarray) -> bool:
+    """True if {d : A d <= 0} = {0}: no coordinate of such a d can be made nonzero (LPs)."""
+    d = A.shape[1]
+    for c in np.vstack([np.eye(d), -np.eye(d)]):
+        res = linprog(-c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1.0, 1.0)] * d,
+                      method="highs")
+        if res.status != 0 or -res.fun > 1e-9:
+            return False
+    return True
+
+
+def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
+    """Rows of V with near-duplicates (within 1e3 * tol.geometry) removed.
+
+    Qhull reports a degenerate vertex once per simplicial facet around it.
+    """
+    key = np.round(V / (1e3 * tol.geometry))
+    _, idx = np.unique(key, axis=0, return_index=True)
+    return V[np.sort(idx)]
 
 
 def _interval(a: np.ndarray, b: np.ndarray, rows: bool):
@@ -207,19 +230,44 @@ class Polytope:
     @classmethod
     def from_halfspaces(cls, A, b, *, bounded: bool = True,
                         tol: Tolerances = DEFAULT) -> Polytope:
+        """The polytope ``{x : A x <= b}`` with redundant rows removed.
+
+        Bounded sets go through Qhull (:func:`intersect_halfspaces`); an unbounded set
+        (``bounded=False``) keeps no vertices and is made irredundant by cdd's LPs.
+        """
         A, b = _normalize(np.atleast_2d(np.asarray(A, dtype=float)),
                           np.asarray(b, dtype=float).reshape(-1))
-        A, b = _normalize(*irredundant(A, b))
-        return cls(A, b, vertices_of(A, b, tol) if bounded else None)
+        if not bounded:
+            return cls(*_normalize(*irredundant(A, b)))
+        V, rows = intersect_halfspaces(A, b, tol)
+        return cls(A[rows], b[rows], _distinct(V, tol))
 
     @classmethod
     def from_vertices(cls, V, tol: Tolerances = DEFAULT) -> Polytope:
+        """conv(V) by Qhull: unit-norm facets and the extreme points of ``V``.
+
+        Float cdd was seen to drop facets of small hulls silently (a point on an edge)
+        and to crash on thin clouds, so cdd is not used here. Raises
+        :class:`GeometryError` if conv(V) is flat (no interior).
+        """
         V = np.atleast_2d(np.asarray(V, dtype=float))
-        A, b = _normalize(*halfspaces_of(V))
-        V = extreme_points(V)
-        if np.max(A @ V.T - b[:, None]) > tol.geometry * max(1.0, np.max(np.abs(b))):
-            raise GeometryError("cdd returned inequalities that cut off a vertex")
-        return cls(A, b, V)
+        if not np.all(np.isfinite(V)):
+            raise ValueError("points must be finite")
+        if V.shape[1] == 1:
+            lo, hi = V.min(), V.max()
+            if hi - lo <= tol.interior:
+                raise GeometryError("conv(V) is a point: no interior")
+            return cls(np.array([[1.0], [-1.0]]), np.array([hi, -lo]), np.array([[lo], [hi]]))
+        try:
+            hull = ConvexHull(V)
+        except QhullError as err:
+            raise GeometryError(f"conv(V) has no interior (Qhull: {err})") from err
+        A, b = hull_of_points(V)
+        E = V[np.sort(hull.vertices)]
+        scale = max(1.0, float(np.max(np.abs(V))))
+        if np.max(A @ V.T - b[:, None]) > tol.geometry * scale:
+            raise GeometryError("Qhull returned facets that cut off an input point")
+        return cls(A, b, E)
 
     @property
     def dim(self) -> int:

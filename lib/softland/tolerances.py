@@ -70,8 +70,9 @@ class Tolerances:
     rci_max_iterations : int
         Cap on Algorithm 2 (the case study converges in ~27).
     lp_roundoff : float
-        Round-off accepted in an LP optimum that is exactly zero in exact arithmetic
-        (C in X, where C carries the rows of X: seen -5e-15).
+        Error accepted in an LP optimum that is exactly zero in exact arithmetic (C in
+        X, where C carries the rows of X): HiGHS's primal feasibility tolerance is 1e-7,
+        and optima off by -5e-15 to -7e-9 were seen.
     structural_zero : float
         Relative size below which a second derivative of the ZOH in the cover is
         rounding noise of an exactly a-independent entry (seen: 5.6e-17 / 0.25).
@@ -92,7 +93,7 @@ class Tolerances:
     max_algorithm1_iterations: int = 20
     cover_safety: float = 1e-3
     structural_zero: float = 1e-12
-    lp_roundoff: float = 1e-12
+    lp_roundoff: float = 1e-7
     rci_margin: float = 1e-3
     rci_merge: float = 5e-5
     rci_stop: float = 5e-4
