@@ -204,8 +204,8 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     (log det Y is taken unimodal in alpha on the bracket; the evaluated curve is
     returned so that this can be inspected). A failed solve is an infeasible alpha.
     With ``alpha_hint`` (the alpha* of a neighbouring problem, as in Algorithm 1) the
-    bracket is first tried as hint +- ``tol.alpha_hint_radius``; the full grid is used
-    if the hint is not the best of the three.
+    bracket is first tried as hint +- ``tol.alpha_hint_radius`` and moved outward while
+    its best point is an end; the full grid is used if that finds no interior maximum.
 
     Raises
     ------
@@ -225,10 +225,18 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     grid, values, best = None, None, -1
     if alpha_hint is not None:
         r = tol.alpha_hint_radius
-        grid = np.array([max(lo, alpha_hint - r), alpha_hint, min(hi, alpha_hint + r)])
-        values = [g(float(a)) for a in grid]
-        best = int(np.argmax(values))
-    if best != 1:
+        pts = [max(lo, alpha_hint - r), alpha_hint, min(hi, alpha_hint + r)]
+        # Walk outward while the best point is an end of the bracket (and not a bound).
+        while True:
+            best = int(np.argmax([g(a) for a in pts]))
+            if best == 0 and pts[0] > lo and math.isfinite(g(pts[0])):
+                pts.insert(0, max(lo, pts[0] - r))
+            elif best == len(pts) - 1 and pts[-1] < hi and math.isfinite(g(pts[-1])):
+                pts.append(min(hi, pts[-1] + r))
+            else:
+                break
+        grid, values = np.array(pts), [g(a) for a in pts]
+    if grid is None or not 0 < best < len(grid) - 1 or not math.isfinite(values[best]):
         grid = np.linspace(lo, hi, tol.alpha_grid)
         values = [g(float(a)) for a in grid]
         best = int(np.argmax(values))
