@@ -20,8 +20,14 @@ import numpy as np
 from softland.polyhedra import Polytope
 
 
-def _p(value, unit: str, equation: str, reason: str):
-    return field(default=value, metadata={"unit": unit, "equation": equation, "reason": reason})
+def _p(value, unit: str, equation: str, reason: str, stage: str = "offline"):
+    return field(default=value, metadata={"unit": unit, "equation": equation, "reason": reason,
+                                          "stage": stage})
+
+
+def _online(value, unit: str, equation: str, reason: str):
+    """A value used only by the MPC and the closed loop (not part of the offline design)."""
+    return _p(value, unit, equation, reason, stage="closed_loop")
 
 
 _FEASIBLE = (
@@ -70,6 +76,29 @@ class CaseStudy:
         1.5, "1 (filter state)", "X_rci (Algorithm 2)", "bound |x_q| <= 1.5 on the free filter "
         "state: implemented commands are in [-1, 1], so |x_q| <= 1 is invariant for the "
         "plant; the bound leaves room and keeps X_rci bounded")
+
+    horizon: int = _online(10, "samples", "(11)", "N = 10 samples = 5 s, longer than the "
+                      "pneumatic time constant (2 s) so the slow actuator is planned for")
+    tuning_fast: tuple[tuple[float, ...], tuple[float, ...]] = _online(
+        ((1.0, 0.0, 0.0), (1e-3, 1e-3)), "Q: 1/m^2, 1/(m/s)^2, 1; R: 1", "(11a)",
+        "maximizes approach velocity: only the position error is penalized, so the MPC "
+        "rushes to the target along the upper edge of the cone")
+    tuning_slow: tuple[tuple[float, ...], tuple[float, ...]] = _online(
+        ((1e-2, 10.0, 0.0), (1e-3, 1e-3)), "Q: 1/m^2, 1/(m/s)^2, 1; R: 1", "(11a)",
+        "minimizes approach velocity: the velocity is penalized 1000 times the position, "
+        "so the MPC creeps along the lower edge of the cone")
+    target_velocity_tol: float = _online(
+        0.05, "m/s", "T (Problem 1)", "the target set asks y' = 0, which quantized inputs hit "
+        "with probability zero; at 0.05 m/s the vehicle moves 2.5 cm per sample and the "
+        "holding brake (Sec. 2.2) takes over")
+    start_positions: tuple[float, float] = _online(
+        (-50.0, -30.0), "m", "Monte Carlo", "landings start 30-50 m before the target, far "
+        "from it and well inside X_rci (y >= -100 m)")
+    trials: int = _online(100, "1", "Monte Carlo", "the closed-loop issue asks at least 100 "
+                     "seeded trials per (rounding rule, tuning)")
+    max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "
+                        "landing's duration at gamma_min")
+    seed: int = _online(20261214, "1", "Monte Carlo", "fixed seed: identical results on rerun")
 
     def __post_init__(self) -> None:
         for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_a_min", "k_a_max"),
@@ -138,8 +167,10 @@ class CaseStudy:
     def units(self) -> dict[str, str]:
         return {f.name: f.metadata["unit"] for f in fields(self)}
 
-    def parameters(self) -> dict[str, object]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+    def parameters(self, stage: str | None = None) -> dict[str, object]:
+        """All values, or only those of one ``stage`` ("offline" or "closed_loop")."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if stage is None or f.metadata["stage"] == stage}
 
 
 def ledger(case: CaseStudy | None = None) -> list[dict[str, object]]:

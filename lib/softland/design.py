@@ -44,8 +44,8 @@ DEFAULT_PATH = Path("figures/data/design.json")
 
 
 def input_hash(case: CaseStudy, tol: Tolerances) -> str:
-    """Hash of everything the design depends on (parameters, tolerances, version)."""
-    payload = json.dumps({"case": case.parameters(), "tol": dataclasses.asdict(tol),
+    """Hash of everything the design depends on (offline parameters, tolerances, version)."""
+    payload = json.dumps({"case": case.parameters("offline"), "tol": dataclasses.asdict(tol),
                           "version": __version__}, sort_keys=True, default=list)
     return hashlib.sha256(payload.encode()).hexdigest()[:16]
 

@@ -73,6 +73,12 @@ class Tolerances:
         Error accepted in an LP optimum that is exactly zero in exact arithmetic (C in
         X, where C carries the rows of X): HiGHS's primal feasibility tolerance is 1e-7,
         and optima off by -5e-15 to -7e-9 were seen.
+    qp_primal : float
+        DAQP primal feasibility tolerance for the online QP (11).
+    osqp_eps : float
+        OSQP absolute/relative tolerance (OSQP is first order: 1e-5 is already slow).
+    qp_check : float
+        Violation of C_xu or U accepted in a returned u0 before it is corrected.
     structural_zero : float
         Relative size below which a second derivative of the ZOH in the cover is
         rounding noise of an exactly a-independent entry (seen: 5.6e-17 / 0.25).
@@ -94,6 +100,9 @@ class Tolerances:
     cover_safety: float = 1e-3
     structural_zero: float = 1e-12
     lp_roundoff: float = 1e-7
+    qp_primal: float = 1e-9
+    osqp_eps: float = 1e-5
+    qp_check: float = 1e-9
     rci_margin: float = 1e-3
     rci_merge: float = 5e-5
     rci_stop: float = 5e-4
