@@ -96,6 +96,8 @@ class CaseStudy:
         "from it and well inside X_rci (y >= -100 m)")
     trials: int = _online(100, "1", "Monte Carlo", "the closed-loop issue asks at least 100 "
                      "seeded trials per (rounding rule, tuning)")
+    sweep_trials: int = _online(50, "1", "sweep", "trials per (rule, tuning) in each sweep "
+                                "configuration: each one also reruns the whole design")
     max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "
                         "landing's duration at gamma_min")
     seed: int = _online(20261214, "1", "Monte Carlo", "fixed seed: identical results on rerun")

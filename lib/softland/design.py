@@ -171,8 +171,13 @@ class DesignData:
 
 def load_design(path: Path = DEFAULT_PATH) -> DesignData:
     """Read ``design.json`` into arrays and polytopes."""
-    raw = json.loads(Path(path).read_text())
+    return parse_design(json.loads(Path(path).read_text()))
+
+
+def parse_design(raw: dict) -> DesignData:
+    """A :class:`DesignData` from the exported dictionary (``OfflineDesign.to_json()``)."""
     arr = np.asarray
+
     def poly(key: str) -> Polytope:
         P = raw[key]
         return Polytope(arr(P["A"]), arr(P["b"]), arr(P["vertices"]) if "vertices" in P else None)

@@ -82,3 +82,49 @@ def draw_phase_plane_sets(ax, X_proj: Polytope, C_proj: Polytope) -> None:
     ax.set_xlabel(r"position $y$ [m]")
     ax.set_ylabel(r"velocity $\dot y$ [m/s]")
     ax.grid(True, linewidth=0.3)
+
+
+RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
+TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
+                "slow": ("tab:blue", "minimizes approach velocity")}
+
+
+def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0)):
+    """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
+
+    ``trajectories`` maps (rule, tuning) to lists of dicts with arrays ``x`` and
+    ``margin_X``; samples outside X are marked with crosses.
+    """
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
+    for ax, rule in zip(axes, ("designed", "naive")):
+        draw_phase_plane_sets(ax, X_proj, C_proj)
+        for tuning, (color, label) in TUNING_STYLE.items():
+            for i, tr in enumerate(trajectories.get((rule, tuning), [])):
+                x = tr["x"]
+                ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
+                        label=label if i == 0 else None)
+                bad = tr["margin_X"] < 0.0
+                if np.any(bad):
+                    ax.plot(x[bad, 0], x[bad, 1], "kx", ms=4,
+                            label="outside X" if i == 0 else None)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(-1.2, 9.0)
+        ax.set_title(RULE_TITLES[rule], fontsize=10)
+        ax.legend(loc="upper right", fontsize=7)
+    return fig
+
+
+def figure3(traj: dict, dt: float):
+    """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators."""
+    u, q = traj["u"], traj["q"]
+    t = dt * np.arange(len(u))
+    fig, axes = plt.subplots(2, 1, figsize=(8.5, 5.0), sharex=True, constrained_layout=True)
+    for ax, j, name, sub in ((axes[0], 1, "pneumatic", "a"), (axes[1], 0, "electric", "e")):
+        ax.step(t, u[:, j], where="post", color="tab:blue", label=f"requested $u_{sub}$")
+        ax.step(t, q[:, j], where="post", color="tab:orange", linestyle="--",
+                label=f"implemented $q_{sub}$")
+        ax.set_ylabel(f"{name} command")
+        ax.grid(True, linewidth=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[1].set_xlabel("time [s]")
+    return fig

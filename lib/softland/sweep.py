@@ -1,0 +1,81 @@
+"""Sensitivity sweep: when does the paper's claim about the naive rule hold?
+
+The paper claims that with W* no trajectory violates the constraints and with W = I
+every one does. The sweep reruns the whole design and a (smaller) Monte Carlo for
+variations of the choices that matter: the relaxed input set (Algorithm 1's U or
+conv(Q)), the cone gammas, the width of the parameter intervals and the sample period.
+Each configuration is a full offline design; a configuration whose design fails is
+recorded with the reason, not skipped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import time
+from pathlib import Path
+
+from softland.case_study import CaseStudy
+from softland.design import compute_design, parse_design
+from softland.invariance import InvarianceError
+from softland.montecarlo import run, summarize
+from softland.synthesis import InfeasibleDesignError
+from softland.tolerances import DEFAULT
+
+log = logging.getLogger(__name__)
+
+
+def _scaled(case: CaseStudy, rel: float) -> CaseStudy:
+    """Intervals of m, b, k_a, k_e scaled to nominal * (1 +- rel)."""
+    kw = {}
+    for name, nominal in case.nominal.items():
+        kw[f"{name}_min"], kw[f"{name}_max"] = nominal * (1 - rel), nominal * (1 + rel)
+    return dataclasses.replace(case, **kw)
+
+
+def configurations(case: CaseStudy) -> list[tuple[str, CaseStudy, bool]]:
+    """(label, case study, use Algorithm 1's U) for every configuration of the sweep."""
+    return [
+        ("baseline", case, True),
+        ("U = conv(Q)", case, False),
+        ("gamma_max = 0.4", dataclasses.replace(case, gamma_max=0.4), True),
+        ("gamma_min = 0.25", dataclasses.replace(case, gamma_min=0.25), True),
+        ("intervals +-5 %", _scaled(case, 0.05), True),
+        ("intervals +-15 %", _scaled(case, 0.15), True),
+        ("dt = 0.25 s", dataclasses.replace(case, dt=0.25), True),
+        ("dt = 1 s", dataclasses.replace(case, dt=1.0), True),
+    ]
+
+
+def sweep(case: CaseStudy) -> list[dict[str, object]]:
+    rows = []
+    for label, c, alg1 in configurations(case):
+        t0 = time.perf_counter()
+        tol = DEFAULT if alg1 else dataclasses.replace(DEFAULT, max_algorithm1_iterations=1)
+        row: dict[str, object] = {"config": label, "U": "algorithm1" if alg1 else "conv(Q)",
+                                  "gamma_min": c.gamma_min, "gamma_max": c.gamma_max,
+                                  "dt": c.dt, "intervals": c.intervals}
+        try:
+            offline = compute_design(c, tol)
+        except (InfeasibleDesignError, InvarianceError) as err:
+            row.update(design="failed", reason=str(err), seconds=time.perf_counter() - t0)
+            rows.append(row)
+            log.info("sweep %s: design failed (%s)", label, err)
+            continue
+        design = parse_design(offline.to_json())
+        c_mc = dataclasses.replace(c, trials=c.sweep_trials)
+        row.update(design="ok", max_wWw=design.raw["max_wWw"],
+                   C_facets=len(design.C.b), runs=summarize(run(design, c_mc)),
+                   seconds=time.perf_counter() - t0)
+        rows.append(row)
+        log.info("sweep %s: %s", label, [(r["rule"], r["tuning"], r["violated_X"], r["left_C"])
+                                         for r in row["runs"]])
+    return rows
+
+
+def write_sweep(path: Path, case: CaseStudy) -> list[dict[str, object]]:
+    rows = sweep(case)
+    Path(path).write_text(json.dumps({"trials_per_run": case.sweep_trials, "seed": case.seed,
+                                      "rows": rows}, indent=1) + "\n")
+    return rows

@@ -1,0 +1,47 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Fig. 3: requested and implemented inputs of one trial
+#
+# This notebook reproduces Fig. 3 of *Robust Soft-Landing Control with Quantized Input*:
+# the relaxed input $u$ requested by the MPC (11) and the input $q = \mathbf{q}(u)$ of the
+# rounding rule (7) with $W^*$, for the pneumatic and the electric actuator, in one trial
+# (trial 0 of the Monte Carlo, tuning that minimizes the approach velocity).
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+from softland.case_study import CaseStudy
+from softland.pipeline import load_trajectories
+from softland.plotting import figure3
+
+traj = load_trajectories()[("designed", "slow")][0]
+u, q = traj["u"], traj["q"]
+
+# %% [markdown]
+# The paper observes that $q_a$ roughly tracks $u_a$ while $q_e$ often has the opposite
+# sign of $u_e$: the weighted metric $W^*$ trades electric for pneumatic error.
+
+# %%
+moving = np.abs(u[:, 0]) > 1e-6
+flips = int(np.sum(np.sign(q[moving, 0]) == -np.sign(u[moving, 0])))
+print(f"steps: {len(u)}; electric command of opposite sign to the request: {flips} "
+      f"({flips / max(int(moving.sum()), 1):.0%} of steps with u_e != 0)")
+
+# %%
+fig = figure3(traj, CaseStudy().dt)
+fig.savefig("figures/fig3.png", dpi=150)
+fig.savefig("figures/fig3.pdf")
+plt.show()
