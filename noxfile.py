@@ -17,7 +17,8 @@ PYTHON = ["3.11", "3.12", "3.13"]
 LOCK = "requirements/figures.lock"
 # Multi-threaded OpenBLAS on this 2-core machine gave tail latencies 10-300x the median.
 ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
-NOTEBOOKS = ["notebooks/fig1_rounding.py"]
+NOTEBOOKS = ["notebooks/fig1_rounding.py", "notebooks/fig2_closed_loop.py",
+             "notebooks/fig3_inputs.py"]
 
 
 def _install(session: nox.Session) -> None:
@@ -35,9 +36,9 @@ def tests(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0])
 def figures(session: nox.Session) -> None:
-    """Offline design into figures/data/design.json, then every figure notebook."""
+    """Design, Monte Carlo, recording and sweep into figures/data, then every notebook."""
     _install(session)
-    session.run("python", "-m", "softland.design", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.pipeline", "--sweep", *session.posargs, env=ENV)
     for nb in NOTEBOOKS:
         session.run("python", nb, env=ENV)
 

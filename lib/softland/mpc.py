@@ -29,6 +29,8 @@ from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT, Tolerances
 
 INF = 1e30  # DAQP's infinite bound
+_OSQP_USABLE = {int(osqp.SolverStatus.OSQP_SOLVED), int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE),
+                int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)}
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,7 @@ class StepResult:
     status: str  # "optimal", "corrected", "fallback"
     seconds: float
     iterations: int = 0
+    z: np.ndarray | None = None  # the stacked inputs u_0..u_{N-1} of the QP
 
 
 class InfeasibleStateError(RuntimeError):
@@ -134,7 +137,8 @@ class SoftLandingMPC:
             self._osqp.setup(sp.csc_matrix(np.triu(self.H)), np.zeros(len(self.H)),
                              sp.csc_matrix(self.G), np.full(len(rhs), -np.inf), rhs,
                              verbose=False, eps_abs=self.tol.osqp_eps, eps_rel=self.tol.osqp_eps,
-                             max_iter=20000, polish=True, warm_starting=True)
+                             max_iter=self.tol.osqp_max_iter, polish=False,
+                             warm_starting=True)
 
     def qp_data(self, x0: np.ndarray):
         """(H, f, G, upper) of the QP at x0 (implied C_xu rows set to +inf)."""
@@ -162,7 +166,9 @@ class SoftLandingMPC:
         else:
             self._osqp.update(q=f, u=np.minimum(upper, 1e20))
             res = self._osqp.solve()
-            if res.info.status_val not in (1, 2):  # solved, solved inaccurate
+            # solved, solved inaccurate, or the iteration cap: the iterate is checked and
+            # corrected below; only an infeasibility certificate (or NaN) is a failure.
+            if res.info.status_val not in _OSQP_USABLE or not np.all(np.isfinite(res.x)):
                 raise InfeasibleStateError(f"OSQP status {res.info.status} at x0 = {x0}")
             z, it = res.x, res.info.iter
         u0 = np.asarray(z[: self.m], dtype=float)
@@ -170,7 +176,7 @@ class SoftLandingMPC:
         if self.violation(x0, u0) > self.tol.qp_check:
             u0 = self.project_admissible(x0, u0)
             status = "corrected"
-        return StepResult(u0, status, time.perf_counter() - t0, it)
+        return StepResult(u0, status, time.perf_counter() - t0, it, np.asarray(z))
 
     def violation(self, x0, u0) -> float:
         """Largest violation of (x0, u0) in C_xu and u0 in U (<= 0 when admissible)."""

@@ -77,6 +77,9 @@ class Tolerances:
         DAQP primal feasibility tolerance for the online QP (11).
     osqp_eps : float
         OSQP absolute/relative tolerance (OSQP is first order: 1e-5 is already slow).
+    osqp_max_iter : int
+        OSQP iteration cap: the case study's degenerate QPs needed ~3000 iterations; a
+        capped iterate is checked and corrected like any other u0.
     qp_check : float
         Violation of C_xu or U accepted in a returned u0 before it is corrected.
     structural_zero : float
@@ -102,6 +105,7 @@ class Tolerances:
     lp_roundoff: float = 1e-7
     qp_primal: float = 1e-9
     osqp_eps: float = 1e-5
+    osqp_max_iter: int = 4000
     qp_check: float = 1e-9
     rci_margin: float = 1e-3
     rci_merge: float = 5e-5

@@ -1,0 +1,129 @@
+"""The MPC (11), its backends, the closed loop, the Monte Carlo summary and the recording."""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from softland.closed_loop import initial_states, margin, simulate
+from softland.design import parse_design
+from softland.model import nominal_model
+from softland.montecarlo import run, summarize, tunings
+from softland.mpc import InfeasibleStateError, SoftLandingMPC
+from softland.recording import read_series, series, write_recording
+from softland.rounding import RoundingRule
+
+FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
+
+
+@pytest.fixture(scope="module")
+def design(offline):
+    return parse_design(offline.to_json())
+
+
+@pytest.fixture(scope="module", params=["fast", "slow"])
+def mpc(request, design, case):
+    A, B = nominal_model(case)
+    return SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)[request.param])
+
+
+@pytest.fixture(scope="module")
+def states(design, case):
+    return initial_states(case, design.C, np.random.default_rng(1), 12)
+
+
+def reference(mpc: SoftLandingMPC, x0):
+    """The full QP (all C_xu rows, none filtered) by Clarabel through cvxpy."""
+    z = cp.Variable(len(mpc.H))
+    prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(mpc.H)) + (mpc.F @ x0) @ z),
+                      [mpc.G @ z <= mpc.g + mpc.S @ x0])
+    prob.solve(solver=cp.CLARABEL)
+    assert prob.status == cp.OPTIMAL
+    return z.value, prob.value
+
+
+def test_qp_solution_satisfies_every_constraint(mpc, states):
+    for x0 in states:
+        res = mpc.step(x0)
+        assert res.status == "optimal"
+        assert mpc.violation(x0, res.u0) <= FEAS
+        # Full constraint set of the QP, including the C_xu rows filtered for speed.
+        assert np.max(mpc.G @ res.z - (mpc.g + mpc.S @ x0)) <= FEAS
+
+
+def test_daqp_agrees_with_clarabel(mpc, states):
+    """u0 to 1e-5 (both solve the QP to ~1e-8; the QP is strictly convex, R > 0)."""
+    for x0 in states[:6]:
+        z_ref, _ = reference(mpc, x0)
+        assert np.allclose(mpc.step(x0).u0, z_ref[:2], atol=1e-5)
+
+
+def test_osqp_returns_admissible_and_near_optimal_input(design, case, states):
+    """OSQP is first order: its u0 may differ, but it is admissible and near the optimum."""
+    A, B = nominal_model(case)
+    osqp_mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["slow"],
+                              backend="osqp")
+    for x0 in states[:6]:
+        res = osqp_mpc.step(x0)
+        assert osqp_mpc.violation(x0, res.u0) <= FEAS
+        z_ref, _ = reference(osqp_mpc, x0)
+        assert np.linalg.norm(res.u0 - z_ref[:2]) <= 0.2
+
+
+@settings(max_examples=8)
+@given(seed=st.integers(0, 2**32 - 1), time_varying=st.booleans())
+def test_designed_rule_never_leaves_X_or_C(design, case, seed, time_varying):
+    """From sampled states of C, random true parameters (fixed or per step), W*: stay in C."""
+    rng = np.random.default_rng(seed)
+    A, B = nominal_model(case)
+    rule = RoundingRule(design.Q, design.W_star)
+    x0 = initial_states(case, design.C, rng, 1)[0]
+    for tuning in tunings(case).values():
+        m = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning)
+        tr = simulate(m, rule, case, case.X, design.C, x0, rng, 200, time_varying)
+        assert not tr.violated_X and not tr.left_C
+        assert tr.fallback_steps == 0
+        assert tr.reached_target
+
+
+def test_fallback_outside_C(design, case):
+    """A state in X but outside C: (11) is infeasible, the soft fallback answers."""
+    A, B = nominal_model(case)
+    m = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
+    # At y = -10 m the cone allows y' up to 0.6 * 12 = 7.2 m/s; C stops far lower.
+    x0 = np.array([-10.0, 6.5, 0.0])
+    assert margin(case.X, x0)[0] > 0 and margin(design.C, x0)[0] < 0
+    with pytest.raises(InfeasibleStateError):
+        m.step(x0)
+    tr = simulate(m, RoundingRule(design.Q, design.W_star), case, case.X, design.C, x0,
+                  np.random.default_rng(0), 5)
+    assert tr.status[0] == "fallback" and tr.fallback_steps >= 1
+    assert np.all(design.U.contains(tr.u, tol=FEAS))
+
+
+def test_summary_counts(design, case):
+    runs = run(design, case, trials=3)
+    rows = summarize(runs)
+    assert {(r["rule"], r["tuning"]) for r in rows} == set(runs)
+    for r in rows:
+        trajs = runs[(r["rule"], r["tuning"])]
+        assert r["trials"] == 3
+        assert r["violated_X"] == sum(np.min(t.margin_X) < 0 for t in trajs)
+        assert r["reached_target"] == sum(t.reached_target for t in trajs)
+    # Paired trials: every rule sees the same initial states.
+    x0 = {k: np.array([t.x[0] for t in v]) for k, v in runs.items()}
+    assert np.array_equal(x0[("designed", "fast")], x0[("naive", "slow")])
+
+
+def test_recording_reads_back(design, case, tmp_path):
+    runs = run(design, case, trials=2)
+    path = tmp_path / "cl.rrd"
+    write_recording(path, runs, design.X_rci.project([0, 1]), design.C.project([0, 1]))
+    back = read_series(path)
+    for (rule, tuning), trajs in runs.items():
+        for i, traj in enumerate(trajs):
+            for key, values in series(traj).items():
+                assert np.array_equal(back[f"{rule}/{tuning}/trial_{i:03d}/{key}"], values)
