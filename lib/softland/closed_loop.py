@@ -106,20 +106,30 @@ def simulate(mpc: SoftLandingMPC, rule: RoundingRule, case: CaseStudy, X: Polyto
                       np.array(solve_s), np.array(ps).reshape(-1, 4), case.dt, reached)
 
 
-def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count: int
-                   ) -> np.ndarray:
-    """States of C far from the target: y0 uniform in the case's start interval, x_q = 0,
-    and y'0 uniform in the middle half of the velocity interval of C at that (y0, 0)."""
+def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count: int,
+                   max_draws: int = 100_000) -> np.ndarray:
+    """States of C far from the target, for the Monte Carlo.
+
+    y0 is uniform in ``case.start_positions``; at that position the velocity is uniform in
+    the middle half of C's velocity interval at x_q = 0 (the filter at rest). Positions
+    where that slice of C is empty are redrawn; if C does not reach the start interval at
+    all, a ValueError says so.
+    """
     out = []
     lo_y, hi_y = case.start_positions
-    while len(out) < count:
+    for _ in range(max_draws):
+        if len(out) == count:
+            return np.array(out)
         y0 = rng.uniform(lo_y, hi_y)
         # C at (y0, ., 0) is the interval {v : a_v v <= b - a_y y0}.
         a_v, r = C.A[:, 1], C.b - C.A[:, 0] * y0
+        if np.any(r[a_v == 0.0] < 0.0):
+            continue
         v_hi = np.min(r[a_v > 0] / a_v[a_v > 0])
         v_lo = np.max(r[a_v < 0] / a_v[a_v < 0])
         if v_hi <= v_lo:
             continue
-        v0 = rng.uniform(v_lo + 0.25 * (v_hi - v_lo), v_hi - 0.25 * (v_hi - v_lo))
-        out.append([y0, v0, 0.0])
-    return np.array(out)
+        out.append([y0, rng.uniform(v_lo + 0.25 * (v_hi - v_lo), v_hi - 0.25 * (v_hi - v_lo)),
+                    0.0])
+    raise ValueError(f"C (with x_q = 0) does not reach the start positions {case.start_positions}"
+                     f" m: {len(out)} of {count} initial states found in {max_draws} draws")

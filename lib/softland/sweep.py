@@ -65,12 +65,16 @@ def sweep(case: CaseStudy) -> list[dict[str, object]]:
             continue
         design = parse_design(offline.to_json())
         c_mc = dataclasses.replace(c, trials=c.sweep_trials)
-        row.update(design="ok", max_wWw=design.raw["max_wWw"],
-                   C_facets=len(design.C.b), runs=summarize(run(design, c_mc)),
-                   seconds=time.perf_counter() - t0)
+        row.update(design="ok", max_wWw=design.raw["max_wWw"], C_facets=len(design.C.b),
+                   C_min_position=float(design.C.vertices[:, 0].min()))
+        try:
+            row["runs"] = summarize(run(design, c_mc))
+        except ValueError as err:  # C does not reach the start positions
+            row["runs"], row["reason"] = [], str(err)
+        row["seconds"] = time.perf_counter() - t0
         rows.append(row)
         log.info("sweep %s: %s", label, [(r["rule"], r["tuning"], r["violated_X"], r["left_C"])
-                                         for r in row["runs"]])
+                                         for r in row["runs"]] or row.get("reason"))
     return rows
 
 
