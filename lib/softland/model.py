@@ -85,6 +85,8 @@ class PolytopicSystem:
             B = B[None]
         if A.ndim != 3 or A.shape[1] != A.shape[2]:
             raise ValueError(f"A must have shape (N, n, n), got {A.shape}")
+        if A.shape[0] == 0:
+            raise ValueError("a polytopic system needs at least one vertex system")
         if B.ndim != 3 or B.shape[:2] != A.shape[:2]:
             raise ValueError(f"B must have shape (N, n, m) with A of shape (N, n, n); got "
                              f"A {A.shape}, B {B.shape}")
@@ -115,7 +117,9 @@ class PolytopicSystem:
         """Distance (max-norm) from (A, B) to the hull of the vertices, and the weights xi.
 
         Solves the LP  min t  s.t.  |sum_i xi_i [A_i B_i] - [A B]| <= t,  xi in the
-        simplex. (A, B) lies in the hull iff the optimum is 0 (up to LP accuracy).
+        simplex, at tight HiGHS tolerances, and reports the residual of the returned
+        weights recomputed in numpy (not the LP's own t, which HiGHS only enforces to its
+        feasibility tolerance).
         """
         N = len(self)
         V = np.hstack([self.A.reshape(N, -1), self.B.reshape(N, -1)]).T
@@ -124,10 +128,14 @@ class PolytopicSystem:
         res = linprog(np.r_[np.zeros(N), 1.0],
                       A_ub=np.block([[V, -ones], [-V, -ones]]), b_ub=np.r_[target, -target],
                       A_eq=np.r_[np.ones(N), 0.0][None], b_eq=[1.0],
-                      bounds=[(0, None)] * (N + 1), method="highs")
+                      bounds=[(0, None)] * (N + 1), method="highs",
+                      options={"primal_feasibility_tolerance": 1e-10,
+                               "dual_feasibility_tolerance": 1e-10})
         if res.status != 0:
             raise RuntimeError(f"hull LP failed: {res.message}")
-        return float(res.x[-1]), res.x[:N]
+        xi = np.clip(res.x[:N], 0.0, None)
+        xi /= xi.sum()
+        return float(np.max(np.abs(V @ xi - target))), xi
 
     def contains_model(self, A, B, tol: Tolerances = DEFAULT) -> bool:
         """True if (A, B) is a convex combination of the vertex systems (to ``tol.hull_lp``)."""

@@ -173,11 +173,15 @@ def _bounded(A: np.ndarray) -> bool:
 
 
 def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
-    """Rows of V with near-duplicates (within 1e3 * tol.geometry) removed.
+    """Rows of V with exact-up-to-round-off duplicates removed.
 
-    Qhull reports a degenerate vertex once per simplicial facet around it.
+    Qhull reports a degenerate vertex once per simplicial facet around it; the copies
+    agree to ~1e-15 relative. Points farther apart than ``tol.duplicate`` (relative to
+    the set's scale) are kept: merging at 1e-6 was seen to break the tiling of Voronoi
+    cells for a nearly diagonal W.
     """
-    key = np.round(V / (1e3 * tol.geometry))
+    scale = max(1.0, float(np.max(np.abs(V))))
+    key = np.round(V / (tol.duplicate * scale))
     _, idx = np.unique(key, axis=0, return_index=True)
     return V[np.sort(idx)]
 

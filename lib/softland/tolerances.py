@@ -19,6 +19,8 @@ class Tolerances:
         Slack allowed in ``A x <= b`` when a point is declared inside a polytope
         (vertices returned by cdd in float arithmetic are exact to ~1e-12 on the
         unit-scale sets used here; 1e-9 leaves three orders of margin).
+    duplicate : float
+        Relative distance below which two vertices reported by Qhull are one point.
     interior : float
         Minimum Chebyshev radius for "0 lies in the interior of conv(Q)".
     hull_lp : float
@@ -88,6 +90,7 @@ class Tolerances:
     """
 
     geometry: float = 1e-9
+    duplicate: float = 1e-11
     interior: float = 1e-9
     hull_lp: float = 1e-9
     lmi_margin: float = 1e-7
