@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
+from softland.design import parse_design
 from softland.invariance import (
     InvarianceError,
     ReducedModel,
@@ -44,12 +45,7 @@ def _admissible_input(design, x):
 
 @pytest.fixture(scope="module")
 def design(offline):
-    from softland.design import DesignData
-
-    d = offline
-    return DesignData({}, d.case.Q, d.algorithm1.design.W, d.algorithm1.design.P,
-                      d.algorithm1.design.F, d.algorithm1.U, d.case.X, d.algorithm1.error_set,
-                      d.systems, d.rci.C, d.rci.X_rci, d.C_xu)
+    return parse_design(offline.to_json())
 
 
 def test_case_study_set_is_certified(offline):

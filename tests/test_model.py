@@ -215,9 +215,10 @@ def test_cover_contains_drawn_realizations(cover, case, p):
     A, B = model.discrete_model(case, *p)
     res, xi = cover.hull_residual(A, B)
     assert res <= HULL_TOL
-    # Weights are convex up to HiGHS's default primal feasibility 1e-7, which is all
-    # hull_residual asks for (the sum was seen 8.7e-9 off 1 under the dev profile).
-    assert xi.min() >= -1e-7 and abs(xi.sum() - 1.0) <= 1e-7
+    # The weights are in the simplex: hull_residual clips and renormalizes them, so they
+    # are >= 0 exactly and sum to 1 up to rounding of a 44-term sum (1e-12). (Before
+    # that fix the raw HiGHS weights summed to 1 + 8.7e-9 under the dev profile.)
+    assert xi.min() >= 0.0 and abs(xi.sum() - 1.0) <= 1e-12
 
 
 def test_cover_contains_box_corners_and_nominal(cover, case):

@@ -160,7 +160,8 @@ def _check_hull_by_lp(P: np.ndarray, poly: Polytope, clear: float = 1e-6,
       tolerance 1e-12: thin facets are legitimate): a facet, not just a supporting plane;
     * {A x <= b} and conv(P) have the same support function in 12 + 2d directions
       (tolerance 1e-8 absolute: LP accuracy 1e-10, coordinates <= 1), so no facet is
-      missing (a missing facet would make the H-set larger, or unbounded).
+      missing (a missing facet would make the H-set larger, or unbounded); skipped
+      for rows with coefficients below HiGHS's 1e-9 resolution (see below).
     """
     d = P.shape[1]
     D = np.unique(P, axis=0)
@@ -187,6 +188,13 @@ def _check_hull_by_lp(P: np.ndarray, poly: Polytope, clear: float = 1e-6,
     for a, b in zip(poly.A, poly.b):
         T = P[np.abs(P @ a - b) <= TOL]
         assert np.linalg.matrix_rank(T[1:] - T[0], tol=1e-12) >= d - 1
+    tiny = (poly.A != 0) & (np.abs(poly.A) < 1e-8)
+    if np.any(tiny):
+        # HiGHS drops matrix entries below 1e-9 (its small_matrix_value), so the LP
+        # would solve another problem (seen: the sliver triangle (0, 1e-11), 0, (1, 0)
+        # has the exact facet 1e-11 x + y <= 1e-11, which HiGHS reads as y <= 1e-11,
+        # "unbounded"). Such slivers keep only the checks above.
+        return
     for c in _directions(d):
         assert _lp_max(c, poly.A, poly.b) == pytest.approx(np.max(P @ c), abs=1e-8)
 
@@ -482,3 +490,24 @@ def test_thin_cloud_does_not_crash(name):
             "try:\n    Polytope.from_vertices(P)\nexcept GeometryError:\n    pass\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120)
     assert proc.returncode == 0, proc.stderr.decode()[-500:]
+
+
+def test_sliver_triangle():
+    # Height 1e-11: refusing it (GeometryError) is allowed, but an answer must be the
+    # triangle itself. Facets by hand: -x <= 0, -y <= 0 and the hypotenuse
+    # (1e-11 x + y) / |(1e-11, 1)| <= 1e-11 / |(1e-11, 1)|; float: 1e-9 (TOL), and the
+    # hypotenuse's tiny x-component must really be there (1e-6 relative: the normal is
+    # computed from unit-scale differences, ~1e-16 absolute error on 1e-11).
+    h = 1e-11
+    P = np.array([[0.0, h], [0.0, 0.0], [1.0, 0.0]])
+    try:
+        poly = Polytope.from_vertices(P)
+    except GeometryError:
+        return
+    n = np.array([h, 1.0]) / np.hypot(h, 1.0)
+    facets = np.array([[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [*n, h / np.hypot(h, 1.0)]])
+    assert _same_point_sets(np.hstack([poly.A, poly.b[:, None]]), facets, TOL)
+    hyp = poly.A[np.argmax(poly.A[:, 1])]
+    assert hyp[0] == pytest.approx(h, rel=1e-6)
+    assert _same_point_sets(poly.vertices, P, 0.0)
+    _check_hull_by_lp(P, poly)

@@ -23,10 +23,10 @@ GEOM_TOL = 1e-9
 
 CASE_Q = CaseStudy().Q  # the 15 points {-1, 0, 1} x {-1, -0.5, 0, 0.5, 1}
 
-# Tests that build all Voronoi cells (~30 LP + Qhull calls per example) run a third of
-# the profile's examples (ci: 20), to keep the module fast; the others run the full
-# profile.
-HEAVY = max(10, settings().max_examples // 3)
+# Tests that build all Voronoi cells twice (cells + error_set: ~150 LPs and 30 Qhull
+# calls, ~0.5 s per example) run a quarter of the profile's examples (ci: 15, dev: 50),
+# to keep the module fast; the others run the full profile.
+HEAVY = max(10, settings().max_examples // 4)
 
 
 # --------------------------------------------------------------------------- strategies

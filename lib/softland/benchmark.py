@@ -45,7 +45,7 @@ def _states(design, case: CaseStudy, count: int = 20) -> np.ndarray:
 def time_step(mpc: SoftLandingMPC, rule: RoundingRule, states: np.ndarray,
               repeats: int = 3) -> list[float]:
     """Wall time of mpc.step + rounding at each state (after one warm-up pass)."""
-    for x in states[:50]:
+    for x in states[:10]:
         rule(mpc.step(x).u0[None])
     out = []
     for _ in range(repeats):
@@ -88,7 +88,11 @@ def main(argv: list[str] | None = None) -> None:
     mpc_step = {}
     for backend in BACKENDS:
         mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
-        mpc_step[backend] = _percentiles(time_step(mpc, rule, states))
+        # OSQP needs thousands of iterations on these QPs (~0.1 s a step): fewer states.
+        sample = states if backend == "daqp" else states[:: max(1, len(states) // 100)]
+        mpc_step[backend] = {**_percentiles(time_step(mpc, rule, sample,
+                                                      3 if backend == "daqp" else 1)),
+                             "states": len(sample)}
     default = min(mpc_step, key=lambda k: mpc_step[k]["median_us"])
     mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=default)
     baseline = _percentiles(cvxpy_baseline(mpc, states))

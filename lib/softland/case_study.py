@@ -210,8 +210,9 @@ READINGS: tuple[dict[str, str], ...] = (
         "passage": "eq. (6): vertex systems (A_i, B_i) whose hull covers every realization",
         "reading": "a constructed cover (model.polytopic_cover) that provably contains the ZOH of "
                    "every parameter in the box, not the ZOH models of the box vertices",
-        "reason": "the ZOH is nonlinear in b/m; the ZOH models of the 16 parameter-box vertices "
-                  "miss most realizations by ~1e-5 relative",
+        "reason": "the ZOH is nonlinear in b/m; the hull of the ZOH models of the 16 "
+                  "parameter-box vertices misses most realizations (92 % of samples, by up "
+                  "to 1.2e-6 in an entry of size 0.01-1)",
     },
     {
         "passage": "problem (10b)-(10d) as printed (garbled blocks, K* in (10c)/(10d))",

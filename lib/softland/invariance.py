@@ -135,7 +135,8 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
     margin = tol.rci_margin if margin is None else margin
     n = model.systems.n
     Al, bl = predecessor_lifted(Omega, model, U, W, margin)
-    V, _ = intersect_halfspaces(Al, bl, tol, rows=False)
+    # Bounded by construction: the lifted rows include those of Omega and of U.
+    V, _ = intersect_halfspaces(Al, bl, tol, rows=False, check_bounded=False)
     A, b = hull_of_points(V[:, :n], merge=tol.rci_merge)
     A, b = np.vstack([A, X.A]), np.r_[b, X.b]
     V, rows = intersect_halfspaces(A, b, tol)

@@ -109,7 +109,7 @@ class PolytopicSystem:
     def realization(self, xi) -> tuple[np.ndarray, np.ndarray]:
         """(A(xi), B(xi)) for convex weights ``xi`` over the vertices."""
         xi = np.asarray(xi, dtype=float)
-        if xi.shape != (len(self),) or np.any(xi < 0) or not np.isclose(xi.sum(), 1.0):
+        if xi.shape != (len(self),) or np.any(xi < 0) or abs(xi.sum() - 1.0) > 1e-12:
             raise ValueError("xi must be a point of the simplex over the vertices")
         return np.tensordot(xi, self.A, 1), np.tensordot(xi, self.B, 1)
 

@@ -119,11 +119,13 @@ def chebyshev_center(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT,
-                         rows: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+                         rows: bool = True, check_bounded: bool = True
+                         ) -> tuple[np.ndarray, np.ndarray | None]:
     """Vertices of the bounded ``{x : A x <= b}`` and the indices of its irredundant rows.
 
     Qhull's halfspace intersection around the Chebyshev centre; the irredundant rows
-    (a second hull, of the dual points) only when ``rows`` is true. Raises
+    (a second hull, of the dual points) only when ``rows`` is true. ``check_bounded``
+    (2 d LPs) may be switched off by callers whose rows include a bounded set's. Raises
     :class:`GeometryError` if the set is empty, flat or unbounded.
     """
     center, radius = chebyshev_center(A, b)
@@ -133,7 +135,7 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
         raise GeometryError(f"the polyhedron has no interior (Chebyshev radius {radius:.2e})")
     if A.shape[1] == 1:  # an interval; Qhull needs dimension >= 2
         return _interval(A[:, 0], b, rows)
-    if not _bounded(A):
+    if check_bounded and not _bounded(A):
         raise GeometryError("the polyhedron is unbounded (its recession cone is not {0})")
     halfspaces = np.hstack([A, -b[:, None]])
     try:

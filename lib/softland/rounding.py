@@ -105,6 +105,7 @@ class RoundingRule:
 
         ``||u - q||_W^2 <= ||u - p||_W^2``  <=>  ``2 (p - q)' W u <= p'Wp - q'Wq``.
         """
+        _check_relaxed_set(U, self.Q)
         q = self.Q[j]
         others = np.delete(np.arange(len(self.Q)), j)
         A = 2.0 * (self.Q[others] - q) @ self.W
@@ -113,7 +114,6 @@ class RoundingRule:
 
     def cells(self, U: Polytope) -> list[Polytope]:
         """All Voronoi cells V(q, Q), q in Q, clipped to U (ordered as Q)."""
-        _check_relaxed_set(U, self.Q)
         return [self.cell(j, U) for j in range(len(self.Q))]
 
     def error_set(self, U: Polytope) -> Polytope:

@@ -17,8 +17,8 @@ class Tolerances:
     ----------
     geometry : float
         Slack allowed in ``A x <= b`` when a point is declared inside a polytope
-        (vertices returned by cdd in float arithmetic are exact to ~1e-12 on the
-        unit-scale sets used here; 1e-9 leaves three orders of margin).
+        (vertices and facets from Qhull are exact to ~1e-12 on the unit-scale sets
+        used here; 1e-9 leaves three orders of margin).
     duplicate : float
         Relative distance below which two vertices reported by Qhull are one point.
     interior : float
