@@ -246,6 +246,59 @@ READINGS: tuple[dict[str, str], ...] = (
         "reason": "deterministic; ties have measure zero and both choices lie in the error set",
     },
     {
+        "passage": "Algorithm 2: Omega_0 = X, with X unbounded (a wedge times a free filter state)",
+        "reading": "Omega_0 = X_rci, X cut at y >= rci_y_min and |x_q| <= rci_xq_max",
+        "reason": "the predecessor iteration needs bounded polytopes; an RCI set of a subset of "
+                  "X is RCI for X",
+    },
+    {
+        "passage": "Pre (12) over all vertex systems i in I",
+        "reading": "Pre over the 8 systems at the corners of the ratio box, with the other cover "
+                   "systems bounded by an additive box D (invariance.reduce_cover); the "
+                   "certificate is also checked against all 44 systems in the tests",
+        "reason": "the 36 curvature systems differ by ~1e-6 and made Qhull's facets explode; "
+                  "the residual box (~7e-5 m, m/s) keeps the guarantee exact",
+    },
+    {
+        "passage": "Algorithm 2: 'until Omega_{k+1} = Omega_k'",
+        "reading": "every Pre row tightened by tolerances.rci_margin, facets merged at "
+                   "rci_merge, stop when Omega_k lies within rci_stop of Omega_{k+1}; the "
+                   "result is returned only if the vertex-LP certificate holds",
+        "reason": "exact equality is never met in floating point; the margin makes the "
+                  "approximate fixed point exactly invariant, and the certificate proves it",
+    },
+    {
+        "passage": "C_xu, last display of Sec. 3.3 (H_C A_i x + H_C B_i u <= K_C)",
+        "reading": "definition (13): the rounding-error margin max_w(-H_C B_i w) (and h_D) is "
+                   "subtracted; the set is intersected with C x U",
+        "reason": "the display drops the error term that (13) has; x0 in C and u0 in U are "
+                  "required by (11c) anyway and make the set bounded",
+    },
+    {
+        "passage": "Fig. 2: 'the projected maximal robust control invariant set C'",
+        "reading": "the (non-maximal) RCI set of Algorithm 2, projected onto (y, y')",
+        "reason": "Remark 1 says C is not maximal; it is also computed with a margin",
+    },
+    {
+        "passage": "(11a): terminal weight P",
+        "reading": "P is the DARE solution of the nominal model for the tuning's Q and R, not "
+                   "the P* of problem (10)",
+        "reason": "P* shapes an invariant ellipsoid (x'P*x <= 1), it is not a cost-to-go",
+    },
+    {
+        "passage": "(11c): x_k in X",
+        "reading": "for k = 1..N (x_0 is the measured state)",
+        "reason": "x_0 is data, its membership is decided by (11d)",
+    },
+    {
+        "passage": "Sec. 4: true parameters 'randomly generated from the set of possible "
+                   "parameters'",
+        "reading": "uniform in the intervals, fixed per trial; a second Monte Carlo redraws "
+                   "them every step (time-varying xi)",
+        "reason": "the paper names no distribution; uniform is the least informative, and "
+                  "the time-varying mode exercises the LPV model (6)",
+    },
+    {
         "passage": "model uncertainty in (m, b, k_a, k_e), Sec. 4",
         "reading": "the cover is built on the box of the ratios b/m, k_a/m, k_e/m, which "
                    "contains every (m, b, k_a, k_e) of the intervals",
