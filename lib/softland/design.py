@@ -139,6 +139,11 @@ def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
         old = json.loads(path.read_text())
         if old.get("input_hash") == input_hash(case, tol):
             log.info("design cache hit: %s (hash %s)", path, old["input_hash"])
+            # The ledger and readings are documentation, not inputs: keep them current.
+            docs = {"ledger": json.loads(json.dumps(ledger(case))), "readings": list(READINGS)}
+            if any(old.get(k) != v for k, v in docs.items()):
+                old.update(docs)
+                path.write_text(json.dumps(old, indent=1) + "\n")
             return old
     data = compute_design(case, tol).to_json()
     path.parent.mkdir(parents=True, exist_ok=True)
