@@ -41,6 +41,7 @@ def figures(session: nox.Session) -> None:
     session.run("python", "-m", "softland.pipeline", "--sweep", *session.posargs, env=ENV)
     for nb in NOTEBOOKS:
         session.run("python", nb, env=ENV)
+    session.run("python", "-m", "softland.report", env=ENV)
 
 
 @nox.session(python=PYTHON[0], default=False)
