@@ -7,6 +7,8 @@ pycddlib-standalone) and nox.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import nox
 
 nox.needs_version = ">=2024.4"
@@ -42,6 +44,23 @@ def figures(session: nox.Session) -> None:
     for nb in NOTEBOOKS:
         session.run("python", nb, env=ENV)
     session.run("python", "-m", "softland.report", env=ENV)
+
+
+@nox.session(python=PYTHON[0], default=False)
+def notebooks(session: nox.Session) -> None:
+    """Execute every notebook as a real notebook and render it to HTML (figures/notebooks/)."""
+    _install(session)
+    session.install("-r", "requirements/notebooks.lock")
+    session.run("python", "-m", "softland.pipeline", env=ENV)
+    Path("figures/notebooks").mkdir(parents=True, exist_ok=True)
+    executed = []
+    for nb in NOTEBOOKS:
+        out = f"figures/notebooks/{Path(nb).stem}.ipynb"
+        # --run-path .: the notebooks read figures/data relative to the repository root.
+        session.run("jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
+                    "--output", out, nb, env=ENV)
+        executed.append(out)
+    session.run("jupyter", "nbconvert", "--to", "html", *executed, env=ENV)
 
 
 @nox.session(python=PYTHON[0], default=False)
