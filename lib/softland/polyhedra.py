@@ -1,13 +1,14 @@
-"""Polytopes in H- and V-representation, on pycddlib (float) and Qhull, with checks.
+"""Polytopes in H- and V-representation, on Qhull and pycddlib, with checks.
 
 A :class:`Polytope` stores the inequalities ``A x <= b`` (rows normalized to unit
-Euclidean norm) and, when it is bounded, its vertices. Small conversions use
-pycddlib's double description method in floating point, checked against the other
-representation so that a wrong answer from float cdd raises instead of propagating.
+Euclidean norm) and, when it is bounded, its vertices.
 
-The large, degenerate polyhedra of the predecessor iteration (Algorithm 2) go through
-Qhull instead (:func:`intersect_halfspaces`, :func:`hull_of_points`): float cdd was
-measured to return wrong generators there, exact ``cdd.gmp`` took minutes.
+Conversions go through Qhull (:func:`intersect_halfspaces`, :func:`hull_of_points`):
+float cdd was seen to drop facets of small hulls without an error, to crash on thin
+point clouds and to return wrong generators for the large degenerate polyhedra of
+Algorithm 2 (exact ``cdd.gmp`` took minutes there). pycddlib does what it does
+reliably here: the LP redundancy test for unbounded sets (:func:`irredundant`) and an
+H-to-V conversion (:func:`vertices_of`) that serves as an independent check.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ def _cdd(call, *args):
 
 
 def vertices_of(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT) -> np.ndarray:
-    """Vertices of the bounded polyhedron ``{x : A x <= b}`` (H to V by cdd)."""
+    """Vertices of the bounded ``{x : A x <= b}`` by cdd (an independent check of Qhull)."""
     A = np.atleast_2d(np.asarray(A, dtype=float))
     b = np.asarray(b, dtype=float).reshape(-1)
     gen = _cdd(cdd.copy_generators, _cdd(cdd.polyhedron_from_matrix, _h_matrix(A, b)))
@@ -73,31 +74,6 @@ def irredundant(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if mat.lin_set:
         raise GeometryError("the inequalities imply an equality: the set is not full-dimensional")
     M = np.array(mat.array, dtype=float).reshape(-1, A.shape[1] + 1)
-    return -M[:, 1:], M[:, 0]
-
-
-def extreme_points(V: np.ndarray) -> np.ndarray:
-    """The points of ``V`` that are vertices of conv(V) (cdd's LP test on generators)."""
-    mat = cdd.matrix_from_array(np.hstack([np.ones((len(V), 1)), V]).tolist(),
-                                rep_type=cdd.RepType.GENERATOR)
-    _cdd(cdd.matrix_canonicalize, mat)
-    return np.array(mat.array, dtype=float).reshape(-1, V.shape[1] + 1)[:, 1:]
-
-
-def halfspaces_of(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Irredundant inequalities ``A x <= b`` of conv(V) (V to H by cdd).
-
-    Raises :class:`GeometryError` if conv(V) is not full-dimensional (cdd then
-    reports equalities), because every set of this package has an interior.
-    """
-    V = np.atleast_2d(np.asarray(V, dtype=float))
-    mat = cdd.matrix_from_array(np.hstack([np.ones((V.shape[0], 1)), V]).tolist(),
-                                rep_type=cdd.RepType.GENERATOR)
-    H = _cdd(cdd.copy_inequalities, _cdd(cdd.polyhedron_from_matrix, mat))
-    if H.lin_set:
-        raise GeometryError("conv(V) is not full-dimensional")
-    _cdd(cdd.matrix_canonicalize, H)
-    M = np.array(H.array, dtype=float).reshape(-1, V.shape[1] + 1)
     return -M[:, 1:], M[:, 0]
 
 
