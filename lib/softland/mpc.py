@@ -201,11 +201,11 @@ class SoftLandingMPC:
         QP always has a solution; the step is recorded as "fallback".
         """
         t0 = time.perf_counter()
-        H, f, G, _ = self.qp_data(x0)
         upper = self.g + self.S @ x0  # all rows: the soft ones may need to be violated
         sense = np.full(len(upper), 8, dtype=np.int32)  # soft: X rows and C_xu rows
         sense[self.rows_u] = 0  # hard: u_k in U
-        z, _, flag, _ = daqp.solve(H, f, G, upper, np.full(len(upper), -INF), sense)
+        z, _, flag, _ = daqp.solve(self.H, self.F @ x0, self.G, upper,
+                                   np.full(len(upper), -INF), sense)
         if flag < 0:
             raise InfeasibleStateError(f"soft-constrained fallback failed (flag {flag})")
         return StepResult(np.asarray(z[: self.m], dtype=float), "fallback",

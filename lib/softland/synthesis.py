@@ -134,8 +134,8 @@ class Problem10:
                           [(g @ self.Zv)[:, None], self.Xv]]) >> 0 for g, k in zip(U.A, U.b)]
         self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Yv)), cons)
 
-    def solve(self, alpha: float) -> tuple[float, tuple[np.ndarray, ...] | None, str]:
-        """Solve at one alpha: returns (log det Y, (X, Y, Z), status).
+    def solve(self, alpha: float) -> tuple[float, tuple | None, str]:
+        """Solve at one alpha: returns (log det Y, (X, Y, Z, certificate), status).
 
         Clarabel sometimes stops with a numerical error at an alpha that is feasible
         (seen at alpha = 0.13 on the case study); such a solve is retried once with a
@@ -164,10 +164,11 @@ class Problem10:
             if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.Yv.value is None:
                 continue
             sol = (self.Xv.value, self.Yv.value, self.Zv.value)
-            if self.certificate(alpha, *sol).margin < -self.tol.lmi_margin:
+            cert = self.certificate(alpha, *sol)
+            if cert.margin < -self.tol.lmi_margin:
                 status = "certificate_failed"
                 continue
-            return float(self.problem.value), sol, label
+            return float(self.problem.value), (*sol, cert), label
         log.debug("alpha=%.4f: no certified solution (%s)", alpha, status)
         return -math.inf, None, status
 
@@ -256,12 +257,7 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
             d = a + invphi * (b - a)
     alpha_star = max(cache, key=lambda k: cache[k][0])
     value, sol, _ = cache[alpha_star]
-    Xs, Ys, Zs = sol
-    cert = prob.certificate(alpha_star, Xs, Ys, Zs)
-    if cert.margin < -tol.lmi_margin:
-        raise InfeasibleDesignError(
-            f"the solution of (10) at alpha={alpha_star:.4f} fails its certificate "
-            f"(smallest relative eigenvalue {cert.margin:.2e} < -{tol.lmi_margin:g})")
+    Xs, Ys, Zs, cert = sol  # only certified solutions enter the cache as finite values
     P, W = np.linalg.inv(Xs), np.linalg.inv(Ys)
     curve = [{"alpha": k, "logdet_Y": v[0] if math.isfinite(v[0]) else None, "status": v[2]}
              for k, v in sorted(cache.items())]
