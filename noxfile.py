@@ -81,13 +81,13 @@ def figures(session: nox.Session) -> None:
     """Design, Monte Carlo, recording and sweep into figures/data, every notebook, the report."""
     t0 = time.perf_counter()
     install_s = _install(session)
-    session.run("python", "-m", "softland.pipeline", "--sweep", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study.pipeline", "--sweep", *session.posargs, env=ENV)
     for nb in NOTEBOOKS:
         session.run("python", nb, env=ENV)
     _record(session, install_s, t0)
     _merge_timings()
     # Last: the report and the README's timing table read everything written above.
-    session.run("python", "-m", "softland.report", env=ENV)
+    session.run("python", "-m", "softland.study.report", env=ENV)
 
 
 @nox.session(python=PYTHON[0], default=False)
@@ -98,7 +98,7 @@ def notebooks(session: nox.Session) -> None:
     t1 = time.perf_counter()
     session.install("-r", "requirements/notebooks.lock")
     install_s += time.perf_counter() - t1
-    session.run("python", "-m", "softland.pipeline", env=ENV)
+    session.run("python", "-m", "softland.study.pipeline", env=ENV)
     Path("figures/notebooks").mkdir(parents=True, exist_ok=True)
     executed = []
     for nb in NOTEBOOKS:
@@ -116,7 +116,7 @@ def bench(session: nox.Session) -> None:
     """Timings of the offline design into figures/data/bench.json (not a test)."""
     t0 = time.perf_counter()
     install_s = _install(session)
-    session.run("python", "-m", "softland.benchmark", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study.benchmark", *session.posargs, env=ENV)
     _record(session, install_s, t0)
 
 

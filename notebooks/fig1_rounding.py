@@ -26,9 +26,9 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from softland.case_study import CaseStudy
-from softland.design import DEFAULT_PATH, load_design, write_design
-from softland.plotting import figure1
+from softland.study.case_study import CaseStudy
+from softland.study.design import DEFAULT_PATH, load_design, write_design
+from softland.study.figures import figure1
 
 case = CaseStudy()
 print(case.Q)

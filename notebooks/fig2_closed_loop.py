@@ -17,7 +17,7 @@
 # This notebook reproduces Fig. 2 of *Robust Soft-Landing Control with Quantized Input*.
 # It uses the MPC (11), the rounding rule (7), the robust control invariant set C of
 # Algorithm 2 and the admissible set $\mathcal{C}_{x,u}$ (13). The figures session
-# (`python -m softland.pipeline`) has run the Monte Carlo; this notebook reads its arrays.
+# (`python -m softland.study.pipeline`) has run the Monte Carlo; this notebook reads its arrays.
 #
 # **The set C.** Algorithm 2 iterates $\Omega_{k+1} = \mathrm{Pre}(\Omega_k) \cap \Omega_k$
 # from $\Omega_0 = \mathcal{X}$ (cut to a box, `X_rci`), with the predecessor (12) taken
@@ -30,10 +30,10 @@ import json
 
 import matplotlib.pyplot as plt
 
-from softland.design import load_design
+from softland.study.design import load_design
 from softland.invariance import phase_plane
-from softland.pipeline import load_trajectories
-from softland.plotting import figure2
+from softland.study.pipeline import load_trajectories
+from softland.study.figures import figure2
 
 design = load_design("figures/data/design.json")
 a2 = design.raw["algorithm2"]

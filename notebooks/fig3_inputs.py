@@ -22,10 +22,10 @@
 # %%
 import matplotlib.pyplot as plt
 
-from softland.case_study import CaseStudy
-from softland.montecarlo import sign_flips
-from softland.pipeline import load_trajectories
-from softland.plotting import figure3
+from softland.study.case_study import CaseStudy
+from softland.study.montecarlo import sign_flips
+from softland.study.pipeline import load_trajectories
+from softland.study.figures import figure3
 
 rule, tuning, trial = CaseStudy().fig3_trial
 traj = load_trajectories()[(rule, tuning)][trial]

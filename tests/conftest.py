@@ -17,8 +17,9 @@ import os
 import pytest
 from hypothesis import settings
 
-import softland.case_study
-import softland.model
+import softland.study.case_study
+import softland.study.vehicle
+import softland.systems
 
 settings.register_profile("ci", deadline=None, max_examples=60, derandomize=True,
                           print_blob=True)
@@ -27,20 +28,20 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")
-def case() -> softland.case_study.CaseStudy:
+def case() -> softland.study.case_study.CaseStudy:
     """The default case study of Sec. 4."""
-    return softland.case_study.CaseStudy()
+    return softland.study.case_study.CaseStudy()
 
 
 @pytest.fixture(scope="session")
-def cover(case) -> softland.model.PolytopicSystem:
+def cover(case) -> softland.systems.PolytopicSystem:
     """The polytopic cover (6) of the default case study (built once, ~0.1 s)."""
-    return softland.model.polytopic_cover(case)
+    return softland.study.vehicle.polytopic_cover(case)
 
 
 @pytest.fixture(scope="session")
 def offline(case):
     """The full offline design (cover, Algorithm 1) of the default case study (~8 s)."""
-    import softland.design
+    import softland.study.design
 
-    return softland.design.compute_design(case)
+    return softland.study.design.compute_design(case)

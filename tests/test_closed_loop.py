@@ -11,12 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland.closed_loop import initial_states, margin, simulate
-from softland.design import load_design, parse_design
-from softland.model import nominal_model
-from softland.montecarlo import rule_error_sets, run, summarize, tunings
-from softland.mpc import InfeasibleStateError, SoftLandingMPC
-from softland.recording import read_series, series, write_recording
+from softland.study.closed_loop import initial_states, margin
+from softland.study.closed_loop import simulate_vehicle as simulate
+from softland.study.design import load_design
+from softland.study.vehicle import nominal_model
+from softland.study.montecarlo import rule_error_sets, run, summarize, tunings
+from softland.mpc import InfeasibleStateError, QuantizedMPC
+from softland.study.recording import read_series, series, write_recording
 from softland.rounding import RoundingRule
 
 FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
@@ -24,13 +25,13 @@ FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
 
 @pytest.fixture(scope="module")
 def design(offline):
-    return parse_design(offline.to_json())
+    return offline
 
 
 @pytest.fixture(scope="module", params=["fast", "slow"])
 def mpc(request, design, case):
     A, B = nominal_model(case)
-    return SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)[request.param])
+    return QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)[request.param])
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +39,7 @@ def states(design, case):
     return initial_states(case, design.C, np.random.default_rng(1), 12)
 
 
-def reference(mpc: SoftLandingMPC, x0):
+def reference(mpc: QuantizedMPC, x0):
     """The full QP (all C_xu rows, none filtered) by Clarabel through cvxpy."""
     z = cp.Variable(len(mpc.H))
     prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(mpc.H)) + (mpc.F @ x0) @ z),
@@ -67,7 +68,7 @@ def test_daqp_agrees_with_clarabel(mpc, states):
 def test_osqp_returns_admissible_and_near_optimal_input(design, case, states):
     """OSQP is first order: its u0 may differ, but it is admissible and near the optimum."""
     A, B = nominal_model(case)
-    osqp_mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["slow"],
+    osqp_mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["slow"],
                               backend="osqp")
     for x0 in states[:6]:
         res = osqp_mpc.step(x0)
@@ -85,7 +86,7 @@ def test_designed_rule_never_leaves_X_or_C(design, case, seed, time_varying):
     rule = RoundingRule(design.Q, design.W_star)
     x0 = initial_states(case, design.C, rng, 1)[0]
     for tuning in tunings(case).values():
-        m = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning)
+        m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning)
         tr = simulate(m, rule, case, case.X, design.C, x0, rng, 200, time_varying)
         assert not tr.violated_X and not tr.left_C
         assert tr.fallback_steps == 0
@@ -95,7 +96,7 @@ def test_designed_rule_never_leaves_X_or_C(design, case, seed, time_varying):
 def test_fallback_outside_C(design, case):
     """A state in X but outside C: (11) is infeasible, the soft fallback answers."""
     A, B = nominal_model(case)
-    m = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
+    m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
     # At y = -10 m the cone allows y' up to 0.6 * 12 = 7.2 m/s; C stops far lower.
     x0 = np.array([-10.0, 6.5, 0.0])
     assert margin(case.X, x0)[0] > 0 and margin(design.C, x0)[0] < 0
@@ -110,10 +111,10 @@ def test_fallback_outside_C(design, case):
 def test_bad_input_is_refused_clearly(design, case):
     A, B = nominal_model(case)
     with pytest.raises(ValueError, match="C_xu must live"):
-        SoftLandingMPC(A, B, case.X, design.U, design.C, tunings(case)["fast"])
+        QuantizedMPC(A, B, case.X, design.U, design.C, tunings(case)["fast"])
     with pytest.raises(ValueError, match="unknown backend"):
-        SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"], "cplex")
-    m = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
+        QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"], "cplex")
+    m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
     with pytest.raises(ValueError, match=r"x0 must have shape \(3,\)"):
         m.step(np.zeros(2))
 

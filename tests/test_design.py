@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
-from softland import design as design_mod
+from softland.study import design as design_mod
 from softland import tolerances
-from softland.case_study import READING_KINDS, READINGS, CaseStudy, ledger
-from softland.design import input_hash, load_design, write_design
+from softland.study.case_study import READING_KINDS, READINGS, CaseStudy, ledger
+from softland.study.design import input_hash, load_design, write_design
 from softland.tolerances import DEFAULT, Tolerances
 
 KEYS = {"parameters", "units", "dt", "Q", "nominal_system", "vertex_systems", "X", "U",
@@ -97,7 +97,7 @@ def test_committed_design_is_what_the_code_computes(offline):
     for key in ("W_star", "P_star", "F_star", "alpha", "max_wWw"):
         assert np.allclose(fresh[key], committed[key], rtol=1e-7, atol=1e-9), key
     assert fresh["algorithm1_chosen_k"] == committed["algorithm1_chosen_k"]
-    C_comm, C_fresh = load_design(path).C, design_mod.parse_design(fresh).C
+    C_comm, C_fresh = load_design(path).C, design_mod.Design.from_json(fresh).C
     # Same set: each one's vertices satisfy the other's rows (to the merge tolerance).
     slack = DEFAULT.rci_merge
     assert np.all(C_comm.contains(C_fresh.vertices, tol=slack))

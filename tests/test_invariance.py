@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from softland.design import parse_design
+
 from softland.invariance import (
     InvarianceError,
     ReducedModel,
@@ -19,7 +19,9 @@ from softland.invariance import (
     predecessor,
     predecessor_lifted,
 )
-from softland.model import PolytopicSystem, discrete_model, sample_parameters
+from softland.study.case_study import CaseStudy
+from softland.study.vehicle import discrete_model, sample_parameters
+from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT
 
@@ -45,13 +47,13 @@ def _admissible_input(design, x):
 
 @pytest.fixture(scope="module")
 def design(offline):
-    return parse_design(offline.to_json())
+    return offline
 
 
 def test_case_study_set_is_certified(offline):
     cert = offline.rci.certificate
     assert cert.holds and cert.min_slack > 0.0
-    C, X = offline.rci.C, offline.case.X
+    C, X = offline.rci.C, offline.X
     # C lies in X and in X_rci: every vertex, to round-off (X's rows are rows of C).
     assert np.all(X.contains(C.vertices, tol=1e-12))
     assert np.all(offline.rci.X_rci.contains(C.vertices, tol=1e-12))
@@ -63,7 +65,7 @@ def test_certificate_is_independent_of_the_reduction(offline):
     full = ReducedModel.exact(offline.systems)
     C = offline.rci.C
     sub = Polytope(C.A, C.b, C.vertices[::7])  # every 7th vertex keeps this under ~10 s
-    cert = certify(sub, full, offline.algorithm1.U, offline.algorithm1.error_set, offline.case.X)
+    cert = certify(sub, full, offline.algorithm1.U, offline.algorithm1.error_set, offline.X)
     assert cert.min_slack >= 0.0
 
 
@@ -89,7 +91,7 @@ def test_successor_stays_in_C_for_sampled_xi_and_w(design, offline, seed):
 def test_closed_loop_with_true_plant_and_rounding_stays_in_C(design, offline, seed):
     """True parameters (exact ZOH), designed rounding of an admissible u: x stays in C."""
     rng = np.random.default_rng(seed)
-    case, rule, C = offline.case, design.rule, design.C
+    case, rule, C = CaseStudy(), design.rule, design.C
     x = rng.dirichlet(np.full(len(C.vertices), 0.05)) @ C.vertices
     for _ in range(10):
         A, B = discrete_model(case, *sample_parameters(case, rng, 1)[0])  # time-varying
@@ -176,7 +178,7 @@ def test_empty_invariant_set_raises():
 
 def test_unbounded_start_is_rejected(offline):
     with pytest.raises(ValueError, match="bounded X_rci"):
-        algorithm2(offline.reduced, offline.case.X, offline.algorithm1.U,
+        algorithm2(offline.reduced, offline.X, offline.algorithm1.U,
                    offline.algorithm1.error_set)
 
 
@@ -194,7 +196,7 @@ def test_admissible_set_has_the_rounding_margin(design, offline):
 def test_reduction_box_bounds_the_residual(offline):
     """Every dropped vertex system's successor is a kept combination plus d, |d| <= D."""
     red, cover = offline.reduced, offline.systems
-    X_rci, Q = offline.rci.X_rci, offline.case.Q
+    X_rci, Q = offline.rci.X_rci, offline.Q
     rng = np.random.default_rng(11)
     kept = PolytopicSystem(red.systems.A, red.systems.B)
     for j in range(8, len(cover)):

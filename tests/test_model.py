@@ -14,8 +14,8 @@ from hypothesis.extra import numpy as hnp
 from scipy.optimize import linprog
 from scipy.signal import cont2discrete
 
-from softland import model
-from softland.case_study import CaseStudy
+from softland.study import vehicle as model
+from softland.study.case_study import CaseStudy
 
 # Threshold of the brief for "in the hull": HiGHS returns t = 0 for interior points.
 HULL_TOL = 1e-10

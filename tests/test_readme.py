@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softland.report import render_readme
+from softland.study.report import render_readme
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland.case_study import CaseStudy
-from softland.model import polytopic_cover
+from softland.study.case_study import CaseStudy
+from softland.study.vehicle import polytopic_cover
 from softland.relaxed_input import algorithm1, minkowski_hull
 from softland.rounding import RoundingRule
 from softland.synthesis import InfeasibleDesignError

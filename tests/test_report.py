@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from softland.report import render
+from softland.study.report import render
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +43,7 @@ def test_verdicts_follow_the_data(tmp_path):
 def test_template_placeholders_must_match():
     import pytest
 
-    from softland.report import fill
+    from softland.study.report import fill
 
     assert fill("a {{x}} b", {"x": "1"}) == "a 1 b"
     with pytest.raises(KeyError, match="without a value"):
@@ -56,7 +56,7 @@ def test_template_placeholders_must_match():
 def test_sign_flip_verdict_follows_the_ledger(tmp_path):
     """The 'often' threshold is the ledger's value: lowering it below the measured rate
     turns the verdict around, and the report quotes the threshold."""
-    from softland.report import load
+    from softland.study.report import load
 
     files = load(ROOT / "figures/data")
     flips = max(r["electric_sign_flips"] for r in files["montecarlo"]["runs"]

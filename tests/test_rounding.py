@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.spatial import ConvexHull
 
-from softland.case_study import CaseStudy
+from softland.study.case_study import CaseStudy
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 

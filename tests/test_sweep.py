@@ -6,8 +6,8 @@ import dataclasses
 import json
 from pathlib import Path
 
-from softland.case_study import CaseStudy
-from softland.sweep import configurations
+from softland.study.case_study import CaseStudy
+from softland.study.sweep import configurations
 
 ROOT = Path(__file__).resolve().parents[1]
 # What each label may change relative to the baseline (and nothing else).

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland.model import PolytopicSystem
+from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.synthesis import InfeasibleDesignError, Problem10, design_weight
 

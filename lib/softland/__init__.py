@@ -1,23 +1,88 @@
 """softland: robust soft-landing control with quantized input.
 
-A reproduction of *Robust Soft-Landing Control with Quantized Input* and a small
-library, one module per mathematical object:
+The method of *Robust Soft-Landing Control with Quantized Input* for any polytopic
+linear plant with a finite input set, one module per mathematical object:
 
-- :mod:`softland.polyhedra`: polytopes (Qhull, pycddlib);
-- :mod:`softland.model`: the vehicle and actuator model, its exact ZOH (3) and the
-  polytopic cover (6);
+- :mod:`softland.polyhedra`: polytopes (Qhull, pycddlib, HiGHS);
+- :mod:`softland.systems`: the polytopic system (6) and the exact ZOH;
 - :mod:`softland.rounding`: the rounding rule (7), Voronoi cells, the error set (9);
 - :mod:`softland.synthesis`: the SDP (10) for the weight W* and its line search;
 - :mod:`softland.relaxed_input`: Algorithm 1, the relaxed input set U;
 - :mod:`softland.invariance`: Pre (12), Algorithm 2, its certificate, C_xu (13);
-- :mod:`softland.mpc`: the MPC (11) as a QP;
-- :mod:`softland.closed_loop`, :mod:`softland.montecarlo`: simulation and Monte Carlo.
+- :mod:`softland.mpc`: the MPC (11) as a QP (DAQP, OSQP);
+- :mod:`softland.simulation`: the closed loop (11) -> (7) -> (6) on a caller's plant;
+- :mod:`softland.plotting`: matplotlib helpers (the ``plot`` extra);
+- :mod:`softland.tolerances`: every numerical threshold, with its reason.
 
-The case study of Sec. 4 is :mod:`softland.case_study` (every value and every reading
-of the paper) with :mod:`softland.tolerances`; :mod:`softland.design`,
-:mod:`softland.pipeline`, :mod:`softland.sweep`, :mod:`softland.recording`,
-:mod:`softland.plotting`, :mod:`softland.report` and :mod:`softland.benchmark` build the
-figures, the recording, the report and the timings from them.
+The case study of Sec. 4 (the vehicle, its ledger, the figures, the report) is the
+separate package :mod:`softland.study`, which the core never imports.
+
+Examples
+--------
+>>> import numpy as np
+>>> from softland import RoundingRule
+>>> rule = RoundingRule(np.array([[-1.0], [0.0], [1.0]]), np.eye(1))
+>>> rule(np.array([[0.4], [-0.7]])).ravel().tolist()
+[0.0, -1.0]
 """
 
 __version__ = "0.1.0"  # also in CITATION.cff (tests/test_readme.py checks)
+
+from softland.invariance import (  # noqa: E402
+    InvarianceCertificate,
+    InvarianceError,
+    RCISet,
+    ReducedModel,
+    admissible_set,
+    algorithm2,
+    certify,
+    predecessor,
+    reduce_cover,
+)
+from softland.mpc import (  # noqa: E402
+    InfeasibleStateError,
+    QuantizedMPC,
+    SoftLandingMPC,
+    StepResult,
+    Tuning,
+)
+from softland.polyhedra import GeometryError, Polytope  # noqa: E402
+from softland.relaxed_input import RelaxedInputSet, algorithm1  # noqa: E402
+from softland.rounding import RoundingRule  # noqa: E402
+from softland.simulation import Trajectory, margin, simulate  # noqa: E402
+from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight  # noqa: E402
+from softland.systems import PolytopicSystem, zoh  # noqa: E402
+from softland.tolerances import DEFAULT, Tolerances  # noqa: E402
+
+__all__ = [
+    "DEFAULT",
+    "EllipsoidalDesign",
+    "GeometryError",
+    "InfeasibleDesignError",
+    "InfeasibleStateError",
+    "InvarianceCertificate",
+    "InvarianceError",
+    "PolytopicSystem",
+    "Polytope",
+    "QuantizedMPC",
+    "RCISet",
+    "ReducedModel",
+    "RelaxedInputSet",
+    "RoundingRule",
+    "SoftLandingMPC",
+    "StepResult",
+    "Tolerances",
+    "Trajectory",
+    "Tuning",
+    "__version__",
+    "admissible_set",
+    "algorithm1",
+    "algorithm2",
+    "certify",
+    "design_weight",
+    "margin",
+    "predecessor",
+    "reduce_cover",
+    "simulate",
+    "zoh",
+]

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
-from softland.model import PolytopicSystem
+from softland.systems import PolytopicSystem
 from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
 from softland.tolerances import DEFAULT, Tolerances
 

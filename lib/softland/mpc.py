@@ -63,7 +63,7 @@ class InfeasibleStateError(RuntimeError):
     """The QP (11) has no solution at this state (x0 outside the feasible set of C_xu)."""
 
 
-class SoftLandingMPC:
+class QuantizedMPC:
     """The QP (11) for a nominal model, constraint sets and a tuning.
 
     Parameters
@@ -234,3 +234,7 @@ class SoftLandingMPC:
             raise InfeasibleStateError(f"soft-constrained fallback failed (flag {flag})")
         return StepResult(np.asarray(z[: self.m], dtype=float), "fallback",
                           time.perf_counter() - t0)
+
+
+#: The paper's name for :class:`QuantizedMPC` (the soft-landing MPC (11)).
+SoftLandingMPC = QuantizedMPC

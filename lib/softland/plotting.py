@@ -1,20 +1,16 @@
-"""Plots of the paper's figures from computed data (no computation of results here)."""
+"""Matplotlib helpers for the method's objects: polytopes, Voronoi cells, error sets, ellipses.
+
+No results are computed here; a figure reads what the library computed. Needs the
+``plot`` extra (matplotlib).
+"""
 
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from softland.polyhedra import Polytope
+from softland.polyhedra import Polytope, polygon
 from softland.rounding import RoundingRule
-
-
-def polygon(vertices: np.ndarray) -> np.ndarray:
-    """Vertices of a convex polygon ordered counter-clockwise (closed: first repeated)."""
-    c = vertices.mean(axis=0)
-    order = np.argsort(np.arctan2(vertices[:, 1] - c[1], vertices[:, 0] - c[0]))
-    v = vertices[order]
-    return np.vstack([v, v[:1]])
 
 
 def ellipse(W: np.ndarray, num: int = 400) -> np.ndarray:
@@ -63,17 +59,6 @@ def _axes(ax, title: str, xlabel: str, ylabel: str) -> None:
     ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
 
 
-def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
-    """Fig. 1: (a) designed rule, (b) naive rule W = I, (c) E(W*) and the error set."""
-    designed, naive = RoundingRule(Q, W_star), RoundingRule(Q, np.eye(Q.shape[1]))
-    fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.6), constrained_layout=True)
-    draw_cells(axes[0], designed, U, r"(a) rounding rule (7) with $W^*$")
-    draw_cells(axes[1], naive, U, r"(b) naive rounding, $W = I$")
-    draw_error_sets(axes[2], designed, U, W_star,
-                    r"(c) $\mathcal{V}(q,\mathcal{Q}) - q$, $\mathcal{W}$ and $\mathcal{E}(W^*)$")
-    return fig
-
-
 def draw_phase_plane_sets(ax, X_proj: Polytope, C_proj: Polytope) -> None:
     """Projected state constraints X and invariant set C on the (y, y') plane (Fig. 2)."""
     draw_polytope(ax, X_proj, facecolor="0.88", edgecolor="0.4", linewidth=0.8,
@@ -84,49 +69,5 @@ def draw_phase_plane_sets(ax, X_proj: Polytope, C_proj: Polytope) -> None:
     ax.set_ylabel(r"velocity $\dot y$ [m/s]")
     ax.grid(True, linewidth=0.3)
 
-
-RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
-TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
-                "slow": ("tab:blue", "minimizes approach velocity")}
-
-
-def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0)):
-    """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
-
-    ``trajectories`` maps (rule, tuning) to lists of dicts with arrays ``x`` and
-    ``margin_X``; samples outside X are marked with crosses.
-    """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
-    for ax, rule in zip(axes, ("designed", "naive")):
-        draw_phase_plane_sets(ax, X_proj, C_proj)
-        for tuning, (color, label) in TUNING_STYLE.items():
-            for i, tr in enumerate(trajectories.get((rule, tuning), [])):
-                x = tr["x"]
-                ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
-                        label=label if i == 0 else None)
-                bad = tr["margin_X"] < 0.0
-                if np.any(bad):
-                    ax.plot(x[bad, 0], x[bad, 1], "kx", ms=4,
-                            label="outside X" if i == 0 else None)
-        ax.set_xlim(*xlim)
-        ax.set_ylim(-1.2, 9.0)
-        ax.set_title(RULE_TITLES[rule], fontsize=10)
-        ax.legend(loc="upper right", fontsize=7)
-    return fig
-
-
-def figure3(traj: dict, dt: float):
-    """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators."""
-    u, q = traj["u"], traj["q"]
-    t = dt * np.arange(len(u))
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.0), sharex=True, constrained_layout=True)
-    for ax, j, name, sub in ((axes[0], 1, "pneumatic", "a"), (axes[1], 0, "electric", "e")):
-        ax.step(t, u[:, j], where="post", color="tab:blue", label=f"requested $u_{sub}$")
-        ax.step(t, q[:, j], where="post", color="tab:orange", linestyle="--",
-                label=f"implemented $q_{sub}$")
-        ax.set_ylabel(f"{name} command")
-        ax.grid(True, linewidth=0.3)
-        # Outside the axes: inside, the legend hid the steps of the electric command.
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    axes[1].set_xlabel("time [s]")
-    return fig
+__all__ = ["draw_cells", "draw_error_sets", "draw_phase_plane_sets", "draw_polytope",
+           "ellipse", "polygon"]

@@ -196,6 +196,15 @@ def hull_of_points(V: np.ndarray, merge: float = 0.0,
     return eq[keep, :-1], -eq[keep, -1]
 
 
+def polygon(vertices: np.ndarray) -> np.ndarray:
+    """Vertices of a convex polygon ordered counter-clockwise (closed: first repeated)."""
+    c = vertices.mean(axis=0)
+    order = np.argsort(np.arctan2(vertices[:, 1] - c[1], vertices[:, 0] - c[0]))
+    v = vertices[order]
+    return np.vstack([v, v[:1]])
+
+
+
 @dataclass(frozen=True, eq=False)
 class Polytope:
     """The polyhedron ``{x : A x <= b}``; ``vertices`` is None when it is unbounded.

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from softland.model import PolytopicSystem
+from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule, validate_input_set
 from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight

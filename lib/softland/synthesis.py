@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from softland.model import PolytopicSystem
+from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT, Tolerances
 

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from softland.closed_loop import Trajectory
-from softland.plotting import polygon
+from softland.simulation import Trajectory
+from softland.polyhedra import polygon
 from softland.polyhedra import Polytope
 
 APPLICATION_ID = "softland"

@@ -2,7 +2,7 @@
 
 Every number in the report is read from a file the pipeline writes
 (``figures/data/*.json``); the prose is ``paper/report.template.md``, whose
-``{{name}}`` placeholders this module fills. ``python -m softland.report`` (the last
+``{{name}}`` placeholders this module fills. ``python -m softland.study.report`` (the last
 step of ``nox -s figures``) rewrites the report and the generated block of the README;
 the tests regenerate both from the committed data and compare.
 """
@@ -14,12 +14,13 @@ import json
 import re
 from pathlib import Path
 
-from softland.case_study import READING_KINDS
+from softland.study import paths
+from softland.study.case_study import READING_KINDS
 
-DATA = Path("figures/data")
-TEMPLATE = Path("paper/report.template.md")
-OUT = Path("paper/report.md")
-README = Path("README.md")
+DATA = paths.DATA
+TEMPLATE = paths.REPORT_TEMPLATE
+OUT = paths.REPORT
+README = paths.README
 #: Blocks of the README that this module writes: name -> what fills it.
 README_BLOCKS = ("claims", "session timings")
 
@@ -341,7 +342,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     d, mc, sw, bench, sessions = (files[name] for name in FILES)
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
-                                "`nox -s figures` (python -m softland.pipeline) first")
+                                "`nox -s figures` (python -m softland.study.pipeline) first")
     claims = _claims(d, mc)
     sweep_table, sweep_ledger = _sweep(sw) if sw else ("(not run)", "(not run)")
     values = {
@@ -368,7 +369,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
 
 
 def _marker(name: str) -> tuple[str, str]:
-    return (f"<!-- begin generated: {name} (python -m softland.report) -->",
+    return (f"<!-- begin generated: {name} (python -m softland.study.report) -->",
             f"<!-- end generated: {name} -->")
 
 

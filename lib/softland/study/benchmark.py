@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m softland.benchmark`` (``nox -s bench``) writes figures/data/bench.json.
+"""Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes figures/data/bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache);
 - ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed on the
@@ -21,11 +21,12 @@ import cvxpy as cp
 import numpy as np
 
 from softland import __version__
-from softland.case_study import CaseStudy
-from softland.design import compute_design, parse_design
-from softland.model import nominal_model
-from softland.montecarlo import run, tunings
-from softland.mpc import SoftLandingMPC
+from softland.study import paths
+from softland.study.case_study import CaseStudy
+from softland.study.design import compute_design
+from softland.study.vehicle import nominal_model
+from softland.study.montecarlo import run, tunings
+from softland.mpc import QuantizedMPC
 from softland.rounding import RoundingRule
 
 TARGETS = {"offline_total_s": 30.0, "mpc_step_median_us": 50.0, "montecarlo_s": 60.0}
@@ -42,7 +43,7 @@ def _states(design, case: CaseStudy, count: int = 20) -> np.ndarray:
     return np.vstack([t.x[:-1] for trajs in runs.values() for t in trajs])
 
 
-def time_step(mpc: SoftLandingMPC, rule: RoundingRule, states: np.ndarray,
+def time_step(mpc: QuantizedMPC, rule: RoundingRule, states: np.ndarray,
               repeats: int = 3) -> list[float]:
     """Wall time of mpc.step + rounding at each state (after one warm-up pass)."""
     for x in states[:10]:
@@ -56,7 +57,7 @@ def time_step(mpc: SoftLandingMPC, rule: RoundingRule, states: np.ndarray,
     return out
 
 
-def cvxpy_baseline(mpc: SoftLandingMPC, states: np.ndarray) -> list[float]:
+def cvxpy_baseline(mpc: QuantizedMPC, states: np.ndarray) -> list[float]:
     """The same condensed QP through cvxpy (x0 a Parameter, Clarabel), for comparison."""
     x0 = cp.Parameter(mpc.n)
     z = cp.Variable(len(mpc.H))
@@ -73,28 +74,28 @@ def cvxpy_baseline(mpc: SoftLandingMPC, states: np.ndarray) -> list[float]:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--out", type=Path, default=Path("figures/data/bench.json"))
+    parser.add_argument("--out", type=Path, default=paths.BENCH)
     args = parser.parse_args(argv)
     case = CaseStudy()
     t0 = time.perf_counter()
     offline = compute_design(case)
     wall = time.perf_counter() - t0
     s = offline.seconds
-    design = parse_design(offline.to_json())
+    design = offline
     states = _states(design, case)
     A, B = nominal_model(case)
     rule = RoundingRule(design.Q, design.W_star)
     tuning = tunings(case)["slow"]
     mpc_step = {}
     for backend in BACKENDS:
-        mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
+        mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
         # OSQP needs thousands of iterations on these QPs (~0.1 s a step): fewer states.
         sample = states if backend == "daqp" else states[:: max(1, len(states) // 100)]
         mpc_step[backend] = {**_percentiles(time_step(mpc, rule, sample,
                                                       3 if backend == "daqp" else 1)),
                              "states": len(sample)}
     default = min(mpc_step, key=lambda k: mpc_step[k]["median_us"])
-    mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=default)
+    mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=default)
     baseline = _percentiles(cvxpy_baseline(mpc, states))
     t1 = time.perf_counter()
     runs = run(design, case, backend=default)

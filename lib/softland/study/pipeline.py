@@ -1,6 +1,6 @@
 """The figures pipeline: offline design, Monte Carlo, recording, sweep (``nox -s figures``).
 
-``python -m softland.pipeline`` writes ``figures/data/design.json`` (cached by hash),
+``python -m softland.study.pipeline`` writes ``figures/data/design.json`` (cached by hash),
 ``figures/data/montecarlo.json``, ``figures/data/trajectories.npz`` (the arrays the
 Fig. 2/3 notebooks plot), ``figures/closed_loop.rrd`` and, with ``--sweep``,
 ``figures/data/sweep.json``.
@@ -15,14 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from softland.case_study import CaseStudy
-from softland.closed_loop import Trajectory
-from softland.design import DEFAULT_PATH, load_design, write_design
+from softland.study import paths
+from softland.study.case_study import CaseStudy
+from softland.simulation import Trajectory
+from softland.study.design import DEFAULT_PATH, load_design, write_design
 from softland.invariance import phase_plane
-from softland.montecarlo import montecarlo_json
-from softland.recording import write_recording
+from softland.study.montecarlo import montecarlo_json
+from softland.study.recording import write_recording
 
-DATA = Path("figures/data")
+DATA = paths.DATA
 
 
 def save_trajectories(path: Path, runs: dict[tuple[str, str], list[Trajectory]]) -> None:
@@ -35,7 +36,7 @@ def save_trajectories(path: Path, runs: dict[tuple[str, str], list[Trajectory]])
     np.savez_compressed(path, **arrays)
 
 
-def load_trajectories(path: Path = DATA / "trajectories.npz") -> dict[tuple[str, str], list]:
+def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], list]:
     """(rule, tuning) -> list of dicts of arrays, as written by :func:`save_trajectories`."""
     out: dict[tuple[str, str], dict[int, dict]] = {}
     with np.load(path) as z:
@@ -55,17 +56,17 @@ def main(argv: list[str] | None = None) -> None:
     write_design(DEFAULT_PATH, case, force=args.force)
     design = load_design(DEFAULT_PATH)
     data, fixed = montecarlo_json(design, case)
-    (DATA / "montecarlo.json").write_text(json.dumps(data, indent=1) + "\n")
-    save_trajectories(DATA / "trajectories.npz", fixed)
-    write_recording(Path("figures/closed_loop.rrd"), fixed, *phase_plane(design.X_rci, design.C))
+    paths.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
+    save_trajectories(paths.TRAJECTORIES, fixed)
+    write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C))
     for row in data["runs"]:
         print(f"{row['rule']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "
               f"reached {row['reached_target']}/{row['trials']}")
     if args.sweep:
-        from softland.sweep import write_sweep
+        from softland.study.sweep import write_sweep
 
-        write_sweep(DATA / "sweep.json", case)
+        write_sweep(paths.SWEEP, case)
 
 
 if __name__ == "__main__":

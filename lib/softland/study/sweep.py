@@ -16,10 +16,10 @@ import logging
 import time
 from pathlib import Path
 
-from softland.case_study import CaseStudy
-from softland.design import compute_design, parse_design
+from softland.study.case_study import CaseStudy
+from softland.study.design import compute_design
 from softland.invariance import InvarianceError
-from softland.montecarlo import run, summarize
+from softland.study.montecarlo import run, summarize
 from softland.synthesis import InfeasibleDesignError
 from softland.tolerances import DEFAULT
 
@@ -77,7 +77,7 @@ def sweep(case: CaseStudy) -> list[dict[str, object]]:
             rows.append(row)
             log.info("sweep %s: design failed (%s)", label, err)
             continue
-        design = parse_design(offline.to_json())
+        design = offline
         c_mc = dataclasses.replace(c, trials=c.sweep_trials)
         row.update(design="ok", max_wWw=design.raw["max_wWw"], C_facets=len(design.C.b),
                    C_min_position=float(design.C.vertices[:, 0].min()))

@@ -11,11 +11,12 @@ import time
 
 import numpy as np
 
-from softland.case_study import CaseStudy
-from softland.closed_loop import Trajectory, initial_states, simulate
-from softland.design import DesignData
-from softland.model import nominal_model
-from softland.mpc import SoftLandingMPC, Tuning
+from softland.study.case_study import CaseStudy
+from softland.simulation import Trajectory
+from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.design import Design
+from softland.study.vehicle import nominal_model
+from softland.mpc import QuantizedMPC, Tuning
 from softland.rounding import RoundingRule
 from softland.tolerances import DEFAULT
 
@@ -30,7 +31,7 @@ def tunings(case: CaseStudy) -> dict[str, Tuning]:
     }
 
 
-def rule_weight(design: DesignData, rule: str) -> np.ndarray:
+def rule_weight(design: Design, rule: str) -> np.ndarray:
     """W* for the designed rule (7), the identity for the naive rule."""
     if rule == "designed":
         return design.W_star
@@ -39,7 +40,7 @@ def rule_weight(design: DesignData, rule: str) -> np.ndarray:
     raise ValueError(f"unknown rounding rule {rule!r}; use 'designed' or 'naive'")
 
 
-def rule_error_sets(design: DesignData) -> dict[str, dict[str, float]]:
+def rule_error_sets(design: Design) -> dict[str, dict[str, float]]:
     """How far each rule's rounding errors reach, measured against the design's guarantee.
 
     For each rule, the error set (9) of its Voronoi cells on U: the largest w'W*w over
@@ -57,7 +58,7 @@ def rule_error_sets(design: DesignData) -> dict[str, dict[str, float]]:
     return out
 
 
-def run(design: DesignData, case: CaseStudy, trials: int | None = None,
+def run(design: Design, case: CaseStudy, trials: int | None = None,
         time_varying: bool = False, backend: str = "daqp",
         rules=RULES) -> dict[tuple[str, str], list[Trajectory]]:
     """All trials of every (rule, tuning) pair."""
@@ -66,11 +67,11 @@ def run(design: DesignData, case: CaseStudy, trials: int | None = None,
     A, B = nominal_model(case)
     out: dict[tuple[str, str], list[Trajectory]] = {}
     for tname, tuning in tunings(case).items():
-        mpc = SoftLandingMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
+        mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
         for rule in rules:
             rr_rule = RoundingRule(design.Q, rule_weight(design, rule))
             out[(rule, tname)] = [
-                simulate(mpc, rr_rule, case, case.X, design.C, x0,
+                simulate_vehicle(mpc, rr_rule, case, case.X, design.C, x0,
                          np.random.default_rng([case.seed, i]), case.max_steps, time_varying)
                 for i, x0 in enumerate(x0s)]
     return out
@@ -111,7 +112,7 @@ def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0) -> float:
     return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
 
 
-def montecarlo_json(design: DesignData, case: CaseStudy, backend: str = "daqp"):
+def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
     """Run the Monte Carlo (fixed and per-step realizations); return (json, fixed runs)."""
     t0 = time.perf_counter()
     fixed = run(design, case, backend=backend)

@@ -1,0 +1,169 @@
+"""Closed-loop simulation of a quantized MPC on a true plant: (11), then (7), then (6).
+
+At every step the controller sees the state x, requests a relaxed input u (the first
+input of (11)), the rounding rule (7) implements q = q(u) in Q, and the true plant,
+chosen by the caller for this step, moves: x+ = A x + B q. The caller gives the plant
+(a function of the step index: fixed realizations return the same (A, B), time-varying
+ones a new draw) and the stop rule (for example "the target set is reached").
+
+If (11) is infeasible at a state (only possible outside its feasible set, e.g. after a
+rounding error the guarantee does not cover), the controller's ``fallback`` is used and
+the step is marked "fallback".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from softland.mpc import InfeasibleStateError
+from softland.polyhedra import Polytope
+from softland.rounding import RoundingRule
+
+#: The true plant at step k: (A, B) of x+ = A x + B q.
+Plant = Callable[[int], tuple[np.ndarray, np.ndarray]]
+#: The caller's stop rule: True ends the trial at this state.
+StopRule = Callable[[np.ndarray], bool]
+
+
+@dataclass
+class Trajectory:
+    """Arrays of one closed-loop trial (T steps: x has T+1 rows, inputs T rows).
+
+    ``margin_X`` and ``margin_C`` are :func:`margin` of every state to the given sets
+    (all +inf when no set was given); ``params`` is whatever the caller recorded about the
+    plant at each step (an empty (T, 0) array when nothing).
+    """
+
+    x: np.ndarray
+    u: np.ndarray
+    q: np.ndarray
+    w: np.ndarray
+    margin_X: np.ndarray
+    margin_C: np.ndarray
+    status: list[str]
+    solve_s: np.ndarray
+    params: np.ndarray
+    dt: float
+    reached_target: bool
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """Number of inputs applied."""
+        return len(self.u)
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times of the states [s]."""
+        return self.dt * np.arange(len(self.x))
+
+    @property
+    def violated_X(self) -> bool:
+        """True if some state of the trial lies outside X."""
+        return bool(np.min(self.margin_X) < 0.0)
+
+    @property
+    def left_C(self) -> bool:
+        """True if some state of the trial lies outside C."""
+        return bool(np.min(self.margin_C) < 0.0)
+
+    @property
+    def fallback_steps(self) -> int:
+        """Steps at which the MPC used its soft fallback."""
+        return sum(s == "fallback" for s in self.status)
+
+
+def margin(P: Polytope | None, x: np.ndarray) -> np.ndarray:
+    """min over rows of b - A x for each row of x (unit rows: a signed distance; < 0 outside).
+
+    Examples
+    --------
+    >>> box = Polytope.from_halfspaces(np.array([[1.0], [-1.0]]), np.array([1.0, 1.0]))
+    >>> margin(box, np.array([[0.5], [2.0]])).tolist()
+    [0.5, -1.0]
+    """
+    x = np.atleast_2d(x)
+    if P is None:
+        return np.full(len(x), np.inf)
+    return np.min(P.b - x @ P.A.T, axis=1)
+
+
+def simulate(controller, rule: RoundingRule, x0, plant: Plant, steps: int, *,
+             stop: StopRule | None = None, X: Polytope | None = None,
+             C: Polytope | None = None, dt: float = 1.0,
+             record: Callable[[int], np.ndarray] | None = None) -> Trajectory:
+    """One closed-loop trial from ``x0`` for at most ``steps`` steps.
+
+    Parameters
+    ----------
+    controller
+        An object with ``step(x) -> StepResult`` and ``fallback(x) -> StepResult``
+        (:class:`softland.mpc.QuantizedMPC`).
+    rule : RoundingRule
+        The rounding rule (7) that maps the request u0 to q in Q.
+    x0 : array_like, shape (n,)
+        Initial state.
+    plant : callable
+        ``plant(k) -> (A, B)``: the true dynamics applied at step k.
+    steps : int
+        Step limit.
+    stop : callable, optional
+        ``stop(x) -> bool``: the trial ends at the first state for which it is True
+        (checked at x0 too); ``reached_target`` records whether it fired.
+    X, C : Polytope, optional
+        Sets whose margins are recorded (state constraints, invariant set).
+    dt : float
+        Sample period, for :attr:`Trajectory.time`.
+    record : callable, optional
+        ``record(k) -> array``: what to store about the plant of step k (``params``).
+
+    Examples
+    --------
+    A scalar integrator, a controller that always requests 0.7, rounding to {-1, 0, 1},
+    and a stop rule at x >= 2:
+
+    >>> from softland.mpc import StepResult
+    >>> class Const:
+    ...     def step(self, x):
+    ...         return StepResult(np.array([0.7]), "optimal", 0.0)
+    >>> rule = RoundingRule(np.array([[-1.0], [0.0], [1.0]]), np.eye(1))
+    >>> tr = simulate(Const(), rule, [0.0], lambda k: (np.eye(1), np.eye(1)), 5,
+    ...               stop=lambda x: x[0] >= 2.0)
+    >>> tr.q.ravel().tolist(), tr.x.ravel().tolist(), tr.reached_target
+    ([1.0, 1.0], [0.0, 1.0, 2.0], True)
+    """
+    x = np.asarray(x0, dtype=float)
+    if x.ndim != 1 or not np.all(np.isfinite(x)):
+        raise ValueError(f"x0 must be a finite vector, got {x0!r}")
+    if steps < 0:
+        raise ValueError(f"steps must be >= 0, got {steps}")
+    xs, us, qs, status, solve_s, ps = [x], [], [], [], [], []
+    reached = bool(stop(x)) if stop is not None else False
+    for k in range(steps):
+        if reached:
+            break
+        try:
+            res = controller.step(x)
+        except InfeasibleStateError:
+            res = controller.fallback(x)
+        q = rule(res.u0[None])[0]
+        A, B = plant(k)
+        if record is not None:
+            ps.append(np.atleast_1d(record(k)))
+        x = A @ x + B @ q
+        xs.append(x)
+        us.append(res.u0)
+        qs.append(q)
+        status.append(res.status)
+        solve_s.append(res.seconds)
+        reached = bool(stop(x)) if stop is not None else False
+    xs = np.array(xs)
+    m = rule.m
+    u = np.array(us).reshape(-1, m)
+    q = np.array(qs).reshape(-1, m)
+    params = np.array(ps) if ps else np.zeros((len(u), 0))
+    return Trajectory(xs, u, q, u - q, margin(X, xs), margin(C, xs), status,
+                      np.array(solve_s), params, dt, reached)

@@ -1,0 +1,22 @@
+"""The case study of Sec. 4: a transportation vehicle stopping on a track.
+
+Built on the core :mod:`softland` and never imported by it:
+
+- :mod:`~softland.study.case_study`: every value (unit, equation, reason) and every reading
+  of the paper's text (the ledger);
+- :mod:`~softland.study.vehicle`: the vehicle + actuator model (1)+(14), its ZOH and the
+  polytopic cover (6);
+- :mod:`~softland.study.design`: the offline design as one :class:`Design`, cached in
+  ``figures/data/design.json`` by a hash of its inputs;
+- :mod:`~softland.study.closed_loop`, :mod:`~softland.study.montecarlo`,
+  :mod:`~softland.study.sweep`: trials on sampled true plants, the Monte Carlo, the sweep;
+- :mod:`~softland.study.claims`: the verdict rules for the paper's claims;
+- :mod:`~softland.study.figures`, :mod:`~softland.study.recording`,
+  :mod:`~softland.study.report`, :mod:`~softland.study.benchmark`: Fig. 1-3, the rerun
+  recording, the report, the timings;
+- :mod:`~softland.study.paths`, :mod:`~softland.study.cache`: where files live; the
+  input-hash cache of expensive calls.
+
+One command line: ``python -m softland.study {design,figures,report,bench,...}``. Needs
+the ``study`` extra (matplotlib, rerun-sdk).
+"""
