@@ -90,7 +90,7 @@ def test_committed_design_is_what_the_code_computes(offline):
     (the ``offline`` fixture, from scratch) agrees with it."""
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "figures/data/design.json"
+    path = Path(__file__).resolve().parents[2] / "figures/data/design.json"
     committed = json.loads(path.read_text())
     assert committed["input_hash"] == input_hash(CaseStudy(), DEFAULT)
     fresh = offline.to_json()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from softland.study.report import render
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_report_matches_the_data():

@@ -158,7 +158,7 @@ def test_reruns_are_identical(design, case):
 
 def test_committed_monte_carlo_is_what_the_committed_design_gives(case):
     """figures/data/montecarlo.json is reproduced from figures/data/design.json."""
-    data = Path(__file__).resolve().parents[1] / "figures/data"
+    data = Path(__file__).resolve().parents[2] / "figures/data"
     committed = json.loads((data / "montecarlo.json").read_text())["runs"]
     fresh = summarize(run(load_design(data / "design.json"), case))
     assert [r.keys() for r in fresh] == [r.keys() for r in committed]

@@ -9,7 +9,7 @@ import numpy as np
 
 from softland.study.report import render_readme
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 from softland.study.case_study import CaseStudy
 from softland.study.sweep import configurations
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # What each label may change relative to the baseline (and nothing else).
 CHANGES = {
     "baseline": set(),
