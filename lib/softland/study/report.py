@@ -2,7 +2,8 @@
 
 Every number in the report is read from a file the pipeline writes
 (``figures/data/*.json``); the prose is ``paper/report.template.md``, whose
-``{{name}}`` placeholders this module fills. ``python -m softland.study.report`` (the last
+``{{name}}`` placeholders this module fills; the verdicts come from
+:mod:`softland.study.claims`. ``python -m softland.study.report`` (the last
 step of ``nox -s figures``) rewrites the report and the generated block of the README;
 the tests regenerate both from the committed data and compare.
 """
@@ -14,7 +15,7 @@ import json
 import re
 from pathlib import Path
 
-from softland.study import paths
+from softland.study import claims, paths
 from softland.study.case_study import READING_KINDS
 
 DATA = paths.DATA
@@ -57,11 +58,6 @@ def _table(header: list[str], rows: list[list[object]]) -> str:
     return "\n".join(lines)
 
 
-def _verdict(count: int, total: int) -> str:
-    """'reproduced' if the claim holds in every trial, 'partly' in some, else 'not reproduced'."""
-    return "reproduced" if count == total else ("partly" if count > 0 else "not reproduced")
-
-
 def _run(runs: list[dict], rule: str, tuning: str) -> dict:
     return next(r for r in runs if r["rule"] == rule and r["tuning"] == tuning)
 
@@ -76,36 +72,6 @@ def fill(template: str, values: dict[str, str]) -> str:
 
 
 # -- sections ----------------------------------------------------------------------------
-def _claims(d: dict, mc: dict) -> list[list[str]]:
-    a2 = d["algorithm2"]
-    des = [_run(mc["runs"], "designed", t) for t in ("fast", "slow")]
-    nai = [_run(mc["runs"], "naive", t) for t in ("fast", "slow")]
-    flips = [r["electric_sign_flips"] for r in des]
-    often, sometimes = d["parameters"]["often_fraction"], d["parameters"]["sometimes_fraction"]
-    return [
-        ["W* exists and W is inside E(W*) (Corollary 2)", "Fig. 1(c)",
-         f"max w'W*w = {d['max_wWw']:.4f} over the vertices of W at k = "
-         f"{d['algorithm1_chosen_k']}", "reproduced" if d["max_wWw"] <= 1 else "not reproduced"],
-        ["C is a robust control invariant set (Prop. 4)", "Fig. 2 (a plot)",
-         f"certificate smallest slack {a2['certificate']['min_slack']:.2e} over "
-         f"{a2['vertices']} vertices",
-         "reproduced" if a2["certificate"]["min_slack"] >= 0 else "not reproduced"],
-        ["with W* no trajectory violates the constraints", "Fig. 2(a)",
-         f"violated X: {_frac(des[0], 'violated_X')} (fast), {_frac(des[1], 'violated_X')} "
-         "(slow)",
-         _verdict(sum(r["trials"] - r["violated_X"] for r in des), sum(r["trials"] for r in des))],
-        ["with W = I every trajectory violates the constraints", "Fig. 2(b)",
-         f"violated X: {_frac(nai[0], 'violated_X')} (fast), {_frac(nai[1], 'violated_X')} "
-         f"(slow); left C: {_frac(nai[0], 'left_C')}, {_frac(nai[1], 'left_C')}",
-         _verdict(sum(r["violated_X"] for r in nai), sum(r["trials"] for r in nai))],
-        ["q_e often has the opposite sign of u_e", "Fig. 3",
-         f"{flips[0]:.1%} (fast) and {flips[1]:.1%} (slow) of the steps with u_e != 0; "
-         f"we read 'often' as >= {often:.0%}, 'partly' from {sometimes:.0%}",
-         "reproduced" if max(flips) >= often
-         else ("partly" if max(flips) >= sometimes else "not reproduced")],
-    ]
-
-
 def _design(d: dict) -> str:
     W = d["W_star"]
     return "\n".join([
@@ -343,13 +309,13 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
-    claims = _claims(d, mc)
+    found = claims.all_claims(d, mc)
     sweep_table, sweep_ledger = _sweep(sw) if sw else ("(not run)", "(not run)")
     values = {
-        "summary": _summary(claims),
+        "summary": claims.summary(found),
         "cover_systems": str(len(d["vertex_systems"])),
         "claims_table": _table(["claim", "paper's evidence", "our measurement", "verdict"],
-                               claims),
+                               [c.row() for c in found]),
         "design": _design(d),
         "invariant_set": _invariant_set(d),
         "closed_loop": _closed_loop(mc),
@@ -378,7 +344,8 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
     files = data if isinstance(data, dict) else load(data)
     d, mc, sessions = files["design"], files["montecarlo"], files["sessions"]
     blocks = {
-        "claims": _summary(_claims(d, mc)) if d and mc else "(no results yet)",
+        "claims": claims.summary(claims.all_claims(d, mc)) if d and mc
+        else "(no results yet)",
         "session timings": sessions_table(sessions) if sessions
         else "(no session timings recorded yet)",
     }
@@ -390,10 +357,6 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
             raise ValueError(f"README lacks the markers {begin!r} ... {end!r}")
         readme = f"{head}{begin}\n{blocks[name]}\n{end}{tail}"
     return readme
-
-
-def _summary(claims: list[list[str]]) -> str:
-    return "\n".join(f"- **{c[3]}** — {c[0]}: {c[2]}." for c in claims)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,0 +1,122 @@
+"""The verdict rules of softland.study.claims on edited copies of the committed data."""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import pytest
+
+from softland.study import claims
+from softland.study.report import load, render_readme
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def data():
+    files = load(ROOT / "figures/data")
+    return files["design"], files["montecarlo"]
+
+
+def _set(mc: dict, rule: str, key: str, per_tuning) -> dict:
+    mc = copy.deepcopy(mc)
+    for r in mc["runs"]:
+        if r["rule"] == rule:
+            r[key] = per_tuning(r)
+    return mc
+
+
+def test_count_verdict_thresholds():
+    assert claims.count_verdict(10, 10) == "reproduced"
+    assert claims.count_verdict(9, 10) == "partly"
+    assert claims.count_verdict(1, 10) == "partly"
+    assert claims.count_verdict(0, 10) == "not reproduced"
+
+
+def test_weight_exists_flips_at_one(data):
+    d, _ = data
+    d = copy.deepcopy(d)
+    d["max_wWw"] = 1.0
+    assert claims.weight_exists(d).verdict == "reproduced"
+    d["max_wWw"] = 1.0 + 1e-12
+    assert claims.weight_exists(d).verdict == "not reproduced"
+
+
+def test_invariant_set_flips_at_zero_slack(data):
+    d, _ = data
+    d = copy.deepcopy(d)
+    d["algorithm2"]["certificate"]["min_slack"] = 0.0
+    assert claims.invariant_set_certified(d).reproduced
+    d["algorithm2"]["certificate"]["min_slack"] = -1e-9
+    assert claims.invariant_set_certified(d).verdict == "not reproduced"
+
+
+def test_designed_rule_one_violation_is_partly(data):
+    _, mc = data
+    clean = _set(mc, "designed", "violated_X", lambda r: 0)
+    assert claims.designed_rule_keeps_constraints(clean).verdict == "reproduced"
+    one = copy.deepcopy(clean)
+    claims.run_row(one, "designed", "slow")["violated_X"] = 1
+    c = claims.designed_rule_keeps_constraints(one)
+    assert c.verdict == "partly" and "1/" in c.measurement
+    every = _set(mc, "designed", "violated_X", lambda r: r["trials"])
+    assert claims.designed_rule_keeps_constraints(every).verdict == "not reproduced"
+
+
+def test_naive_rule_verdict_follows_the_counts(data):
+    _, mc = data
+    assert claims.naive_rule_violates(_set(mc, "naive", "violated_X", lambda r: 0)).verdict \
+        == "not reproduced"
+    assert claims.naive_rule_violates(_set(mc, "naive", "violated_X", lambda r: 1)).verdict \
+        == "partly"
+    every = _set(mc, "naive", "violated_X", lambda r: r["trials"])
+    assert claims.naive_rule_violates(every).verdict == "reproduced"
+    almost = copy.deepcopy(every)
+    claims.run_row(almost, "naive", "fast")["violated_X"] -= 1
+    assert claims.naive_rule_violates(almost).verdict == "partly"
+
+
+@pytest.mark.parametrize("rate, verdict", [(0.25, "reproduced"), (0.2499, "partly"),
+                                           (0.05, "partly"), (0.0499, "not reproduced")])
+def test_sign_flips_thresholds(data, rate, verdict):
+    d, mc = data
+    d = copy.deepcopy(d)
+    d["parameters"]["often_fraction"], d["parameters"]["sometimes_fraction"] = 0.25, 0.05
+    edited = _set(mc, "designed", "electric_sign_flips",
+                  lambda r: rate if r["tuning"] == "slow" else 0.0)
+    assert claims.sign_flips_often(d, edited).verdict == verdict
+
+
+def test_sign_flips_thresholds_are_the_ledger_values(data):
+    """The thresholds come from design.json's parameters, not from the module."""
+    d, mc = data
+    rate = max(claims.run_row(mc, "designed", t)["electric_sign_flips"] for t in ("fast", "slow"))
+    d = copy.deepcopy(d)
+    d["parameters"]["often_fraction"] = rate
+    assert claims.sign_flips_often(d, mc).verdict == "reproduced"
+    d["parameters"]["often_fraction"] = rate + 1e-6
+    d["parameters"]["sometimes_fraction"] = rate + 1e-6
+    assert claims.sign_flips_often(d, mc).verdict == "not reproduced"
+
+
+def test_readme_block_is_the_claims_summary(data):
+    """The README's generated claims block is claims.summary of the committed data."""
+    d, mc = data
+    text = (ROOT / "README.md").read_text()
+    assert claims.summary(claims.all_claims(d, mc)) in text
+    # And an edited verdict shows up there.
+    edited = _set(mc, "naive", "violated_X", lambda r: r["trials"])
+    files = {**load(ROOT / "figures/data"), "montecarlo": edited}
+    new = render_readme(text, files)
+    assert "- **reproduced** — with W = I every trajectory violates the constraints" in new
+
+
+def test_claims_are_json_independent_of_order(data):
+    """Shuffled run rows give the same verdicts (rows are found by rule and tuning)."""
+    d, mc = data
+    shuffled = copy.deepcopy(mc)
+    shuffled["runs"] = list(reversed(shuffled["runs"]))
+    assert claims.all_claims(d, shuffled) == claims.all_claims(d, mc)
+    json.dumps([c.row() for c in claims.all_claims(d, mc)])
