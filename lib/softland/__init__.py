@@ -28,7 +28,7 @@ Examples
 
 __version__ = "0.1.0"  # also in CITATION.cff (tests/test_readme.py checks)
 
-from softland.invariance import (  # noqa: E402
+from softland.invariance import (
     InvarianceCertificate,
     InvarianceError,
     RCISet,
@@ -39,20 +39,20 @@ from softland.invariance import (  # noqa: E402
     predecessor,
     reduce_cover,
 )
-from softland.mpc import (  # noqa: E402
+from softland.mpc import (
     InfeasibleStateError,
     QuantizedMPC,
     SoftLandingMPC,
     StepResult,
     Tuning,
 )
-from softland.polyhedra import GeometryError, Polytope  # noqa: E402
-from softland.relaxed_input import RelaxedInputSet, algorithm1  # noqa: E402
-from softland.rounding import RoundingRule  # noqa: E402
-from softland.simulation import Trajectory, margin, simulate  # noqa: E402
-from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight  # noqa: E402
-from softland.systems import PolytopicSystem, zoh  # noqa: E402
-from softland.tolerances import DEFAULT, Tolerances  # noqa: E402
+from softland.polyhedra import GeometryError, Polytope
+from softland.relaxed_input import RelaxedInputSet, algorithm1
+from softland.rounding import RoundingRule
+from softland.simulation import Trajectory, margin, simulate
+from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight
+from softland.systems import PolytopicSystem, zoh
+from softland.tolerances import DEFAULT, Tolerances
 
 __all__ = [
     "DEFAULT",
@@ -62,8 +62,8 @@ __all__ = [
     "InfeasibleStateError",
     "InvarianceCertificate",
     "InvarianceError",
-    "PolytopicSystem",
     "Polytope",
+    "PolytopicSystem",
     "QuantizedMPC",
     "RCISet",
     "ReducedModel",

@@ -31,8 +31,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
-from softland.systems import PolytopicSystem
 from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
+from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 
 log = logging.getLogger(__name__)
@@ -177,6 +177,8 @@ class InvarianceCertificate:
     inputs: np.ndarray
     X_slack: float
     seconds: float
+    #: The LP tolerance X_slack is judged with (``Tolerances.lp_roundoff`` of the run).
+    roundoff: float = 0.0
 
     @property
     def min_slack(self) -> float:
@@ -188,7 +190,7 @@ class InvarianceCertificate:
         """True if every vertex LP and the C-in-X test pass."""
         # X_slack is an LP optimum over rows that C shares with X (exactly 0 in exact
         # arithmetic), so only the LP's own tolerance separates it from 0.
-        return self.min_slack >= 0.0 and self.X_slack >= -DEFAULT.lp_roundoff
+        return self.min_slack >= 0.0 and self.X_slack >= -self.roundoff
 
     def to_json(self) -> dict[str, object]:
         """The certificate's slacks and timing as JSON."""
@@ -208,7 +210,7 @@ def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
 
 
 def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
-            X: Polytope) -> InvarianceCertificate:
+            X: Polytope, tol: Tolerances = DEFAULT) -> InvarianceCertificate:
     """Independent check that C is robust control invariant and lies in X.
 
     One LP per vertex v of C in (u, s): maximize s subject to
@@ -248,7 +250,8 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
     for hx, kx in zip(X.A, X.b):
         res = linprog(-hx, A_ub=C.A, b_ub=C.b, bounds=[(None, None)] * C.dim, method="highs")
         X_slack = min(X_slack, kx + res.fun if res.status == 0 else -np.inf)
-    return InvarianceCertificate(slack, inputs, float(X_slack), time.perf_counter() - t0)
+    return InvarianceCertificate(slack, inputs, float(X_slack), time.perf_counter() - t0,
+                                 tol.lp_roundoff)
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,7 +327,7 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         else:
             raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
                                   f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
-        cert = certify(Omega, model, U, W, X_rci)
+        cert = certify(Omega, model, U, W, X_rci, tol)
         log.info("Algorithm 2: %d iterations, %d facets, %d vertices, min slack %.2e",
                  len(iterations), len(Omega.b), len(Omega.vertices), cert.min_slack)
         if cert.holds:

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule, validate_input_set
 from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight
+from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 
 log = logging.getLogger(__name__)

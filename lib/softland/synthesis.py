@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
+from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 
 log = logging.getLogger(__name__)

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from softland.study import design as design_mod
 from softland import tolerances
+from softland.study import design as design_mod
 from softland.study.case_study import READING_KINDS, READINGS, CaseStudy, ledger
 from softland.study.design import input_hash, load_design, write_design
 from softland.tolerances import DEFAULT, Tolerances

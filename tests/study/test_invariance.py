@@ -10,7 +10,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-
 from softland.invariance import (
     InvarianceError,
     ReducedModel,
@@ -19,10 +18,10 @@ from softland.invariance import (
     predecessor,
     predecessor_lifted,
 )
+from softland.polyhedra import Polytope
 from softland.study.case_study import CaseStudy
 from softland.study.vehicle import discrete_model, sample_parameters
 from softland.systems import PolytopicSystem
-from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT
 
 # Membership in C after one step: C's rows are unit-norm; the certificate guarantees a

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland.study.case_study import CaseStudy
-from softland.study.vehicle import polytopic_cover
 from softland.relaxed_input import algorithm1, minkowski_hull
 from softland.rounding import RoundingRule
+from softland.study.case_study import CaseStudy
+from softland.study.vehicle import polytopic_cover
 from softland.synthesis import InfeasibleDesignError
 from softland.tolerances import DEFAULT
 

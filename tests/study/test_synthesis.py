@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland.systems import PolytopicSystem
 from softland.polyhedra import Polytope
 from softland.synthesis import InfeasibleDesignError, Problem10, design_weight
+from softland.systems import PolytopicSystem
 
 # Clarabel solves to ~1e-9; constraints re-evaluated in numpy hold to 1e-7 relative.
 TOL = 1e-7

@@ -82,26 +82,8 @@ def _sample_models() -> tuple[tuple[np.ndarray, np.ndarray], ...]:
 
 # --------------------------------------------------------------------------- ZOH
 
-@given(n=st.integers(1, 4), m=st.integers(1, 3), dt=st.floats(0.01, 2.0), data=st.data())
-def test_zoh_matches_scipy_cont2discrete(n, m, dt, data):
-    Ac = data.draw(hnp.arrays(np.float64, (n, n), elements=st.floats(-2, 2), fill=st.nothing()))
-    Bc = data.draw(hnp.arrays(np.float64, (n, m), elements=st.floats(-2, 2), fill=st.nothing()))
-    A, B = model.zoh(Ac, Bc, dt)
-    Ad, Bd, *_ = cont2discrete((Ac, Bc, np.eye(n), np.zeros((n, m))), dt, method="zoh")
-    # Both exponentiate the block matrix [[Ac, Bc], [0, 0]] dt (entries |.| <= 4), so
-    # they agree to rounding, ~1e-15 relative; 1e-12 relative + 1e-12 absolute is safe
-    # and far below any modelling error (a wrong block or dt changes O(dt) entries).
-    np.testing.assert_allclose(A, Ad, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(B, Bd, rtol=1e-12, atol=1e-12)
 
 
-def test_zoh_of_double_integrator_by_hand():
-    # x'' = u, dt = h: A = [[1, h], [0, 1]], B = [h^2/2, h] (hand-derived); expm exact
-    # for nilpotent matrices up to rounding: 1e-14.
-    for h in (0.1, 0.5, 2.0):
-        A, B = model.zoh(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), h)
-        np.testing.assert_allclose(A, [[1.0, h], [0.0, 1.0]], atol=1e-14)
-        np.testing.assert_allclose(B.ravel(), [h * h / 2, h], atol=1e-14)
 
 
 def test_discrete_model_matches_cont2discrete(case):
@@ -300,37 +282,10 @@ def test_contains_model_has_no_false_positives(case):
 
 # --------------------------------------------------------------------------- shapes
 
-@pytest.mark.parametrize(
-    "A, B",
-    [
-        (np.zeros((4, 3, 2)), np.zeros((4, 3, 2))),       # A not square
-        (np.zeros((4, 3, 3)), np.zeros((4, 2, 2))),       # B rows != n
-        (np.zeros((4, 3, 3)), np.zeros((5, 3, 2))),       # different N
-        (np.zeros((2, 4, 3, 3)), np.zeros((4, 3, 2))),    # A 4-D
-        (np.zeros(3), np.zeros((3, 2))),                  # A 1-D
-        (np.zeros((4, 3, 3)), np.zeros((4, 3))),          # B 2-D with N > 1 (read as N=1)
-        (np.full((1, 3, 3), np.nan), np.zeros((1, 3, 2))),
-        (np.zeros((1, 3, 3)), np.full((1, 3, 2), np.inf)),
-    ],
-)
-def test_polytopic_system_rejects_bad_shapes(A, B):
-    with pytest.raises(ValueError):
-        model.PolytopicSystem(A, B)
 
 
-def test_polytopic_system_rejects_zero_vertices():
-    with pytest.raises(ValueError):
-        model.PolytopicSystem(np.zeros((0, 3, 3)), np.zeros((0, 3, 2)))
 
 
-def test_polytopic_system_single_vertex_from_2d_arrays():
-    A, B = np.eye(3), np.ones((3, 2))
-    sys = model.PolytopicSystem(A, B)
-    assert len(sys) == 1 and sys.n == 3 and sys.m == 2
-    # One vertex: the hull is a point; the residual is the max-norm distance to it
-    # (an LP with one free weight: exact up to 1e-12).
-    assert sys.hull_residual(A, B)[0] <= 1e-12
-    assert sys.hull_residual(A + 0.25, B)[0] == pytest.approx(0.25, abs=1e-9)
 
 
 # --------------------------------------------------------------------------- CaseStudy

@@ -11,14 +11,14 @@ import time
 
 import numpy as np
 
-from softland.study.case_study import CaseStudy
+from softland.mpc import QuantizedMPC, Tuning
+from softland.rounding import RoundingRule
 from softland.simulation import Trajectory
+from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import initial_states, simulate_vehicle
 from softland.study.design import Design
 from softland.study.vehicle import nominal_model
-from softland.mpc import QuantizedMPC, Tuning
-from softland.rounding import RoundingRule
-from softland.tolerances import DEFAULT
+from softland.tolerances import DEFAULT, Tolerances
 
 RULES = ("designed", "naive")
 
@@ -100,7 +100,8 @@ def summarize(runs: dict[tuple[str, str], list[Trajectory]]) -> list[dict[str, o
     return rows
 
 
-def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0) -> float:
+def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
+               tol: Tolerances = DEFAULT) -> float:
     """Fraction of steps with ``u[:, channel] != 0`` whose ``q[:, channel]`` has the opposite sign.
 
     Fig. 3's observation, for the electric command (channel 0 of q = [q_e, q_a]). A
@@ -108,7 +109,7 @@ def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0) -> float:
     left out.
     """
     u, q = np.asarray(u)[:, channel], np.asarray(q)[:, channel]
-    moving = np.abs(u) > DEFAULT.qp_primal
+    moving = np.abs(u) > tol.qp_primal
     return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
 
 

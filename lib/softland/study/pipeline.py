@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
+from softland.invariance import phase_plane
+from softland.simulation import Trajectory
 from softland.study import paths
 from softland.study.case_study import CaseStudy
-from softland.simulation import Trajectory
 from softland.study.design import DEFAULT_PATH, load_design, write_design
-from softland.invariance import phase_plane
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
 

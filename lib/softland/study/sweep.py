@@ -16,9 +16,9 @@ import logging
 import time
 from pathlib import Path
 
+from softland.invariance import InvarianceError
 from softland.study.case_study import CaseStudy
 from softland.study.design import compute_design
-from softland.invariance import InvarianceError
 from softland.study.montecarlo import run, summarize
 from softland.synthesis import InfeasibleDesignError
 from softland.tolerances import DEFAULT
