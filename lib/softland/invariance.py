@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 
 import highspy
 import numpy as np
-import scipy.sparse as sp
 from scipy.optimize import linprog
 
 from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
@@ -209,42 +208,80 @@ def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
     return np.vstack(G), np.concatenate(R0), np.vstack(RA)
 
 
+#: Rows of the vertex LP added per round of row generation in :func:`certify` (a cost
+#: setting only: the rounds stop when no row outside the working set is violated).
+_CERTIFY_ROWS = 12
+
+
+def _vertex_lp(h: highspy.Highs, G: np.ndarray, b: np.ndarray, U: Polytope
+               ) -> tuple[np.ndarray, float] | None:
+    """max s s.t. G u + s <= b, U.A u <= U.b in (u, s); (u, s) or None if not optimal."""
+    m = G.shape[1]
+    A = np.vstack([np.hstack([G, np.ones((len(G), 1))]),
+                   np.hstack([U.A, np.zeros((len(U.b), 1))])])
+    inf = highspy.kHighsInf
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = m + 1, A.shape[0]
+    lp.col_cost_ = np.r_[np.zeros(m), -1.0]
+    lp.col_lower_, lp.col_upper_ = np.full(m + 1, -inf), np.full(m + 1, inf)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
+    lp.a_matrix_.start_ = np.arange(0, A.size + 1, m + 1, dtype=np.int32)
+    lp.a_matrix_.index_ = np.tile(np.arange(m + 1, dtype=np.int32), A.shape[0])
+    lp.a_matrix_.value_ = A.ravel()
+    lp.row_lower_, lp.row_upper_ = np.full(A.shape[0], -inf), np.r_[b, U.b]
+    h.passModel(lp)
+    h.run()
+    if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        return None
+    x = np.asarray(h.getSolution().col_value)
+    return x[:m], float(x[m])
+
+
 def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
             X: Polytope, tol: Tolerances = DEFAULT) -> InvarianceCertificate:
     """Independent check that C is robust control invariant and lies in X.
 
     One LP per vertex v of C in (u, s): maximize s subject to
     H_C B_i u + s <= K_C - h_W(-B_i' H_C') - h_D(H_C) - H_C A_i v for all i, and u in U.
-    Only the right-hand side changes between vertices, so a single HiGHS model is
-    re-solved with a warm-started dual simplex. C in X: one LP per row of X.
+    The LP has m + 1 variables and thousands of rows of which a handful are active, so
+    it is solved by row generation: HiGHS solves it on a working set of rows (the
+    ``_CERTIFY_ROWS`` smallest at the previous vertex's input), every row is evaluated
+    in numpy at the optimum (u, s), and the violated ones (value < s) join the working
+    set until none is. The working-set LP is a relaxation of the full one, so its
+    optimum, once feasible for every row, is the full LP's optimum. The slack reported
+    is the smallest row value (right-hand side minus H_C B_i u) over all rows,
+    recomputed in numpy at u: a witness, not the LP's own s, which HiGHS enforces only
+    to its feasibility tolerance (u itself meets U to that tolerance, as before). C in
+    X: one LP per row of X.
     """
     t0 = time.perf_counter()
     G, R0, RA = _invariance_rows(C, model, W)
     m = G.shape[1]
-    M = sp.csc_matrix(np.vstack([np.hstack([G, np.ones((len(G), 1))]),
-                                 np.hstack([U.A, np.zeros((len(U.b), 1))])]))
-    inf = highspy.kHighsInf
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = m + 1, M.shape[0]
-    lp.col_cost_ = np.r_[np.zeros(m), -1.0]
-    lp.col_lower_, lp.col_upper_ = np.full(m + 1, -inf), np.full(m + 1, inf)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = M.indptr, M.indices, M.data
-    lower = np.full(M.shape[0], -inf)
-    lp.row_lower_, lp.row_upper_ = lower, np.r_[R0 - RA @ C.vertices[0], U.b]
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
-    h.passModel(lp)
-    idx = np.arange(M.shape[0], dtype=np.int32)
+    h.setOptionValue("presolve", "off")  # a few dozen rows: presolve costs more than it saves
     slack, inputs = np.empty(len(C.vertices)), np.empty((len(C.vertices), m))
+    u, first = np.zeros(m), min(_CERTIFY_ROWS, len(G) - 1)
     for j, v in enumerate(C.vertices):
-        h.changeRowsBounds(M.shape[0], idx, lower, np.r_[R0 - RA @ v, U.b])
-        h.run()
-        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+        b = R0 - RA @ v
+        rows = np.argpartition(b - G @ u, first)[:first + 1]
+        while True:
+            sol = _vertex_lp(h, G[rows], b[rows], U)
+            if sol is None:
+                break
+            u, s = sol
+            res = b - G @ u
+            outside = np.ones(len(b), dtype=bool)
+            outside[rows] = False
+            viol = np.flatnonzero(outside & (res < s))
+            if len(viol) == 0:
+                break
+            rows = np.r_[rows, viol[np.argsort(res[viol])[:_CERTIFY_ROWS]]]
+        if sol is None:
             slack[j], inputs[j] = -np.inf, np.nan  # no u in U at all: not invariant
+            u = np.zeros(m)
             continue
-        x = np.asarray(h.getSolution().col_value)
-        slack[j], inputs[j] = x[m], x[:m]
+        slack[j], inputs[j] = float(res.min()), u
     # C inside X: maximize each row of X over C (HiGHS), independent of C's vertices.
     X_slack = np.inf
     for hx, kx in zip(X.A, X.b):

@@ -206,3 +206,28 @@ def test_reduction_box_bounds_the_residual(offline):
         q = Q[rng.integers(len(Q), size=20)]
         assert np.all(np.abs(x @ dA.T + q @ dB.T) <= red.D + 1e-15)
     assert np.all(red.D < 1e-3)  # small against the margin and the set (metres, m/s)
+
+
+def test_certificate_row_generation_matches_the_full_vertex_lps():
+    """certify solves each vertex LP on a working set of rows; on the committed C its
+    slacks equal those of the full LP (every row, scipy's HiGHS) to the LP tolerance."""
+    from softland.invariance import _invariance_rows
+    from softland.study.design import load_design
+
+    d = load_design()
+    cert = certify(d.C, d.reduced, d.U, d.error_set, d.X_rci)
+    assert cert.holds
+    G, R0, RA = _invariance_rows(d.C, d.reduced, d.error_set)
+    A_ub = np.block([[G, np.ones((len(G), 1))], [d.U.A, np.zeros((len(d.U.b), 1))]])
+    picks = np.r_[np.argmin(cert.slack), np.linspace(0, len(d.C.vertices) - 1, 7, dtype=int)]
+    for j in picks:
+        b = R0 - RA @ d.C.vertices[j]
+        res = linprog(np.r_[0.0, 0.0, -1.0], A_ub=A_ub, b_ub=np.r_[b, d.U.b],
+                      bounds=[(None, None)] * 3, method="highs")
+        assert res.status == 0
+        # HiGHS meets rows to its primal feasibility tolerance 1e-7 (both solves).
+        assert cert.slack[j] == pytest.approx(-res.fun, abs=DEFAULT.lp_roundoff)
+        # The slack is a witness: recomputed over every row at the returned input.
+        u = cert.inputs[j]
+        assert cert.slack[j] == pytest.approx(np.min(b - G @ u), abs=1e-15)
+        assert np.all(d.U.A @ u <= d.U.b + DEFAULT.lp_roundoff)
