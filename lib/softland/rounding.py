@@ -94,6 +94,7 @@ class RoundingRule:
         object.__setattr__(self, "W", validate_weight(self.W, Q.shape[1]))
         # ||u - q||_W^2 = u'Wu - 2 u'W q + q'W q; the first term is common to all q.
         object.__setattr__(self, "_WQ", self.W @ Q.T)
+        object.__setattr__(self, "_WQ2", 2.0 * self._WQ)
         object.__setattr__(self, "_qWq", np.einsum("ij,jk,ik->i", Q, self.W, Q))
 
     @property
@@ -102,19 +103,44 @@ class RoundingRule:
         return self.Q.shape[1]
 
     def index(self, u) -> np.ndarray:
-        """Index into Q of q(u) for each row of ``u`` (ties: the first point of Q)."""
-        u = np.asarray(u, dtype=float)
-        if u.shape[-1] != self.m:
+        """Index into Q of q(u) for each row of ``u`` (ties: the first point of Q).
+
+        Raises
+        ------
+        ValueError
+            If u is not numeric, has no last axis of length m, or has a non-finite entry
+            (a NaN would otherwise be rounded silently to the first point of Q).
+        """
+        try:
+            u = np.asarray(u, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"u must be an array of numbers, got {u!r}") from err
+        if u.ndim == 0 or u.shape[-1] != self.m:
             raise ValueError(f"u must have last dimension {self.m}, got shape {u.shape}")
-        return np.argmin(self._qWq - 2.0 * (u @ self._WQ), axis=-1)
+        if not np.isfinite(u).all():
+            raise ValueError("u must be finite (a non-finite relaxed input has no rounding)")
+        return np.argmin(self._qWq - u @ self._WQ2, axis=-1)
 
     def __call__(self, u) -> np.ndarray:
-        """The quantized input q(u) in Q, eq. (7), vectorized over the leading axes of u."""
+        """The quantized input q(u) in Q, eq. (7), vectorized over the leading axes of u.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`index`.
+        """
         return self.Q[self.index(u)]
 
     def error(self, u) -> np.ndarray:
-        """The rounding error w = u - q(u), eq. (8)."""
-        return np.asarray(u, dtype=float) - self(u)
+        """The rounding error w = u - q(u), eq. (8).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`index`.
+        """
+        q = self(u)
+        return np.asarray(u, dtype=float) - q
 
     def cell(self, j: int, U: Polytope) -> Polytope:
         """The Voronoi cell V(Q[j], Q) in the W-metric, clipped to U, as a polytope.

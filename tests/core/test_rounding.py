@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from scipy.spatial import ConvexHull
 
-from softland.study.case_study import CaseStudy
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
+from softland.study.case_study import CaseStudy
 
 # The library's geometry slack (tolerances.DEFAULT.geometry): points computed in float
 # (Qhull / cdd) are exact to ~1e-12 on these unit-scale sets, 1e-9 leaves 1000x margin.
@@ -417,3 +417,21 @@ def test_error_set_bounds_errors_for_nearly_diagonal_weight():
         # which lies in the cell): they round to q_j or a tied neighbour.
         u = V + 1e-12 * (q - V)
         assert np.all(E.contains(rule.error(u), GEOM_TOL))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("method", ["__call__", "index", "error"])
+def test_non_finite_u_is_refused(bad, method):
+    """A NaN or infinite relaxed input is refused, not rounded to the first point of Q."""
+    rule = RoundingRule(CASE_Q, np.eye(2))
+    call = getattr(rule, method)
+    for u in (np.array([[bad, 0.0]]), np.array([0.3, bad]), np.array([[0.1, 0.2], [bad, bad]])):
+        with pytest.raises(ValueError, match="u must be finite"):
+            call(u)
+
+
+@pytest.mark.parametrize("u", [0.5, "a", [[0.1, 0.2, 0.3]], np.zeros((0, 3))])
+def test_mis_shaped_or_non_numeric_u_is_refused(u):
+    rule = RoundingRule(CASE_Q, np.eye(2))
+    with pytest.raises(ValueError, match=r"^u must"):
+        rule(u)
