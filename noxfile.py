@@ -27,8 +27,15 @@ LOCK = "requirements/figures.lock"
 # reproduces them byte for byte.
 ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
        "SOURCE_DATE_EPOCH": "0"}
-NOTEBOOKS = ["notebooks/fig1_rounding.py", "notebooks/fig2_closed_loop.py",
-             "notebooks/fig3_inputs.py"]
+# Executed in this order: the tutorial, then Fig. 1 (computes the design through the cache),
+# Fig. 2 (loads it, adds Algorithm 2 and the Monte Carlo), Fig. 3.
+NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
+             "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py"]
+NOTEBOOK_LOCK = "requirements/notebooks.lock"
+NOTEBOOK_HTML = Path("figures/notebooks")
+# In the kernel, figures are shown inline (into the HTML); savefig writes the same files as
+# with Agg (matplotlib-inline overrides no rc values).
+NOTEBOOK_ENV = {**ENV, "MPLBACKEND": "module://matplotlib_inline.backend_inline"}
 
 
 # Wall times of the sessions: each writes its own into TIMINGS (untracked); the figures
@@ -38,12 +45,31 @@ TIMINGS = Path(".nox/timings")
 SESSIONS_JSON = Path("figures/data/sessions.json")
 
 
-def _install(session: nox.Session) -> float:
-    """Install the pinned environment and the package; return the seconds it took."""
+def _install(session: nox.Session, *extra_locks: str) -> float:
+    """Install the pinned environment (and extra locks) and the package; return the seconds."""
     t0 = time.perf_counter()
-    session.install("-r", LOCK)
+    session.install("-r", LOCK, *(arg for lock in extra_locks for arg in ("-r", lock)))
     session.install("--no-deps", "-e", ".")
     return time.perf_counter() - t0
+
+
+def _run_notebooks(session: nox.Session) -> None:
+    """Execute every notebook with a kernel into figures/notebooks/*.ipynb, then HTML.
+
+    The notebooks call the library on live objects; their expensive calls go through
+    softland.study.cache (.cache/softland/), so a rerun loads them. Each one writes its
+    figure (figures/fig*.png/.pdf) and fails on an assert if its live numbers disagree
+    with figures/data/*.json, which the pipeline wrote just before.
+    """
+    NOTEBOOK_HTML.mkdir(parents=True, exist_ok=True)
+    executed = []
+    for nb in NOTEBOOKS:
+        out = str(NOTEBOOK_HTML / f"{Path(nb).stem}.ipynb")
+        # --run-path .: the kernel runs in the repository root, as the scripts did.
+        session.run("jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
+                    "--output", out, nb, env=NOTEBOOK_ENV)
+        executed.append(out)
+    session.run("jupyter", "nbconvert", "--to", "html", *executed, env=NOTEBOOK_ENV)
 
 
 def _record(session: nox.Session, install_s: float, t0: float) -> None:
@@ -78,12 +104,12 @@ def tests(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0])
 def figures(session: nox.Session) -> None:
-    """Design, Monte Carlo, recording and sweep into figures/data, every notebook, the report."""
+    """Design, Monte Carlo, recording and sweep into figures/data; every notebook executed
+    (figures/fig*.png/.pdf, figures/notebooks/*.ipynb and .html); the report."""
     t0 = time.perf_counter()
-    install_s = _install(session)
+    install_s = _install(session, NOTEBOOK_LOCK)
     session.run("python", "-m", "softland.study.pipeline", "--sweep", *session.posargs, env=ENV)
-    for nb in NOTEBOOKS:
-        session.run("python", nb, env=ENV)
+    _run_notebooks(session)
     _record(session, install_s, t0)
     _merge_timings()
     # Last: the report and the README's timing table read everything written above.
@@ -92,22 +118,11 @@ def figures(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0], default=False)
 def notebooks(session: nox.Session) -> None:
-    """Execute every notebook as a real notebook and render it to HTML (figures/notebooks/)."""
+    """The figures session without the sweep and the report: pipeline, then every notebook."""
     t0 = time.perf_counter()
-    install_s = _install(session)
-    t1 = time.perf_counter()
-    session.install("-r", "requirements/notebooks.lock")
-    install_s += time.perf_counter() - t1
-    session.run("python", "-m", "softland.study.pipeline", env=ENV)
-    Path("figures/notebooks").mkdir(parents=True, exist_ok=True)
-    executed = []
-    for nb in NOTEBOOKS:
-        out = f"figures/notebooks/{Path(nb).stem}.ipynb"
-        # --run-path .: the notebooks read figures/data relative to the repository root.
-        session.run("jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
-                    "--output", out, nb, env=ENV)
-        executed.append(out)
-    session.run("jupyter", "nbconvert", "--to", "html", *executed, env=ENV)
+    install_s = _install(session, NOTEBOOK_LOCK)
+    session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
+    _run_notebooks(session)
     _record(session, install_s, t0)
 
 
@@ -117,6 +132,20 @@ def bench(session: nox.Session) -> None:
     t0 = time.perf_counter()
     install_s = _install(session)
     session.run("python", "-m", "softland.study.benchmark", *session.posargs, env=ENV)
+    _record(session, install_s, t0)
+
+
+@nox.session(python=PYTHON[0], default=False)
+def atlas(session: nox.Session) -> None:
+    """The claim atlas on dask.distributed into figures/data/atlas.json (hours; not in CI).
+
+    Extra arguments go to ``python -m softland.study atlas``, e.g.
+    ``nox -s atlas -- --scheduler tcp://host:8786`` for a running cluster. Rows are cached
+    per configuration (.cache/softland/atlas), so an interrupted run resumes.
+    """
+    t0 = time.perf_counter()
+    install_s = _install(session)
+    session.run("python", "-m", "softland.study", "atlas", *session.posargs, env=ENV)
     _record(session, install_s, t0)
 
 

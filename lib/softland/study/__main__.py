@@ -6,7 +6,8 @@ Commands (each is the ``main`` of one module; ``--help`` after a command lists i
 - ``pipeline``: design, Monte Carlo, trajectories, the rerun recording (``--sweep``: and the
   sweep), what ``nox -s figures`` runs before the notebooks;
 - ``report``: ``paper/report.md`` and the README's generated blocks from ``figures/data``;
-- ``bench``: the timings into ``figures/data/bench.json`` (``nox -s bench``).
+- ``bench``: the timings into ``figures/data/bench.json`` (``nox -s bench``);
+- ``atlas``: the claim atlas into ``figures/data/atlas.json`` (``nox -s atlas``).
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import importlib
 import sys
 
 COMMANDS = {"design": "softland.study.design", "pipeline": "softland.study.pipeline",
-            "report": "softland.study.report", "bench": "softland.study.benchmark"}
+            "report": "softland.study.report", "bench": "softland.study.benchmark",
+            "atlas": "softland.study.atlas"}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -73,6 +73,12 @@ class CaseStudy:
     q_a_levels: tuple[float, ...] = _p((-1.0, -0.5, 0.0, 0.5, 1.0), "1 (normalized command)",
                                        "Sec. 4, Q", "printed in Sec. 4")
 
+    relaxed_input: str = _p(
+        "last_passing", "(choice)", "Algorithm 1",
+        "which U_k Algorithm 1 returns: 'last_passing', the last U_k whose error set lies in "
+        "E(W_k*), so Corollary 2 holds for the U the MPC uses; the atlas also tries "
+        "'conv_q' (U_0 = conv(Q)) and 'first_failing' (the paper's literal 'U = U_k' after "
+        "the loop, whose W_k is the first not inside E(W_k*))")
     rci_y_min: float = _p(
         -100.0, "m", "X_rci (Algorithm 2)", "X is unbounded; Algorithm 2 starts from X cut at "
         "y >= -100 m, twice as far as the farthest landing start (50 m): an RCI set of a "
@@ -106,6 +112,21 @@ class CaseStudy:
     max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "
                         "landing's duration at gamma_min")
     seed: int = _online(20261214, "1", "Monte Carlo", "fixed seed: identical results on rerun")
+    start_speed: str = _online(
+        "middle_half", "(choice)", "Monte Carlo",
+        "initial velocity at the drawn position (filter at rest): uniform in the middle half "
+        "of C's velocity interval ('middle_half'), far from both edges of the cone; the atlas "
+        "also starts in the upper quarter ('upper_quarter') and on C's upper boundary "
+        "('upper_boundary'), where a rounding error pushes straight out")
+    parameter_sampling: str = _online(
+        "uniform", "(choice)", "Monte Carlo",
+        "true (m, b, k_a, k_e) uniform in the intervals (the paper names no distribution); "
+        "the atlas also draws only the box's corners ('vertices'), the extreme plants")
+    after_exit: str = _online(
+        "fallback", "(choice)", "closed loop",
+        "when (11) is infeasible (the state left C, possible only for a rule the guarantee "
+        "does not cover): the soft-constrained QP ('fallback'); the atlas also holds the "
+        "last requested input ('hold'), what a controller without a fallback does")
 
     fig3_trial: tuple[str, str, int] = _report(
         ("designed", "slow", 0), "(rule, tuning, trial)", "Fig. 3",
@@ -120,7 +141,26 @@ class CaseStudy:
         "below often_fraction but from one step in twenty the flips are still noticeable: "
         "the claim is then partly reproduced")
 
+    visible_violation: float = _report(
+        0.05, "m/s (distance to X's unit-norm rows)", "Fig. 2(b)",
+        "the paper's 'violated the constraints' is read off a plot; a violation of X by "
+        "0.05 m/s is about 3 px in figures/fig2.png (10 m/s over ~700 px), the smallest a "
+        "reader sees: the atlas records violations beyond it as well as any at all")
+    fig3_rule: str = _report(
+        "median_flip_fast", "(rule)", "Fig. 3",
+        "which trial a paper-like case's Fig. 3 shows: the designed-rule trial of the fast "
+        "tuning whose sign-flip rate is the median over its trials (lower median on ties, "
+        "then the lowest index); the slow tuning never requests u_a outside conv(Q), so "
+        "its trials have no flips by construction. The baseline keeps fig3_trial")
+
     def __post_init__(self) -> None:
+        choices = {"relaxed_input": ("last_passing", "conv_q", "first_failing"),
+                   "start_speed": ("middle_half", "upper_quarter", "upper_boundary"),
+                   "parameter_sampling": ("uniform", "vertices"),
+                   "after_exit": ("fallback", "hold"), "fig3_rule": ("median_flip_fast",)}
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
         for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_a_min", "k_a_max"),
                        ("k_e_min", "k_e_max")):
             if not 0.0 < getattr(self, lo) <= getattr(self, hi):
@@ -368,5 +408,22 @@ READINGS: tuple[dict[str, str], ...] = (
         "reading": "'the velocity', 'will choose', 'two different tunings', 'the implemented "
                    "input'",
         "reason": "spelling only; no effect on the method",
+    },
+    {
+        "kind": "gap",
+        "passage": "Sec. 4 prints no parameter of its case study; Fig. 2(b) and Fig. 3 hold "
+                   "for the paper's (unknown) ones",
+        "reading": "a 'paper-like' configuration of the claim atlas (softland.study.atlas) is "
+                   "one in which every claim of the paper is reproduced by the rules of "
+                   "softland.study.claims: W in E(W*), C certified, no trajectory of the "
+                   "designed rule leaves X, every trajectory of the naive rule leaves X (at "
+                   "all: the primary metric), and q_e has the opposite sign of u_e in at "
+                   "least often_fraction of the steps; among those, the one nearest to the "
+                   "ledger baseline in normalized distance (each continuous dimension mapped "
+                   "to [0, 1] on its atlas scale, log or linear; a factor counts 1 when its "
+                   "level differs). If none qualifies, the report shows the configuration "
+                   "with the fewest claims missed (then nearest) and names what it misses",
+        "reason": "written before the atlas ran, so the selection cannot follow the results; "
+                  "nearest to the baseline keeps every other choice of the ledger",
     },
 )

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from softland.mpc import QuantizedMPC
+from softland.mpc import QuantizedMPC, StepResult
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.simulation import Trajectory, margin, simulate
@@ -50,24 +50,53 @@ class VehiclePlant:
         return self.p
 
 
+class HoldLast:
+    """The MPC, but where (11) is infeasible the last requested input is held (no fallback).
+
+    ``case.after_exit == "hold"``: what a controller without a soft fallback does; a state
+    outside C at the first step gets u = 0.
+    """
+
+    def __init__(self, mpc: QuantizedMPC) -> None:
+        self.mpc, self.last = mpc, np.zeros(mpc.m)
+
+    def step(self, x):
+        res = self.mpc.step(x)
+        self.last = res.u0
+        return res
+
+    def fallback(self, x):
+        return StepResult(self.last.copy(), "held", 0.0)
+
+
 def simulate_vehicle(mpc: QuantizedMPC, rule: RoundingRule, case: CaseStudy, X: Polytope,
                      C: Polytope, x0, rng: np.random.Generator, steps: int,
                      time_varying: bool = False, params=None) -> Trajectory:
-    """One closed-loop trial of the vehicle from x0; true parameters drawn by ``rng``."""
+    """One closed-loop trial of the vehicle from x0; true parameters drawn by ``rng``.
+
+    Outside the feasible set of (11) the MPC's soft fallback is used, or the last input
+    held, as ``case.after_exit`` says.
+    """
     plant = VehiclePlant(case, rng, time_varying, params)
-    return simulate(mpc, rule, x0, plant, steps, stop=lambda x: in_target(case, x),
+    controller = HoldLast(mpc) if case.after_exit == "hold" else mpc
+    return simulate(controller, rule, x0, plant, steps, stop=lambda x: in_target(case, x),
                     X=X, C=C, dt=case.dt, record=plant.params)
 
 
 def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count: int,
-                   max_draws: int = 100_000) -> np.ndarray:
+                   max_draws: int = 100_000, inset: float = 1e-3) -> np.ndarray:
     """States of C far from the target, for the Monte Carlo.
 
-    y0 is uniform in ``case.start_positions``; at that position the velocity is uniform in
-    the middle half of C's velocity interval at x_q = 0 (the filter at rest). Positions
-    where that slice of C is empty are redrawn; if C does not reach the start interval at
-    all, a ValueError says so.
+    y0 is uniform in ``case.start_positions``; at that position, with the filter at rest
+    (x_q = 0), the velocity is drawn in C's velocity interval [v_lo, v_hi] as
+    ``case.start_speed`` says: uniform in its middle half ('middle_half'), in its upper
+    quarter ('upper_quarter'), or on its upper end, moved inside by ``inset`` of the
+    interval's length ('upper_boundary'; the uniform is still drawn, to keep the seeds
+    paired). Positions where that slice of C is empty are redrawn; if C does not reach the
+    start interval at all, a ValueError says so.
     """
+    lo_f, hi_f = {"middle_half": (0.25, 0.75), "upper_quarter": (0.75, 1.0),
+                  "upper_boundary": (1.0 - inset, 1.0 - inset)}[case.start_speed]
     out = []
     lo_y, hi_y = case.start_positions
     for _ in range(max_draws):
@@ -82,7 +111,12 @@ def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count
         v_lo = np.max(r[a_v < 0] / a_v[a_v < 0])
         if v_hi <= v_lo:
             continue
-        out.append([y0, rng.uniform(v_lo + 0.25 * (v_hi - v_lo), v_hi - 0.25 * (v_hi - v_lo)),
-                    0.0])
+        d = v_hi - v_lo
+        if lo_f == hi_f:  # a point: draw anyway, so every trial consumes the same draws
+            rng.random()
+            v0 = v_hi - (1.0 - hi_f) * d
+        else:  # v_hi - (1 - hi_f) d keeps the baseline's draws bit-identical
+            v0 = rng.uniform(v_lo + lo_f * d, v_hi - (1.0 - hi_f) * d)
+        out.append([y0, v0, 0.0])
     raise ValueError(f"C (with x_q = 0) does not reach the start positions {case.start_positions}"
                      f" m: {len(out)} of {count} initial states found in {max_draws} draws")

@@ -13,6 +13,7 @@ when the hash matches. ``python -m softland.study.design --force`` rebuilds it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import logging
@@ -163,13 +164,34 @@ def _export(case: CaseStudy, tol: Tolerances, systems: PolytopicSystem,
     }
 
 
+def relaxed_input_set(case: CaseStudy, systems: PolytopicSystem,
+                      tol: Tolerances = DEFAULT) -> RelaxedInputSet:
+    """Algorithm 1 with the returned U chosen as ``case.relaxed_input`` says.
+
+    'last_passing': the last U_k whose error set lies in E(W_k*) (what
+    :func:`~softland.relaxed_input.algorithm1` returns); 'conv_q': U_0 = conv(Q) (one
+    iteration); 'first_failing': the paper's literal reading of 'until W_k not in
+    E(W_k*); U = U_k', the first U_k that fails. If Algorithm 1 stopped for another
+    reason (a fixed point, the iteration cap, an infeasible SDP), no U_k failed and the
+    last passing one is returned; ``stop_reason`` says which.
+    """
+    if case.relaxed_input == "conv_q":
+        return algorithm1(case.Q, systems, case.X,
+                          dataclasses.replace(tol, max_algorithm1_iterations=1))
+    alg1 = algorithm1(case.Q, systems, case.X, tol)
+    last = alg1.history[-1]
+    if case.relaxed_input == "first_failing" and not last.contained:
+        return dataclasses.replace(alg1, chosen=last)
+    return alg1
+
+
 def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT) -> Design:
     """Run the offline design of a case study: cover (6), Algorithm 1, Algorithm 2, C_xu (13)."""
     case = CaseStudy() if case is None else case
     t0 = time.perf_counter()
     systems = polytopic_cover(case, tol)
     t1 = time.perf_counter()
-    alg1 = algorithm1(case.Q, systems, case.X, tol)
+    alg1 = relaxed_input_set(case, systems, tol)
     t2 = time.perf_counter()
     X_rci = case.X_rci
     reduced = reduce_cover(systems, RATIO_BOX_CORNERS, X_rci, Polytope.from_vertices(case.Q))

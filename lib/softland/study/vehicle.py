@@ -173,7 +173,15 @@ def nominal_model(case: CaseStudy) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sample_parameters(case: CaseStudy, rng: np.random.Generator, size: int) -> np.ndarray:
-    """Uniform samples of (m, b, k_a, k_e) from the intervals, shape (size, 4)."""
+    """Samples of (m, b, k_a, k_e), shape (size, 4), as ``case.parameter_sampling`` says.
+
+    'uniform': uniform in the intervals; 'vertices': each parameter at its lower or upper
+    bound with probability 1/2 (a uniformly drawn corner of the box). Both draw the same
+    number of uniforms, so a seed gives paired plants.
+    """
     lo = np.array([v[0] for v in case.intervals.values()])
     hi = np.array([v[1] for v in case.intervals.values()])
-    return lo + (hi - lo) * rng.random((size, 4))
+    r = rng.random((size, 4))
+    if case.parameter_sampling == "vertices":
+        r = (r >= 0.5).astype(float)
+    return lo + (hi - lo) * r

@@ -1,0 +1,488 @@
+"""The claim atlas: where the paper's claims hold, over every choice the paper leaves open.
+
+The paper prints no parameters, so each verdict of the report holds for one point of a
+large space. The atlas samples that space: :data:`DIMENSIONS` lists every choice we vary,
+with its range, its scale and why (the atlas's part of the ledger). A configuration is a
+point of the unit cube mapped onto the dimensions (:func:`configure`); it gets a full
+offline design with its certificate (or a recorded failure and its reason) and a paired
+Monte Carlo per (rounding rule, tuning); :func:`evaluate` records every claim's
+measurement and verdict by the rules of :mod:`softland.study.claims`, the same the report
+uses, under three readings of "the constraints" (X violated at all, X violated beyond the
+ledger's ``visible_violation``, C left).
+
+The points are a scrambled Sobol design (``scipy.stats.qmc``, seeded), plus the ledger
+baseline and named rows: the one-factor slice of the old sensitivity sweep and the
+baseline values the atlas questions on physical grounds. Each configuration is one pure
+task of (configuration, code version) on dask.distributed: a ``LocalCluster`` with one
+single-threaded worker process per core by default, or any cluster by its scheduler
+address. Results are cached per configuration by content hash, so an interrupted run
+resumes where it stopped; a failing configuration is a row, never a crash.
+
+``python -m softland.study atlas`` runs it (``nox -s atlas``); the rows go to
+``figures/data/atlas.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import logging
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+import softland
+from softland.study import claims, paths
+from softland.study.case_study import CaseStudy
+from softland.tolerances import DEFAULT
+
+log = logging.getLogger(__name__)
+
+RULES, TUNINGS = ("designed", "naive"), ("fast", "slow")
+#: Monte Carlo duration cap [s]: ten times the slowest baseline landing (ledger max_steps).
+HORIZON_S = 300.0
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One choice the paper leaves open: its range or levels, its scale, and why.
+
+    ``scale`` is 'linear', 'log' or 'integer' (a continuous range ``[low, high]``) or
+    'factor' (one of ``levels``). ``baseline`` is the ledger's value.
+    """
+
+    name: str
+    scale: str
+    why: str
+    baseline: object
+    low: float | None = None
+    high: float | None = None
+    levels: tuple = ()
+
+    def value(self, t: float):
+        """The value at the unit-cube coordinate t in [0, 1)."""
+        if self.scale == "factor":
+            return self.levels[min(int(t * len(self.levels)), len(self.levels) - 1)]
+        if self.scale == "log":
+            return float(math.exp(math.log(self.low) + t * math.log(self.high / self.low)))
+        v = self.low + t * (self.high - self.low)
+        return round(v) if self.scale == "integer" else float(v)
+
+    def unit(self, value) -> float | None:
+        """The inverse of :meth:`value` onto [0, 1] (None for a factor)."""
+        if self.scale == "factor":
+            return None
+        if self.scale == "log":
+            return math.log(value / self.low) / math.log(self.high / self.low)
+        return (value - self.low) / (self.high - self.low)
+
+    def to_json(self) -> dict[str, object]:
+        """Name, range or levels, scale, baseline and reason."""
+        return {"name": self.name, "low": self.low, "high": self.high, "scale": self.scale,
+                "levels": list(self.levels), "baseline": self.baseline, "why": self.why}
+
+
+_B = CaseStudy()
+_SLOW_Q, _R = _B.tuning_slow[0], _B.tuning_slow[1]
+#: Every dimension of the atlas: a range from the issue that asked for it, the scale the
+#: physics suggests (log for ratios and time scales spanning a decade or more).
+DIMENSIONS: tuple[Dimension, ...] = (
+    Dimension("gamma_min", "linear", "slowest allowed approach (4): 0.08-0.2 1/s brackets "
+              "the ledger's 0.15; below 0.08 a 50 m landing takes over 10 min", 0.15,
+              0.08, 0.2),
+    Dimension("gamma_max", "log", "fastest allowed approach (4): the ledger's 0.6 1/s allows "
+              "31 m/s at 50 m, which 1 m/s^2 of braking cannot use, so X's upper edge binds "
+              "only near the target; 0.12-0.3 is the physical range", 0.6, 0.12, 0.6),
+    Dimension("relaxed_input", "factor", "which U_k Algorithm 1 returns (the ledger's "
+              "relaxed_input): the paper's literal reading, U_0, or ours", "last_passing",
+              levels=("last_passing", "conv_q", "first_failing")),
+    Dimension("position_over_velocity", "log", "the slow tuning's weight on position over "
+              "that on velocity (ledger 1e-3; the fast tuning weighs position only): from "
+              "creeping to rushing", _SLOW_Q[0] / _SLOW_Q[1], 1e-4, 1e2),
+    Dimension("R", "log", "input weight of both tunings (geometric mean of R_e, R_a; "
+              "ledger 1e-3): cheap to expensive inputs relative to a unit position error",
+              math.sqrt(_R[0] * _R[1]), 1e-4, 1e-1),
+    Dimension("R_e_over_R_a", "log", "electric over pneumatic input weight (ledger 1): the "
+              "MPC's preference between the actuators, which Fig. 3's sign flips depend on",
+              _R[0] / _R[1], 0.1, 100.0),
+    Dimension("N", "integer", "horizon [samples] (ledger 10): from shorter than tau_a/dt to "
+              "several pneumatic time constants", _B.horizon, 5, 30),
+    Dimension("start_distance", "log", "distance to go at the start [m]: positions drawn in "
+              "[-d, -0.6 d] (ledger d = 50: -50 to -30 m); X_rci reaches -max(100, 2 d)",
+              -_B.start_positions[0], 10.0, 100.0),
+    Dimension("start_speed", "factor", "initial speed within C's velocity interval (ledger "
+              "start_speed): the middle half, the upper quarter, or C's upper boundary",
+              _B.start_speed, levels=("middle_half", "upper_quarter", "upper_boundary")),
+    Dimension("tau_a", "log", "pneumatic time constant [s] (ledger 2): flips grow as tau_a/dt "
+              "shrinks", _B.tau_a, 0.1, 3.0),
+    Dimension("dt", "log", "sample period [s] (ledger 0.5): each rounding error acts for dt",
+              _B.dt, 0.1, 1.0),
+    Dimension("k_e_over_k_a", "linear", "electric over pneumatic authority (ledger 0.25); the "
+              "pneumatic gain stays 40 kN nominal", 0.25, 0.1, 0.5),
+    Dimension("m_width", "linear", "relative half-width of the mass interval (ledger 0.1)",
+              0.1, 0.05, 0.3),
+    Dimension("b_width", "linear", "relative half-width of the friction interval (ledger "
+              "0.2)", 0.2, 0.2, 0.5),
+    Dimension("gain_width", "linear", "relative half-width of both actuator gains' intervals "
+              "(ledger 0.1)", 0.1, 0.05, 0.2),
+    Dimension("parameter_sampling", "factor", "how the true plants are drawn (ledger "
+              "parameter_sampling)", _B.parameter_sampling, levels=("uniform", "vertices")),
+    Dimension("time_varying", "factor", "true parameters fixed per trial or redrawn every "
+              "step (xi time-varying, as (6) allows)", False, levels=(False, True)),
+    Dimension("after_exit", "factor", "what the controller does where (11) is infeasible "
+              "(ledger after_exit)", _B.after_exit, levels=("fallback", "hold")),
+)
+#: Choices the issue lists that the atlas does not vary yet, and why.
+NOT_VARIED = {
+    "tau_a_width": "an uncertain tau_a needs a cover (6) in tau_a; vehicle.polytopic_cover "
+                   "covers the ratios b/m, k_a/m, k_e/m only",
+}
+BASELINE = {d.name: d.baseline for d in DIMENSIONS}
+
+
+def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseStudy:
+    """The case study at an atlas point (every dimension in ``values``, others as ``base``)."""
+    base = CaseStudy() if base is None else base
+    v = {**BASELINE, **values}
+    nom = base.nominal
+    k_a = nom["k_a"]
+    k_e = v["k_e_over_k_a"] * k_a
+
+    def interval(center: float, rel: float) -> tuple[float, float]:
+        return center * (1.0 - rel), center * (1.0 + rel)
+
+    m_lo, m_hi = interval(nom["m"], v["m_width"])
+    b_lo, b_hi = interval(nom["b"], v["b_width"])
+    ka_lo, ka_hi = interval(k_a, v["gain_width"])
+    ke_lo, ke_hi = interval(k_e, v["gain_width"])
+    q_v = base.tuning_slow[0][1]
+    re = math.sqrt(v["R_e_over_R_a"])
+    R = (v["R"] * re, v["R"] / re)
+    d = v["start_distance"]
+    return dataclasses.replace(
+        base, gamma_min=v["gamma_min"], gamma_max=v["gamma_max"],
+        relaxed_input=v["relaxed_input"], m_min=m_lo, m_max=m_hi, b_min=b_lo, b_max=b_hi,
+        k_a_min=ka_lo, k_a_max=ka_hi, k_e_min=ke_lo, k_e_max=ke_hi, tau_a=v["tau_a"],
+        dt=v["dt"], horizon=v["N"],
+        tuning_fast=(base.tuning_fast[0], R),
+        tuning_slow=((v["position_over_velocity"] * q_v, q_v, 0.0), R),
+        start_positions=(-d, -0.6 * d), rci_y_min=-max(100.0, 2.0 * d),
+        start_speed=v["start_speed"], parameter_sampling=v["parameter_sampling"],
+        after_exit=v["after_exit"],
+        max_steps=math.ceil(HORIZON_S / v["dt"]))
+
+
+def sobol_points(count: int, seed: int) -> list[dict[str, object]]:
+    """``count`` points of a scrambled Sobol design over :data:`DIMENSIONS` (seeded)."""
+    sampler = qmc.Sobol(d=len(DIMENSIONS), scramble=True, seed=seed)
+    # Sobol's balance holds for powers of two; other counts take the first points.
+    m = max(0, math.ceil(math.log2(max(count, 1))))
+    U = sampler.random_base2(m)[:count]
+    return [{d.name: d.value(float(t)) for d, t in zip(DIMENSIONS, u)} for u in U]
+
+
+def named_rows(base: CaseStudy | None = None) -> list[tuple[str, dict[str, object], str]]:
+    """(id, overrides of the baseline, why): the baseline, the old sweep's one-factor slice
+    (intervals scaled around their own widths, as the sweep meant), and the questioned
+    baseline values."""
+    return [
+        ("baseline", {}, "the ledger's values"),
+        ("sweep: U = conv(Q)", {"relaxed_input": "conv_q"}, "the old sweep's U_0 row"),
+        ("sweep: gamma_max = 0.4", {"gamma_max": 0.4}, "the old sweep's narrower cone"),
+        ("sweep: gamma_min = 0.25", {"gamma_min": 0.25}, "the old sweep's narrower cone "
+         "from below (outside the atlas's gamma_min range)"),
+        ("sweep: intervals x 0.5", {"m_width": 0.05, "b_width": 0.1, "gain_width": 0.05},
+         "half of every interval's own half-width (the old sweep quartered b's)"),
+        ("sweep: intervals x 1.5", {"m_width": 0.15, "b_width": 0.3, "gain_width": 0.15},
+         "1.5 times every interval's own half-width (the old sweep shrank b's)"),
+        ("sweep: dt = 0.25 s", {"dt": 0.25}, "the old sweep's shorter sample period"),
+        ("sweep: dt = 1 s", {"dt": 1.0}, "the old sweep's longer sample period"),
+        ("gamma_max = 0.2", {"gamma_max": 0.2}, "a physical upper edge: 10 m/s at 50 m"),
+        ("|x_q| <= 1.0", {"_rci_xq_max": 1.0}, "X_rci's filter bound at 1.0, where implemented "
+         "commands in [-1, 1] keep the filter (the ledger's 1.5 inflates C)"),
+    ]
+
+
+def code_version() -> str:
+    """Hash of the library code an atlas row depends on (the core and the study's design,
+    model, closed loop, Monte Carlo, claims and atlas), with the package version."""
+    root = Path(softland.__file__).parent
+    files = sorted(root.glob("*.py")) + [root / "study" / f for f in (
+        "atlas.py", "case_study.py", "claims.py", "closed_loop.py", "design.py",
+        "montecarlo.py", "vehicle.py")]
+    h = hashlib.sha256(softland.__version__.encode())
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def row_key(values: dict[str, object], trials: int, version: str) -> str:
+    """Content hash of one task: its configuration, the trial count and the code version."""
+    payload = json.dumps({"values": values, "trials": trials, "version": version},
+                         sort_keys=True, default=str)
+    return hashlib.sha256(payload.encode()).hexdigest()[:20]
+
+
+def _run_summary(trajs, rule: str, tuning: str, visible: float) -> dict[str, object]:
+    from softland.study.montecarlo import sign_flips
+
+    u = np.concatenate([t.u for t in trajs])
+    q = np.concatenate([t.q for t in trajs])
+    return {"rule": rule, "tuning": tuning, "trials": len(trajs),
+            "violated_X": sum(t.violated_X for t in trajs),
+            "violated_X_visible": sum(bool(t.margin_X.min() < -visible) for t in trajs),
+            "left_C": sum(t.left_C for t in trajs),
+            "max_violation": float(max(0.0, -min(t.margin_X.min() for t in trajs))),
+            "reached_target": sum(t.reached_target for t in trajs),
+            "sign_flip_fraction": sign_flips(u, q) if len(u) else 0.0}
+
+
+def _verdicts(design: dict, runs: list[dict]) -> dict[str, str]:
+    """Each claim's verdict by the report's rules, under the three readings of 'violate'."""
+    def mc(key: str) -> dict:
+        return {"runs": [{**r, "violated_X": r[key],
+                          "electric_sign_flips": r["sign_flip_fraction"]} for r in runs]}
+
+    return {
+        "weight_exists": claims.weight_exists(design).verdict,
+        "invariant_set_certified": claims.invariant_set_certified(design).verdict,
+        "designed_keeps_X": claims.designed_rule_keeps_constraints(mc("violated_X")).verdict,
+        "naive_violates_X": claims.naive_rule_violates(mc("violated_X")).verdict,
+        "naive_violates_X_visibly": claims.naive_rule_violates(
+            mc("violated_X_visible")).verdict,
+        "naive_leaves_C": claims.naive_rule_violates(mc("left_C")).verdict,
+        "sign_flips_often": claims.sign_flips_often(design, mc("violated_X")).verdict,
+    }
+
+
+#: The claims the paper makes, by the primary reading (X violated at all).
+PAPER_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X",
+                "naive_violates_X", "sign_flips_often")
+
+
+def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, object]:
+    """One configuration: the design with its certificate, the paired Monte Carlo, the
+    claims. Never raises: a failure is a row with ``design == "failed"`` and its reason."""
+    from softland.study.design import compute_design
+    from softland.study.montecarlo import run
+
+    t0 = time.perf_counter()
+    row: dict[str, object] = {"id": row_id, "values": values, "design": "failed",
+                              "reason": None, "certificate_min_slack": None,
+                              "algorithm1_k": None, "runs": [], "claims": {}}
+    try:
+        overrides = {k: v for k, v in values.items() if not k.startswith("_")}
+        case = configure(overrides)
+        if "_rci_xq_max" in values:
+            case = dataclasses.replace(case, rci_xq_max=values["_rci_xq_max"])
+        design = compute_design(case, DEFAULT)
+        raw = design.raw
+        row.update(design="ok", certificate_min_slack=raw["algorithm2"]["certificate"][
+            "min_slack"], algorithm1_k=raw["algorithm1_chosen_k"],
+            algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
+            C_vertices=raw["algorithm2"]["vertices"], design_s=raw["seconds"]["total_s"])
+        mc_case = dataclasses.replace(case, trials=trials)
+        trajs = run(design, mc_case, trials, time_varying=bool(values.get(
+            "time_varying", False)))
+        row["runs"] = [_run_summary(trajs[(r, t)], r, t, case.visible_violation)
+                       for t in TUNINGS for r in RULES]
+        row["claims"] = _verdicts(raw, row["runs"])
+    except Exception as err:  # every failure is recorded, none is fatal
+        row["reason"] = f"{type(err).__name__}: {err}"
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _cached_evaluate(row_id: str, values: dict, trials: int, version: str,
+                     cache_dir: str) -> dict[str, object]:
+    """:func:`evaluate` behind the per-configuration cache (written by the worker, so an
+    interrupted driver loses nothing the workers finished)."""
+    path = Path(cache_dir) / f"{row_key(values, trials, version)}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    row = evaluate(row_id, values, trials)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(row, default=_jsonable))
+    tmp.replace(path)  # atomic: a half-written row is never read back
+    return row
+
+
+def _jsonable(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON serializable: {type(o)}")
+
+
+def _progress(done: int, total: int, t0: float, cached: int) -> str:
+    elapsed = time.perf_counter() - t0
+    computed = done - cached
+    left = total - done
+    eta = elapsed / computed * left if computed else float("nan")
+    return (f"atlas: {done}/{total} configurations done ({cached} from cache), "
+            f"{elapsed / 60:.1f} min elapsed, ~{eta / 60:.1f} min left")
+
+
+def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
+              workers: int | None = None, cache_dir: Path | None = None,
+              out=sys.stderr) -> tuple[list[dict], dict]:
+    """Evaluate every (id, values) task on dask.distributed; return (rows, engine).
+
+    Cached rows are read without submitting them. With ``scheduler`` the tasks go to that
+    cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
+    (default: one per core) on 127.0.0.1, without a dashboard, closed on return.
+    """
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    version = code_version()
+    cache_dir = Path(cache_dir or paths.CACHE / "atlas")
+    rows: dict[int, dict] = {}
+    pending = []
+    for i, (_, values) in enumerate(tasks):
+        path = cache_dir / f"{row_key(values, trials, version)}.json"
+        if path.exists():
+            rows[i] = json.loads(path.read_text())
+        else:
+            pending.append(i)
+    total, cached, t0 = len(tasks), len(rows), time.perf_counter()
+    print(_progress(cached, total, t0, cached), file=out, flush=True)
+    workers = workers or os.cpu_count() or 1
+    engine = {"name": "dask.distributed", "version": __import__("distributed").__version__,
+              "scheduler": scheduler or f"LocalCluster({workers} worker processes x 1 thread)",
+              "code_version": version, "trials": trials}
+    if pending:
+        # Single-threaded BLAS in the workers: two busy workers on two cores.
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        if scheduler:
+            client, cluster = Client(scheduler), None
+        else:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None,
+                                   memory_limit=None)
+            client = Client(cluster)
+        try:
+            futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
+                                     version, str(cache_dir), pure=True,
+                                     key=f"atlas-{row_key(tasks[i][1], trials, version)}"): i
+                       for i in pending}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                try:
+                    rows[i] = fut.result()
+                except Exception as err:  # a lost worker is a failed row
+                    rows[i] = {"id": tasks[i][0], "values": tasks[i][1], "design": "failed",
+                               "reason": f"task error: {type(err).__name__}: {err}",
+                               "runs": [], "claims": {}}
+                print(_progress(len(rows), total, t0, cached), file=out, flush=True)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    engine["seconds"] = time.perf_counter() - t0
+    return [rows[i] for i in range(len(tasks))], engine
+
+
+def distance(values: dict[str, object]) -> float:
+    """Normalized distance of a configuration to the ledger baseline (the paper-like rule
+    of ``case_study.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
+    when its level differs."""
+    s = 0.0
+    for d in DIMENSIONS:
+        v, b = values.get(d.name, d.baseline), d.baseline
+        if d.scale == "factor":
+            s += float(v != b)
+        else:
+            s += (d.unit(v) - d.unit(b)) ** 2
+    return math.sqrt(s)
+
+
+def paper_like(rows: list[dict]) -> dict[str, object]:
+    """The paper-like configuration by the criterion written in the ledger beforehand.
+
+    Qualifying: every claim of :data:`PAPER_CLAIMS` reproduced; among those the nearest
+    to the baseline. If none qualifies: the row with the fewest claims missed, then the
+    nearest, with the claims it misses.
+    """
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+
+    def missed(r):
+        return [c for c in PAPER_CLAIMS if r["claims"].get(c) != claims.REPRODUCED]
+
+    qualifying = sorted((r for r in ok if not missed(r)), key=lambda r: distance(r["values"]))
+    if qualifying:
+        best = qualifying[0]
+        return {"qualifies": True, "id": best["id"], "values": best["values"],
+                "distance": distance(best["values"]), "missed": [],
+                "qualifying": [r["id"] for r in qualifying]}
+    if not ok:
+        return {"qualifies": False, "id": None, "values": None, "distance": None,
+                "missed": list(PAPER_CLAIMS), "qualifying": []}
+    best = min(ok, key=lambda r: (len(missed(r)), distance(r["values"])))
+    return {"qualifies": False, "id": best["id"], "values": best["values"],
+            "distance": distance(best["values"]), "missed": missed(best), "qualifying": []}
+
+
+def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """For each claim: the fraction of the designed configurations in which it is
+    reproduced, partly reproduced, and the count they are out of."""
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    out = {}
+    for c in ok[0]["claims"] if ok else []:
+        verdicts = [r["claims"][c] for r in ok]
+        out[c] = {"reproduced": verdicts.count(claims.REPRODUCED) / len(ok),
+                  "partly": verdicts.count(claims.PARTLY) / len(ok), "of": len(ok)}
+    return out
+
+
+def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
+    """The atlas as ``figures/data/atlas.json``."""
+    return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
+            "engine": engine, "seed": seed, "rows": rows,
+            "failed": sum(r.get("design") != "ok" for r in rows),
+            "holds": holds_fraction(rows), "paper_like": paper_like(rows)}
+
+
+def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
+    """The named rows, then the Sobol points (``sobol_000``, ...)."""
+    named = [(row_id, {**BASELINE, **over}) for row_id, over, _ in named_rows()]
+    return named + [(f"sobol_{i:03d}", v) for i, v in enumerate(sobol_points(configurations,
+                                                                             seed))]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
+    parser.add_argument("--configurations", type=int, default=256,
+                        help="Sobol points (a power of two keeps the design balanced)")
+    parser.add_argument("--trials", type=int, default=50, help="trials per rule x tuning")
+    parser.add_argument("--seed", type=int, default=20261216)
+    parser.add_argument("--scheduler", default=None, help="address of a running dask scheduler")
+    parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
+    parser.add_argument("--no-named", action="store_true", help="only the Sobol points")
+    parser.add_argument("--out", type=Path, default=paths.DATA / "atlas.json")
+    parser.add_argument("--cache", type=Path, default=None)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    tasks = tasks_for(args.configurations, args.seed)
+    if args.no_named:
+        tasks = [t for t in tasks if t[0].startswith("sobol_")]
+    rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers, args.cache)
+    data = atlas_json(rows, engine, args.seed)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
+    pl = data["paper_like"]
+    print(f"wrote {args.out}: {len(rows)} configurations, {data['failed']} failed; "
+          f"paper-like: {pl['id']} (qualifies: {pl['qualifies']}, misses {pl['missed']})")
+
+
+if __name__ == "__main__":
+    main()

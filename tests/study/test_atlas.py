@@ -1,0 +1,140 @@
+"""The claim atlas: its dimensions, the mapping onto the case study, the paper-like rule,
+and a smoke atlas on a 2-worker dask LocalCluster that resumes from its cache."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+
+import pytest
+
+from softland.study import atlas, claims
+from softland.study.case_study import CaseStudy
+
+
+def test_the_baseline_point_is_the_ledger():
+    a, b = atlas.configure(atlas.BASELINE), CaseStudy()
+    assert {f.name for f in dataclasses.fields(b) if getattr(a, f.name) != getattr(b, f.name)} \
+        == set()
+
+
+@pytest.mark.parametrize("dim", atlas.DIMENSIONS, ids=lambda d: d.name)
+def test_dimension_maps_the_unit_interval_onto_its_range(dim):
+    values = [dim.value(t) for t in (0.0, 0.25, 0.5, 0.75, 0.999999)]
+    if dim.scale == "factor":
+        assert set(values) == set(dim.levels) or len(dim.levels) < 4
+        assert dim.baseline in dim.levels
+        return
+    assert all(dim.low <= v <= dim.high for v in values)
+    assert values == sorted(values)
+    if dim.scale != "integer":  # inverse to round-off
+        assert all(dim.unit(dim.value(t)) == pytest.approx(t, abs=1e-12) for t in (0.1, 0.7))
+    assert dim.why and dim.low <= dim.baseline <= dim.high
+
+
+def test_sobol_points_are_seeded_and_in_range():
+    a, b, c = atlas.sobol_points(16, 1), atlas.sobol_points(16, 1), atlas.sobol_points(16, 2)
+    assert a == b and a != c
+    for p in a:
+        for d in atlas.DIMENSIONS:
+            assert d.value(0.0) <= p[d.name] <= d.value(0.999999) if d.scale != "factor" \
+                else p[d.name] in d.levels
+
+
+NAMED_CHANGES = {  # the case-study fields each named row may change
+    "baseline": set(), "sweep: U = conv(Q)": {"relaxed_input"},
+    "sweep: gamma_max = 0.4": {"gamma_max"}, "sweep: gamma_min = 0.25": {"gamma_min"},
+    "sweep: intervals x 0.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
+                               "k_e_min", "k_e_max"},
+    "sweep: dt = 0.25 s": {"dt", "max_steps"}, "sweep: dt = 1 s": {"dt", "max_steps"},
+    "gamma_max = 0.2": {"gamma_max"}, "|x_q| <= 1.0": set(),
+}
+
+
+@pytest.mark.parametrize("row_id, over, why", atlas.named_rows(), ids=lambda x: str(x)[:20])
+def test_named_rows_change_only_what_their_label_says(row_id, over, why):
+    assert why
+    case = atlas.configure({k: v for k, v in over.items() if not k.startswith("_")})
+    changed = {f.name for f in dataclasses.fields(CaseStudy)
+               if getattr(case, f.name) != getattr(CaseStudy(), f.name)}
+    expected = NAMED_CHANGES.get(row_id, changed)
+    assert changed == expected
+    if row_id == "sweep: intervals x 0.5":  # each half-width halved around its own centre
+        b = CaseStudy()
+        for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_e_min", "k_e_max")):
+            assert getattr(case, hi) - getattr(case, lo) == pytest.approx(
+                0.5 * (getattr(b, hi) - getattr(b, lo)), rel=1e-12)
+
+
+def test_row_key_changes_with_every_input():
+    v = dict(atlas.BASELINE)
+    k = atlas.row_key(v, 50, "abc")
+    assert k == atlas.row_key(dict(v), 50, "abc")
+    assert k != atlas.row_key({**v, "dt": 0.25}, 50, "abc")
+    assert k != atlas.row_key(v, 51, "abc") and k != atlas.row_key(v, 50, "abd")
+
+
+def _row(row_id, values, missed=()):
+    verdicts = {c: (claims.NOT_REPRODUCED if c in missed else claims.REPRODUCED)
+                for c in atlas.PAPER_CLAIMS}
+    return {"id": row_id, "values": {**atlas.BASELINE, **values}, "design": "ok",
+            "claims": verdicts}
+
+
+def test_paper_like_is_the_nearest_qualifying_configuration():
+    rows = [_row("far", {"dt": 0.1}), _row("near", {"dt": 0.45}),
+            _row("nearest_but_misses", {}, missed=("naive_violates_X",)),
+            {"id": "broken", "values": atlas.BASELINE, "design": "failed", "claims": {}}]
+    pl = atlas.paper_like(rows)
+    assert pl["qualifies"] and pl["id"] == "near" and pl["qualifying"] == ["near", "far"]
+
+
+def test_without_a_qualifying_configuration_the_closest_and_its_misses_are_named():
+    rows = [_row("two", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("one_far", {"dt": 0.1}, missed=("sign_flips_often",))]
+    pl = atlas.paper_like(rows)
+    assert not pl["qualifies"] and pl["id"] == "one_far" and pl["missed"] == ["sign_flips_often"]
+
+
+def test_an_invalid_configuration_is_a_recorded_failure():
+    row = atlas.evaluate("bad", {**atlas.BASELINE, "gamma_min": 0.3, "gamma_max": 0.2}, 2)
+    assert row["design"] == "failed" and "gamma_min" in row["reason"]
+
+
+def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch):
+    """4 configurations on a 2-worker LocalCluster; then a rerun reads every row back from
+    the per-configuration cache without starting a cluster, and after one cached row is
+    lost only that one is recomputed."""
+    named = dict((r, v) for r, v in atlas.tasks_for(1, 1))
+    tasks = [("sweep: U = conv(Q)", named["sweep: U = conv(Q)"]),
+             ("conv_q_dt1", {**named["sweep: U = conv(Q)"], "dt": 1.0}),
+             ("bad", {**atlas.BASELINE, "gamma_min": 0.3, "gamma_max": 0.2}),
+             ("conv_q_hold", {**named["sweep: U = conv(Q)"], "after_exit": "hold",
+                              "time_varying": True})]
+    out = io.StringIO()
+    rows, engine = atlas.run_atlas(tasks, 2, workers=2, cache_dir=tmp_path, out=out)
+    assert [r["id"] for r in rows] == [t[0] for t in tasks]
+    assert [r["design"] for r in rows] == ["ok", "ok", "failed", "ok"]
+    assert "4/4 configurations done" in out.getvalue() and engine["name"] == "dask.distributed"
+    for r in (rows[0], rows[1], rows[3]):
+        assert r["certificate_min_slack"] >= 0 and len(r["runs"]) == 4
+        assert all(run["trials"] == 2 for run in r["runs"])
+        assert set(r["claims"]) >= set(atlas.PAPER_CLAIMS)
+    json.dumps(atlas.atlas_json(rows, engine, 1))  # serializable as committed
+
+    import dask.distributed
+
+    def no_cluster(*a, **k):
+        raise AssertionError("a fully cached atlas must not start a cluster")
+
+    monkeypatch.setattr(dask.distributed, "LocalCluster", no_cluster)
+    again, _ = atlas.run_atlas(tasks, 2, workers=2, cache_dir=tmp_path, out=io.StringIO())
+    assert again == rows
+    monkeypatch.undo()
+    lost = tmp_path / f"{atlas.row_key(tasks[1][1], 2, atlas.code_version())}.json"
+    lost.unlink()
+    out = io.StringIO()
+    resumed, _ = atlas.run_atlas(tasks, 2, workers=1, cache_dir=tmp_path, out=out)
+    assert "(3 from cache)" in out.getvalue()
+    assert [r["runs"] for r in resumed] == [r["runs"] for r in rows]  # seeded: identical
