@@ -7,16 +7,30 @@
 
 With the nominal model the predictions are affine in the stacked inputs
 z = [u_0; ...; u_{N-1}], x_{1..N} = Phi x_0 + Gamma z, so (11) is the QP
-min 1/2 z' H z + (F x_0)' z subject to G z <= g + S x_0. Everything but x_0 is built
-once; a step changes only the linear term and the right-hand side.
 
-The rows of C_xu whose left side cannot reach its right side for any u in U are implied
-by u_0 in U; they are set to +inf for the step (exact, and most rows are). cvxpy with
-Clarabel solves the same QP as the reference in the tests and the benchmark.
+    min 1/2 z' H z + (F x_0)' z   subject to   G z <= g + S x_0,
+
+with the rows of G ordered X (x_1..x_N), U (u_0..u_{N-1}), C_xu (on u_0). Everything
+but x_0 is built once.
+
+The DAQP step is exact constraint generation. A row of (11d) whose right side at x_0 is
+at least the support of U in its direction (scaled for the tolerance, see
+``_implied``) holds for every u_0 in U: it is implied, and most rows are. The step
+solves the QP restricted to a small working set of rows (the rows active at the previous
+step), checks the solution against every X and U row and every live row of (11d), adds
+the violated rows and solves again. A solution of a restricted QP that violates no row
+and satisfies the KKT conditions of the restricted QP is the (unique: R > 0) optimum of
+the full QP; an infeasible restricted QP means an infeasible full QP, which is then
+certified by a Farkas multiplier of an LP (:meth:`QuantizedMPC.certify_infeasible`), and a
+state where a single row of (11d) cannot be met by any u in U is refused without a solve.
+No exit flag is trusted without one of these checks. cvxpy with Clarabel solves the same
+QP as the reference in the tests and the benchmark.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
 from dataclasses import dataclass
 
@@ -25,6 +39,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 from scipy.linalg import solve_discrete_are
+from scipy.optimize import linprog
 
 from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT, Tolerances
@@ -34,14 +49,65 @@ _OSQP_USABLE = {int(osqp.SolverStatus.OSQP_SOLVED), int(osqp.SolverStatus.OSQP_S
                 int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)}
 
 
+def _vector(value, name: str, size: int) -> np.ndarray:
+    """``value`` as a finite float vector of length ``size``, or a ValueError naming it."""
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be a vector of {size} numbers, got {value!r}") from err
+    if v.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {v.shape}")
+    if not np.isfinite(v).all():
+        raise ValueError(f"{name} must be finite, got {v}")
+    return v
+
+
+def _weights(value, name: str) -> tuple[float, ...]:
+    try:
+        w = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"Tuning.{name} must be a sequence of numbers, got {value!r}") from err
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError(f"Tuning.{name} must be a non-empty 1-D sequence (the diagonal of "
+                         f"{name}), got shape {w.shape}")
+    if not np.isfinite(w).all():
+        raise ValueError(f"Tuning.{name} must be finite, got {tuple(w)}")
+    return tuple(float(x) for x in w)
+
+
 @dataclass(frozen=True)
 class Tuning:
-    """Weights of the cost (11a) and the horizon N."""
+    """Weights of the cost (11a) and the horizon N.
+
+    Q and R are the diagonals of the weight matrices. Q >= 0 (entrywise: Q is positive
+    semidefinite, a state may be left unweighted) and R > 0 (H of the QP is then positive
+    definite and its optimum unique). Their lengths are checked against the model by
+    :class:`QuantizedMPC`, which also refuses a (Q, A) whose DARE has no stabilizing
+    solution.
+
+    Raises
+    ------
+    ValueError
+        If N is not an integer >= 1, or Q, R are not finite 1-D sequences with Q >= 0 and
+        R > 0.
+    """
 
     name: str
     Q: tuple[float, ...]
     R: tuple[float, ...]
     N: int
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.N, numbers.Integral) or isinstance(self.N, bool) or self.N < 1:
+            raise ValueError(f"Tuning.N (the horizon) must be an integer >= 1, got {self.N!r}")
+        Q, R = _weights(self.Q, "Q"), _weights(self.R, "R")
+        if min(Q) < 0.0:
+            raise ValueError(f"Tuning.Q must be >= 0 (a positive semidefinite weight), got {Q}")
+        if min(R) <= 0.0:
+            raise ValueError(f"Tuning.R must be > 0 (a positive definite weight), got {R}")
+        object.__setattr__(self, "Q", Q)
+        object.__setattr__(self, "R", R)
+        object.__setattr__(self, "N", int(self.N))
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """The diagonal weight matrices (Q, R) of (11a)."""
@@ -50,17 +116,33 @@ class Tuning:
 
 @dataclass(frozen=True)
 class StepResult:
-    """One MPC step: the requested input u0 and how it was obtained."""
+    """One MPC step: the requested input u0 and how it was obtained.
+
+    ``status`` is "optimal" (u0 is the verified optimum of (11)), "corrected" (the solver
+    gave no verified optimum at a feasible state; u0 is admissible but not optimal) or
+    "fallback" (the soft QP of :meth:`QuantizedMPC.fallback`). ``iterations`` are DAQP's
+    (summed over the rounds of constraint generation) or OSQP's, ``rounds`` the number of
+    restricted QPs solved.
+    """
 
     u0: np.ndarray
-    status: str  # "optimal", "corrected", "fallback"
+    status: str
     seconds: float
     iterations: int = 0
     z: np.ndarray | None = None  # the stacked inputs u_0..u_{N-1} of the QP
+    rounds: int = 0
 
 
 class InfeasibleStateError(RuntimeError):
     """The QP (11) has no solution at this state (x0 outside the feasible set of C_xu)."""
+
+
+def _polytope(P, name: str) -> Polytope:
+    if not isinstance(P, Polytope):
+        raise ValueError(f"{name} must be a Polytope, got {type(P).__name__}")
+    if not (np.isfinite(P.A).all() and np.isfinite(P.b).all()):
+        raise ValueError(f"{name} must have finite inequalities")
+    return P
 
 
 class QuantizedMPC:
@@ -68,34 +150,69 @@ class QuantizedMPC:
 
     Parameters
     ----------
-    A, B : arrays
-        Nominal model (11b).
+    A, B : arrays, shapes (n, n) and (n, m)
+        Nominal model (11b); finite.
     X : Polytope
-        State constraints (possibly unbounded: only ``A``, ``b`` are used).
+        State constraints in R^n (possibly unbounded: only ``A``, ``b`` are used).
     U : Polytope
-        Relaxed input set.
+        Relaxed input set in R^m: bounded, with 0 in its interior (it contains conv(Q),
+        Sec. 3.2); the test that a row of C_xu is implied by u in U relies on it.
     C_xu : Polytope
-        Admissible set (13) in (x, u).
+        Admissible set (13) in (x, u), R^(n+m).
     tuning : Tuning
-        Cost weights and horizon; the terminal weight P is the nominal DARE solution.
+        Cost weights (lengths n and m) and horizon; the terminal weight P is the nominal
+        DARE solution.
     backend : {"daqp", "osqp"}
         QP solver for the online step.
+    tol : Tolerances
+        The closed-loop thresholds (``qp_*``, ``osqp_*``).
+
+    Raises
+    ------
+    ValueError
+        On a non-finite or mis-shaped argument, a U that is unbounded or does not contain 0
+        in its interior, a tuning of the wrong lengths, or a DARE without a stabilizing
+        solution.
     """
 
     def __init__(self, A, B, X: Polytope, U: Polytope, C_xu: Polytope, tuning: Tuning,
                  backend: str = "daqp", tol: Tolerances = DEFAULT) -> None:
         A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+        if B.ndim != 2 or min(B.shape) < 1:
+            raise ValueError(f"B must be an (n, m) matrix, got shape {B.shape}")
         n, m = B.shape
         if A.shape != (n, n):
             raise ValueError(f"A must be ({n}, {n}), got {A.shape}")
+        if not (np.isfinite(A).all() and np.isfinite(B).all()):
+            raise ValueError("A and B must be finite")
+        X, U, C_xu = _polytope(X, "X"), _polytope(U, "U"), _polytope(C_xu, "C_xu")
         if C_xu.dim != n + m or X.dim != n or U.dim != m:
-            raise ValueError("C_xu must live in R^(n+m), X in R^n and U in R^m")
+            raise ValueError(f"C_xu must live in R^(n+m), X in R^n and U in R^m (n = {n}, "
+                             f"m = {m}); got R^{C_xu.dim}, R^{X.dim} and R^{U.dim}")
+        if U.vertices is None:
+            raise ValueError("U must be bounded")
+        if np.min(U.b) <= 0.0:
+            raise ValueError("U must contain 0 in its interior (it contains conv(Q), Sec. 3.2)")
+        if not isinstance(tuning, Tuning):
+            raise ValueError(f"tuning must be a Tuning, got {type(tuning).__name__}")
+        if len(tuning.Q) != n or len(tuning.R) != m:
+            raise ValueError(f"tuning {tuning.name!r}: Q needs {n} entries and R {m} for this "
+                             f"model, got {len(tuning.Q)} and {len(tuning.R)}")
         if backend not in ("daqp", "osqp"):
             raise ValueError(f"unknown backend {backend!r}; use 'daqp' or 'osqp'")
+        if not isinstance(tol, Tolerances):
+            raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__}")
         self.n, self.m, self.N, self.tol = n, m, tuning.N, tol
         self.tuning, self.backend = tuning, backend
         Qx, R = tuning.matrices()
-        P = solve_discrete_are(A, B, Qx, R)
+        try:
+            P = solve_discrete_are(A, B, Qx, R)
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise ValueError(f"tuning {tuning.name!r}: the DARE of (A, B, Q, R) has no "
+                             "stabilizing solution (needs (A, B) stabilizable and (A, Q^1/2) "
+                             f"detectable): {err}") from err
+        if not np.isfinite(P).all():
+            raise ValueError(f"tuning {tuning.name!r}: the DARE solution is not finite")
         N = tuning.N
         # Predictions x_{1..N} = Phi x0 + Gamma z.
         Phi = np.vstack([np.linalg.matrix_power(A, k) for k in range(1, N + 1)])
@@ -104,7 +221,7 @@ class QuantizedMPC:
             for j in range(k + 1):
                 Gamma[k * n:(k + 1) * n, j * m:(j + 1) * m] = (
                     np.linalg.matrix_power(A, k - j) @ B)
-        Qbar = sp.block_diag([Qx] * (N - 1) + [P]).toarray()
+        Qbar = sp.block_diag([Qx] * (N - 1) + [0.5 * (P + P.T)]).toarray()
         Rbar = np.kron(np.eye(N), R)
         H = Gamma.T @ Qbar @ Gamma + Rbar
         self.H = 0.5 * (H + H.T)
@@ -122,118 +239,337 @@ class QuantizedMPC:
         self.rows_c = slice(len(gx) + len(gu), len(self.g))
         self.Cx, self.Cu, self.cb = Cx, Cu, C_xu.b
         self.U = U
-        # Support of U in each C_xu row direction: rows with b - Cx x0 >= h_U(Cu) are implied.
+        # Support of U in each C_xu row direction: a row with b - Cx x0 >= h_U(Cu) holds for
+        # every u in U. A returned u0 meets U only to qp_check, i.e. lies in
+        # {U.A u <= U.b + eps} which is inside (1 + eps / min U.b) U (0 is interior), so the
+        # implied test uses h_U scaled by that factor: an implied row is then met exactly.
         self.hU = np.max(Cu @ U.vertices.T, axis=1)
+        scale = 1.0 + tol.qp_check / np.min(U.b)
+        self._implied = np.where(self.hU > 0, self.hU * scale, self.hU / scale)
+        self._lU = np.min(Cu @ U.vertices.T, axis=1)  # rows with b - Cx x0 below: infeasible
+        self._zmax = scale * np.max(np.abs(U.vertices))  # |z|_inf for z with u_k in U (+eps)
+        # Layout for the step: one mat-vec gives [S x0; F x0]; C-contiguous transposes make
+        # the mat-vecs with few columns fast.
+        self._nxu, self._L = len(gx) + len(gu), len(self.g)
+        self._SFT = np.ascontiguousarray(np.vstack([self.S, self.F]).T)
+        self._CxT = np.ascontiguousarray(Cx.T)
+        self._CuT = np.ascontiguousarray(Cu.T)
+        self._Gxu = np.ascontiguousarray(self.G[: self._nxu])
+        self._lU_tol = self._lU - tol.qp_check
+        self._neg = np.full(self._L, -INF)
+        self._zeros = np.zeros(self._L, dtype=np.intc)
+        self._ones = np.ones(self._L, dtype=np.intc)
+        self._buf = np.empty(self._L)  # G z - upper, filled block by block
+        self._buf_xu, self._buf_c = self._buf[: self._nxu], self._buf[self._nxu:]
+        self._reset()
         self._setup_solver()
+
+    def _reset(self) -> None:
+        """Discard the warm start (after a failed or infeasible step, and at construction)."""
+        self._ws = np.zeros(0, dtype=np.intp)  # rows active at the last verified optimum
+        self._Gw = self.G[self._ws]
+
+    # -- input checks -----------------------------------------------------------------
+    def _state(self, x0, name: str = "x0") -> np.ndarray:
+        x = np.asarray(x0, dtype=float)
+        if x.shape != (self.n,):
+            raise ValueError(f"{name} must have shape ({self.n},), got {x.shape}")
+        if not all(map(math.isfinite, x.tolist())):  # faster than numpy for a short vector
+            raise ValueError(f"{name} must be finite, got {x}")
+        return x
 
     # -- solvers ----------------------------------------------------------------------
     def _setup_solver(self) -> None:
-        rhs = self.g.copy()
-        if self.backend == "daqp":
-            self._daqp = daqp.Model()
-            self._daqp.setup(self.H, np.zeros(len(self.H)), self.G, rhs,
-                             np.full(len(rhs), -INF), np.zeros(len(rhs), dtype=np.int32))
-            self._daqp.settings = {"primal_tol": self.tol.qp_primal}
-        else:
+        if self.backend == "osqp":
             self._osqp = osqp.OSQP()
             self._osqp.setup(sp.csc_matrix(np.triu(self.H)), np.zeros(len(self.H)),
-                             sp.csc_matrix(self.G), np.full(len(rhs), -np.inf), rhs,
-                             verbose=False, eps_abs=self.tol.osqp_eps, eps_rel=self.tol.osqp_eps,
-                             max_iter=self.tol.osqp_max_iter, polishing=False,
-                             warm_starting=True)
+                             sp.csc_matrix(self.G), np.full(len(self.g), -np.inf),
+                             self.g.copy(), verbose=False, eps_abs=self.tol.osqp_eps,
+                             eps_rel=self.tol.osqp_eps, max_iter=self.tol.osqp_max_iter,
+                             polishing=False, warm_starting=True)
 
-    def qp_data(self, x0: np.ndarray):
-        """(H, f, G, upper) of the QP at x0 (implied C_xu rows set to +inf)."""
+    def qp_data(self, x0):
+        """(H, f, G, upper) of the QP at x0 (implied C_xu rows set to +inf).
+
+        Raises
+        ------
+        ValueError
+            If x0 is not a finite vector of length n.
+        """
+        x0 = self._state(x0)
         upper = self.g + self.S @ x0
         c = upper[self.rows_c]
-        c[c - self.hU >= 0.0] = INF
+        c[c >= self._implied] = INF
         upper[self.rows_c] = c
         return self.H, self.F @ x0, self.G, upper
 
+    def _residual(self, z: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """G z - upper for every row (<= 0 where z meets it), in a buffer reused by the step.
+
+        The C_xu rows constrain u_0 only; implied rows come out negative.
+        """
+        np.matmul(self._Gxu, z, out=self._buf_xu)
+        np.matmul(z[: self.m], self._CuT, out=self._buf_c)
+        self._buf -= upper
+        return self._buf
+
+    def _kkt(self, z, f, lam, Gw, v_rows) -> bool:
+        """True if (z, lam) certify the optimum of the QP restricted to the rows of ``Gw``.
+
+        Stationarity H z + f + Gw' lam = 0, dual feasibility lam >= 0 and the duality gap
+        lam' (upper - Gw z) = -lam' v_rows, each to ``qp_kkt`` (1 + |f|); primal
+        feasibility is the caller's check of every row. A non-finite z fails.
+        """
+        eps = self.tol.qp_kkt * (1.0 + math.sqrt(f @ f))
+        res = self.H @ z
+        res += f
+        res += lam @ Gw
+        if not res @ res <= eps * eps:
+            return False
+        return not lam.size or (lam.min() >= -eps and lam @ v_rows >= -eps)
+
+    def _new_rows(self, v: np.ndarray) -> np.ndarray:
+        """The rows violated by more than ``qp_check``, at most ``m`` + 1 of them from C_xu.
+
+        All C_xu rows constrain the same u_0 in R^m, so at most m of them are active; a
+        poor working set (the first step, a state far from the last) violates hundreds.
+        """
+        new = np.flatnonzero(v > self.tol.qp_check)
+        cap = self.m + 1
+        if len(new) > cap and np.count_nonzero(new >= self._nxu) > cap:
+            c = new[new >= self._nxu]
+            new = np.concatenate((new[new < self._nxu], c[np.argpartition(v[c], -cap)[-cap:]]))
+        return new
+
     def step(self, x0) -> StepResult:
-        """Solve (11) at x0; the returned u0 satisfies C_xu and U (checked, corrected).
+        """Solve (11) at x0; the returned u0 is the verified optimum, admissible in C_xu and U.
+
+        Exact constraint generation (DAQP backend): solve the QP on the working set (the
+        rows active at the last step, warm-started as active), add the rows its solution
+        violates, solve again; a solution that meets every row to ``qp_check`` and the KKT
+        conditions of its restricted QP to ``qp_kkt`` is the optimum of the full QP. After
+        ``qp_rounds`` rounds the full QP is solved from scratch; an infeasible restricted
+        QP (which implies an infeasible full QP) is certified by :meth:`certify_infeasible`.
 
         Parameters
         ----------
         x0 : array_like, shape (n,)
-            The measured state.
+            The measured state; finite.
 
         Returns
         -------
         StepResult
-            u0, the status ("optimal", or "corrected" if the solver's u0 violated C_xu
-            or U by more than ``tol.qp_check`` and was projected back), the solve time
-            and the stacked inputs z.
+            u0, the status ("optimal"; "corrected" only if no solver produced a verified
+            optimum at a feasible state, u0 then being an admissible input), the solve
+            time, the stacked inputs z and the number of restricted QPs solved.
 
         Raises
         ------
+        ValueError
+            If x0 is not a finite vector of length n.
         InfeasibleStateError
-            When (11) has no solution at x0, i.e. no u in U puts (x0, u) in C_xu; this
-            happens only for x0 outside C. :meth:`fallback` then gives a soft solution.
+            When (11) has no solution at x0 (to ``qp_check``), whatever was solved
+            before; this happens only for x0 outside C. :meth:`fallback` then gives a soft
+            solution.
         """
         t0 = time.perf_counter()
-        x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (self.n,):
-            raise ValueError(f"x0 must have shape ({self.n},), got {x0.shape}")
-        _, f, _, upper = self.qp_data(x0)
-        it = 0
-        if self.backend == "daqp":
-            self._daqp.update(f=f, bupper=upper)
-            z, _, flag, info = self._daqp.solve()
-            it = int(info.get("iterations", 0)) if isinstance(info, dict) else 0
-            if flag < 0:
-                raise InfeasibleStateError(f"DAQP exit flag {flag} at x0 = {x0}")
-        else:
-            self._osqp.update(q=f, u=np.minimum(upper, 1e20))
-            res = self._osqp.solve(raise_error=False)  # a capped iterate is checked below
-            # solved, solved inaccurate, or the iteration cap: the iterate is checked and
-            # corrected below; only an infeasibility certificate (or NaN) is a failure.
-            if res.info.status_val not in _OSQP_USABLE or not np.all(np.isfinite(res.x)):
-                raise InfeasibleStateError(f"OSQP status {res.info.status} at x0 = {x0}")
-            z, it = res.x, res.info.iter
-        u0 = np.asarray(z[: self.m], dtype=float)
-        status = "optimal"
-        # Only the live C_xu rows need checking: the others (+inf in upper) hold for every
-        # u in U, and u0 in U is checked. violation() is the full check.
-        vc = np.max(self.Cu @ u0 - upper[self.rows_c])
-        vu = np.max(self.U.A @ u0 - self.U.b)
-        if max(vc, vu) > self.tol.qp_check:
-            u0 = self.project_admissible(x0, u0)
-            status = "corrected"
-        return StepResult(u0, status, time.perf_counter() - t0, it, np.asarray(z))
+        x0 = self._state(x0)
+        y = x0 @ self._SFT
+        upper = self.g + y[: self._L]
+        f = y[self._L:]
+        if self.backend == "osqp":
+            return self._step_osqp(x0, f, upper, t0)
+        tol = self.tol
+        rows, Gw, sense = self._ws, self._Gw, self._ones[: len(self._ws)]
+        its = 0
+        for k in range(1, tol.qp_rounds + 1):
+            z, _, flag, info = daqp.solve(self.H, f, Gw, upper[rows], self._neg[: len(rows)],
+                                          sense, primal_tol=tol.qp_primal)
+            its += info["iterations"]
+            if flag != 1:
+                break  # infeasible or failed restricted QP: resolved below
+            v = self._residual(z, upper)
+            new = self._new_rows(v)
+            lam = info["lam"]
+            if not new.size:
+                if not self._kkt(z, f, lam, Gw, v[rows]):
+                    break
+                active = lam != 0.0
+                self._ws, self._Gw = rows[active], Gw[active]
+                return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
+                                  its, z, k)
+            rows = np.concatenate((rows, new))
+            Gw = np.vstack((Gw, self.G[new]))
+            sense = np.concatenate(((lam != 0.0).astype(np.intc), self._zeros[: len(new)]))
+        return self._resolve(x0, f, upper, t0, its)
+
+    def _resolve(self, x0, f, upper, t0, its) -> StepResult:
+        """No verified optimum from the working sets: certify infeasibility or solve afresh.
+
+        A single C_xu row that no u in U meets is an exact certificate; otherwise the full
+        QP (X, U and the live C_xu rows) is solved cold and checked, and if that fails too
+        :meth:`certify_infeasible` decides.
+        """
+        self._reset()
+        tol = self.tol
+        r = upper[self._nxu:]
+        if np.any(r < self._lU_tol):
+            i = int(np.argmax(self._lU - r))
+            raise InfeasibleStateError(f"no u in U meets row {i} of C_xu at x0 = {x0}")
+        rows = np.concatenate((np.arange(self._nxu),
+                               np.flatnonzero(r < self._implied) + self._nxu))
+        Gw = self.G[rows]
+        z, _, flag, info = daqp.solve(self.H, f, Gw, upper[rows], self._neg[: len(rows)],
+                                      self._zeros[: len(rows)], primal_tol=tol.qp_primal)
+        its += info["iterations"]
+        if flag == 1:
+            v = self._residual(z, upper)
+            lam = info["lam"]
+            if np.max(v) <= tol.qp_check and self._kkt(z, f, lam, Gw, v[rows]):
+                active = lam != 0.0
+                self._ws, self._Gw = rows[active], Gw[active]
+                return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
+                                  its, z, tol.qp_rounds + 1)
+        return self._certified(x0, upper, t0, its)
+
+    def _certified(self, x0, upper, t0, its) -> StepResult:
+        """Raise if (11) is certified infeasible at x0, else return a corrected input."""
+        z = self.certify_infeasible(x0, upper)
+        u0 = self.project_admissible(x0, z[: self.m])
+        return StepResult(u0, "corrected", time.perf_counter() - t0, its, z, 0)
+
+    def certify_infeasible(self, x0, upper=None) -> np.ndarray:
+        """A point of the QP's feasible set at x0, or InfeasibleStateError with a certificate.
+
+        Solves the LP  min s  s.t.  G z - s <= upper  (HiGHS) over the X, U and live C_xu
+        rows. A returned z that meets every row to ``qp_check`` is returned. Otherwise the
+        LP's multipliers y >= 0 bound the violation of every z with |z|_inf <= z_max (all
+        z with u_k in U, to ``qp_check``):
+        max_i (G z - upper)_i >= (-upper'y - |G'y|_1 z_max) / sum(y). If that bound
+        exceeds ``qp_check`` (a Farkas certificate, checked here) no input meets (11).
+
+        Raises
+        ------
+        ValueError
+            If x0 is not a finite vector of length n.
+        InfeasibleStateError
+            When no z meets every row to ``qp_check``: certified by the bound above, or,
+            when the bound is inconclusive (x0 within the LP's tolerance of the boundary
+            of the feasible set), because the LP found none.
+        """
+        x0 = self._state(x0)
+        if upper is None:
+            upper = self.g + self.S @ x0
+        r = upper[self._nxu:]
+        rows = np.concatenate((np.arange(self._nxu),
+                               np.flatnonzero(r < self._implied) + self._nxu))
+        G, b = self.G[rows], upper[rows]
+        nz = G.shape[1]
+        res = linprog(np.r_[np.zeros(nz), 1.0], A_ub=np.hstack([G, -np.ones((len(b), 1))]),
+                      b_ub=b, bounds=[(None, None)] * (nz + 1), method="highs")
+        if res.status != 0:
+            raise InfeasibleStateError(f"the feasibility LP failed at x0 = {x0}: {res.message}")
+        z = res.x[:nz]
+        if np.max(G @ z - b) <= self.tol.qp_check:
+            return z
+        y = np.maximum(-res.ineqlin.marginals, 0.0)
+        bound = (-(b @ y) - np.sum(np.abs(G.T @ y)) * self._zmax) / max(np.sum(y), 1e-300)
+        if bound > self.tol.qp_check:
+            raise InfeasibleStateError(
+                f"(11) is infeasible at x0 = {x0}: every input violates a row by at least "
+                f"{bound:.3g} (Farkas certificate of the LP)")
+        raise InfeasibleStateError(
+            f"(11) has no solution to {self.tol.qp_check:g} at x0 = {x0} (least violation "
+            f"{res.x[-1]:.3g}: x0 is at the boundary of its feasible set)")
+
+    def _step_osqp(self, x0, f, upper, t0) -> StepResult:
+        r = upper[self._nxu:]
+        if np.any(r < self._lU_tol):
+            raise InfeasibleStateError(f"no u in U meets a row of C_xu at x0 = {x0}")
+        bound = upper.copy()
+        bound[self._nxu:][r >= self._implied] = 1e20  # implied rows: OSQP's infinity
+        self._osqp.update(q=f, u=bound)
+        res = self._osqp.solve(raise_error=False)
+        z, it = res.x, res.info.iter
+        # Solved, solved inaccurate or the iteration cap: the iterate is checked (and
+        # corrected) below; an infeasibility claim is certified, the warm start discarded.
+        if res.info.status_val not in _OSQP_USABLE or not np.all(np.isfinite(z)):
+            self._osqp.warm_start(x=np.zeros(len(self.H)), y=np.zeros(self._L))
+            return self._certified(x0, upper, t0, it)
+        z = np.asarray(z, dtype=float)
+        u0 = z[: self.m].copy()
+        if self.violation(x0, u0) <= self.tol.qp_check:
+            return StepResult(u0, "optimal", time.perf_counter() - t0, it, z, 1)
+        return StepResult(self.project_admissible(x0, u0), "corrected",
+                          time.perf_counter() - t0, it, z, 1)
 
     def violation(self, x0, u0) -> float:
-        """Largest violation of (x0, u0) in C_xu and u0 in U (<= 0 when admissible)."""
+        """Largest violation of (x0, u0) in C_xu and u0 in U (<= 0 when admissible).
+
+        Raises
+        ------
+        ValueError
+            If x0 or u0 is not a finite vector of the right length.
+        """
+        x0, u0 = self._state(x0), _vector(u0, "u0", self.m)
         vc = np.max(self.Cx @ x0 + self.Cu @ u0 - self.cb)
         vu = np.max(self.U.A @ u0 - self.U.b)
         return float(max(vc, vu))
 
     def project_admissible(self, x0, u0) -> np.ndarray:
-        """Nearest u to u0 with (x0, u) in C_xu and u in U (a 2-variable DAQP QP)."""
+        """Nearest u to u0 with (x0, u) in C_xu and u in U (a 2-variable DAQP QP), checked.
+
+        Raises
+        ------
+        ValueError
+            If x0 or u0 is not a finite vector of the right length.
+        InfeasibleStateError
+            If no admissible input exists at x0 (certified by :meth:`certify_infeasible`).
+        """
+        x0, u0 = self._state(x0), _vector(u0, "u0", self.m)
         G = np.vstack([self.Cu, self.U.A])
         b = np.r_[self.cb - self.Cx @ x0, self.U.b] - self.tol.qp_check
         u, _, flag, _ = daqp.solve(np.eye(self.m), -u0, G, b, np.full(len(b), -INF),
-                                   np.zeros(len(b), dtype=np.int32))
-        if flag < 0:
-            raise InfeasibleStateError(f"no admissible input at x0 = {x0}")
-        return np.asarray(u)
+                                   np.zeros(len(b), dtype=np.intc))
+        u = np.asarray(u, dtype=float)
+        if flag >= 0 and np.isfinite(u).all() and self.violation(x0, u) <= self.tol.qp_check:
+            return u
+        # The projection failed its check: an admissible point, if one exists, from the LP.
+        z = self.certify_infeasible(x0)
+        return np.asarray(z[: self.m], dtype=float)
 
     def fallback(self, x0) -> StepResult:
         """Soft-constrained (11) for a state outside the feasible set (e.g. after naive rounding).
 
         The X and C_xu rows become soft (DAQP sense 8) with the U rows kept hard, so the
-        QP always has a solution; the step is recorded as "fallback".
+        QP always has a solution; the step is recorded as "fallback". Its u0 is checked to
+        be finite and in U (to ``qp_check``); if not, the nearest point of U is returned.
+
+        Raises
+        ------
+        ValueError
+            If x0 is not a finite vector of length n.
         """
         t0 = time.perf_counter()
+        x0 = self._state(x0)
         upper = self.g + self.S @ x0  # all rows: the soft ones may need to be violated
-        sense = np.full(len(upper), 8, dtype=np.int32)  # soft: X rows and C_xu rows
+        sense = np.full(len(upper), 8, dtype=np.intc)  # soft: X rows and C_xu rows
         sense[self.rows_u] = 0  # hard: u_k in U
         z, _, flag, _ = daqp.solve(self.H, self.F @ x0, self.G, upper,
                                    np.full(len(upper), -INF), sense)
-        if flag < 0:
-            raise InfeasibleStateError(f"soft-constrained fallback failed (flag {flag})")
-        return StepResult(np.asarray(z[: self.m], dtype=float), "fallback",
-                          time.perf_counter() - t0)
+        z = np.asarray(z, dtype=float)
+        u0 = z[: self.m].copy()
+        if flag < 0 or not np.isfinite(u0).all() or np.max(
+                self.U.A @ u0 - self.U.b) > self.tol.qp_check:
+            base = np.where(np.isfinite(u0), u0, 0.0) if flag >= 0 else np.zeros(self.m)
+            u0, _, flag, _ = daqp.solve(np.eye(self.m), -base, self.U.A,
+                                        self.U.b - self.tol.qp_check,
+                                        np.full(len(self.U.b), -INF),
+                                        np.zeros(len(self.U.b), dtype=np.intc))
+            u0 = np.asarray(u0, dtype=float)
+            if flag < 0 or np.max(self.U.A @ u0 - self.U.b) > self.tol.qp_check:
+                u0 = np.zeros(self.m)  # 0 is interior to U (checked at construction)
+        return StepResult(u0, "fallback", time.perf_counter() - t0, 0, z)
 
 
 #: The paper's name for :class:`QuantizedMPC` (the soft-landing MPC (11)).

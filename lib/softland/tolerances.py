@@ -53,6 +53,13 @@ class Tolerances:
     sdp_solver_eps: float = _offline(
         1e-9,
         "Clarabel's tol_gap_abs/tol_gap_rel/tol_feas.")
+    sdp_active: float = _offline(
+        1e-6,
+        "Relative smallest eigenvalue below which an LMI (10b) counts as active at a "
+        "solution of (10) and stays in the solver's working set (Problem10). Only the "
+        "cost depends on it: an LMI outside the set is checked at every solution and "
+        "added if violated (< 0). Active LMIs sit at ~-1e-10 at Clarabel's optimum, the "
+        "nearest inactive ones at 3e-6 to 3e-5 on the case study.")
     sdp_retry_step_fraction: float = _offline(
         0.9,
         "Clarabel's max_step_fraction (default 0.99) for the one retry of a solve that "
@@ -127,6 +134,16 @@ class Tolerances:
     qp_check: float = _online(
         1e-9,
         "Violation of C_xu or U accepted in a returned u0 before it is corrected.")
+    qp_kkt: float = _online(
+        1e-8,
+        "Residual of the KKT conditions (stationarity H z + f + G'lam = 0, lam >= 0, "
+        "complementarity) accepted in a DAQP solution, relative to 1 + |f|_inf: DAQP's "
+        "active-set solutions meet them to ~1e-12 relative; a wrong answer misses by O(1).")
+    qp_rounds: int = _online(
+        12,
+        "Cap on the rounds of constraint generation in one MPC step before the full QP is "
+        "solved from scratch: closed-loop steps need 1-2 rounds, states of C in random "
+        "order up to ~6.")
     simplex: float = _offline(
         1e-12,
         "Error allowed in sum(xi) = 1 for a point xi of the simplex of (6) (weights are "
