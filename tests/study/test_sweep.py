@@ -16,9 +16,9 @@ CHANGES = {
     "U = conv(Q)": set(),  # same case study; Algorithm 1 is stopped at U_0 instead
     "gamma_max = 0.4": {"gamma_max"},
     "gamma_min = 0.25": {"gamma_min"},
-    "intervals +-5 %": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
+    "intervals x 0.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
                         "k_e_min", "k_e_max"},
-    "intervals +-15 %": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
+    "intervals x 1.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
                          "k_e_min", "k_e_max"},
     "dt = 0.25 s": {"dt"},
     "dt = 1 s": {"dt"},
@@ -34,11 +34,14 @@ def test_each_configuration_changes_only_what_it_names():
                    if getattr(case, f.name) != getattr(base, f.name)}
         assert changed == CHANGES[label], label
         assert alg1 == (label != "U = conv(Q)") and why
-    scaled = dict((c[0], c[1]) for c in configs)["intervals +-5 %"]
-    for name, nominal in base.nominal.items():  # the midpoints stay the nominal model
-        lo, hi = scaled.intervals[name]
-        assert abs(0.5 * (lo + hi) - nominal) <= 1e-12 * nominal
-        assert abs(hi / nominal - 1.05) <= 1e-12
+    for label, factor in (("intervals x 0.5", 0.5), ("intervals x 1.5", 1.5)):
+        scaled = dict((c[0], c[1]) for c in configs)[label]
+        for name, nominal in base.nominal.items():  # the midpoints stay the nominal model
+            lo, hi = scaled.intervals[name]
+            b_lo, b_hi = base.intervals[name]
+            assert abs(0.5 * (lo + hi) - nominal) <= 1e-12 * nominal
+            # each interval's own half-width is scaled (b's +-20 % becomes +-10 %, +-30 %)
+            assert abs((hi - lo) - factor * (b_hi - b_lo)) <= 1e-12 * nominal
 
 
 def test_sweep_json_records_these_configurations():

@@ -26,11 +26,16 @@ from softland.tolerances import DEFAULT
 log = logging.getLogger(__name__)
 
 
-def _scaled(case: CaseStudy, rel: float) -> CaseStudy:
-    """Intervals of m, b, k_a, k_e scaled to nominal * (1 +- rel)."""
+def _scaled(case: CaseStudy, factor: float) -> CaseStudy:
+    """Every interval of m, b, k_a, k_e with its own half-width times ``factor``.
+
+    (Until 0.1.0 every interval was set to nominal +- the same relative width, which
+    quartered b's +-20 % in "+-5 %" and shrank it in "+-15 %".)
+    """
     kw = {}
-    for name, nominal in case.nominal.items():
-        kw[f"{name}_min"], kw[f"{name}_max"] = nominal * (1 - rel), nominal * (1 + rel)
+    for name, (lo, hi) in case.intervals.items():
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * factor
+        kw[f"{name}_min"], kw[f"{name}_max"] = mid - half, mid + half
     return dataclasses.replace(case, **kw)
 
 
@@ -49,10 +54,11 @@ def configurations(case: CaseStudy) -> list[tuple[str, CaseStudy, bool, str]]:
          "a narrower cone (upper edge 0.6 -> 0.4 1/s): less room for rounding errors"),
         ("gamma_min = 0.25", dataclasses.replace(case, gamma_min=0.25), True,
          "a narrower cone from below (lower edge 0.15 -> 0.25 1/s)"),
-        ("intervals +-5 %", _scaled(case, 0.05), True,
-         "half the model uncertainty: m, b, k_a, k_e to nominal +-5 %"),
-        ("intervals +-15 %", _scaled(case, 0.15), True,
-         "more model uncertainty: m, b, k_a, k_e to nominal +-15 %"),
+        ("intervals x 0.5", _scaled(case, 0.5), True,
+         "half the model uncertainty: every interval's half-width halved (m, k_a, k_e "
+         "+-5 %, b +-10 %)"),
+        ("intervals x 1.5", _scaled(case, 1.5), True,
+         "more model uncertainty: every half-width times 1.5 (m, k_a, k_e +-15 %, b +-30 %)"),
         ("dt = 0.25 s", dataclasses.replace(case, dt=0.25), True,
          "half the sample period: rounding errors act for a shorter time"),
         ("dt = 1 s", dataclasses.replace(case, dt=1.0), True,
