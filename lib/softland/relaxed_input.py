@@ -136,8 +136,10 @@ def algorithm1(Q, systems: PolytopicSystem, X: Polytope,
     for k in range(tol.max_algorithm1_iterations):
         t = time.perf_counter()
         try:
+            prev = history[-1].design if history else None
             design = design_weight(systems, X, U, tol,
-                                   alpha_hint=history[-1].design.alpha if history else None)
+                                   alpha_hint=prev.alpha if prev else None,
+                                   working_hint=prev.working if prev else None)
         except InfeasibleDesignError:
             if k == 0:
                 raise

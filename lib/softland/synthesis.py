@@ -82,6 +82,8 @@ class EllipsoidalDesign:
     alpha_curve: list[dict[str, object]] = field(default_factory=list)
     solves: int = 0
     seconds: float = 0.0
+    #: Vertex systems whose LMIs (10b) were in the solver's working set at the end.
+    working: tuple[int, ...] = ()
 
     def contains_errors(self, points, tol: Tolerances = DEFAULT) -> tuple[bool, float]:
         """Whether all ``points`` lie in E(W*), and max of w' W* w over them."""
@@ -90,10 +92,12 @@ class EllipsoidalDesign:
         return value <= 1.0 + tol.containment, value
 
 
-def _lmi_blocks(systems: PolytopicSystem, X, Y, Z, alpha):
+def _lmi_blocks(systems: PolytopicSystem, X, Y, Z, alpha, index):
+    """The matrices of (10b) for the vertex systems ``index``, as cvxpy expressions."""
     n, m = systems.n, systems.m
     blocks = []
-    for A, B in zip(systems.A, systems.B):
+    for i in index:
+        A, B = systems.A[i], systems.B[i]
         AXBZ = A @ X + B @ Z
         BY = B @ Y
         blocks.append(cp.bmat([
@@ -104,8 +108,29 @@ def _lmi_blocks(systems: PolytopicSystem, X, Y, Z, alpha):
     return blocks
 
 
+@dataclass(frozen=True, eq=False)
+class _Compiled:
+    """Problem (10) with the LMIs (10b) of a working set of vertex systems."""
+
+    problem: cp.Problem
+    alpha: cp.Parameter
+    X: cp.Variable
+    Y: cp.Variable
+    Z: cp.Variable
+
+
 class Problem10:
-    """Problem (10) built once with alpha as a cvxpy Parameter (DPP), solved by Clarabel.
+    """Problem (10) with alpha as a cvxpy Parameter (DPP), solved by Clarabel.
+
+    Only a working set of the LMIs (10b) is handed to the solver: at the optimum a
+    handful of the vertex systems are active (4 of 44 on the case study) and the
+    others have slack. Every solution is checked against all LMIs (:meth:`certificate`);
+    a (10b) LMI outside the working set that is violated there (smallest eigenvalue
+    < 0) joins the set and the problem is solved again. The reduced problem is a
+    relaxation of (10), so a solution that satisfies every LMI is an optimum of (10)
+    itself. The working set starts as ``working`` (all systems if None) and, after the
+    first certified solution with all systems, shrinks to those within
+    ``tol.sdp_active`` of active; afterwards it only grows.
 
     Parameters
     ----------
@@ -115,10 +140,14 @@ class Problem10:
         State constraint set, ``X.A x <= X.b`` with ``X.b > 0`` (0 in the interior).
     U : Polytope
         Relaxed input set, ``U.A u <= U.b`` with ``U.b > 0``.
+    tol : Tolerances
+        Solver tolerances, certificate margin and the working-set threshold.
+    working : sequence of int, optional
+        The vertex systems whose LMIs (10b) are handed to the solver first.
     """
 
     def __init__(self, systems: PolytopicSystem, X: Polytope, U: Polytope,
-                 tol: Tolerances = DEFAULT) -> None:
+                 tol: Tolerances = DEFAULT, working=None) -> None:
         n, m = systems.n, systems.m
         if X.dim != n or U.dim != m:
             raise ValueError(f"X must live in R^{n} and U in R^{m}; got R^{X.dim}, R^{U.dim}")
@@ -126,15 +155,26 @@ class Problem10:
             if np.min(S.b) <= 0.0:
                 raise ValueError(f"problem (10) needs 0 in the interior of {name} (all b > 0)")
         self.systems, self.Xset, self.Uset, self.tol = systems, X, U, tol
-        self.alpha = cp.Parameter(nonneg=True, value=0.5)
-        self.Xv = cp.Variable((n, n), symmetric=True)
-        self.Yv = cp.Variable((m, m), symmetric=True)
-        self.Zv = cp.Variable((m, n))
-        cons = [blk >> 0 for blk in _lmi_blocks(systems, self.Xv, self.Yv, self.Zv, self.alpha)]
-        cons += [h @ self.Xv @ h <= k**2 for h, k in zip(X.A, X.b)]
-        cons += [cp.bmat([[np.array([[k**2]]), (g @ self.Zv)[None, :]],
-                          [(g @ self.Zv)[:, None], self.Xv]]) >> 0 for g, k in zip(U.A, U.b)]
-        self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Yv)), cons)
+        everything = tuple(range(len(systems)))
+        self.working = everything if working is None else tuple(sorted(set(working)))
+        self._compiled: dict[tuple[int, ...], _Compiled] = {}
+        self._AB = np.concatenate([systems.A, systems.B], axis=2)  # (N, n, n + m)
+
+    def _problem(self, index: tuple[int, ...]) -> _Compiled:
+        if index not in self._compiled:
+            n, m = self.systems.n, self.systems.m
+            alpha = cp.Parameter(nonneg=True, value=0.5)
+            Xv = cp.Variable((n, n), symmetric=True)
+            Yv = cp.Variable((m, m), symmetric=True)
+            Zv = cp.Variable((m, n))
+            cons = [blk >> 0 for blk in _lmi_blocks(self.systems, Xv, Yv, Zv, alpha, index)]
+            cons += [h @ Xv @ h <= k**2 for h, k in zip(self.Xset.A, self.Xset.b)]
+            cons += [cp.bmat([[np.array([[k**2]]), (g @ Zv)[None, :]],
+                              [(g @ Zv)[:, None], Xv]]) >> 0
+                     for g, k in zip(self.Uset.A, self.Uset.b)]
+            self._compiled[index] = _Compiled(cp.Problem(cp.Maximize(cp.log_det(Yv)), cons),
+                                              alpha, Xv, Yv, Zv)
+        return self._compiled[index]
 
     def solve(self, alpha: float) -> tuple[float, tuple | None, str]:
         """Solve at one alpha: returns (log det Y, (X, Y, Z, certificate), status).
@@ -142,11 +182,35 @@ class Problem10:
         Clarabel sometimes stops with a numerical error at an alpha that is feasible
         (seen at alpha = 0.13 on the case study); such a solve is retried once with a
         shorter interior-point step (``max_step_fraction``), which recovered every such
-        case seen. A solution is accepted only if its certificate holds (so an
-        "optimal_inaccurate" that certifies is kept); anything else is an infeasible
+        case seen. A reduced problem that fails is solved again with all LMIs. A
+        solution is accepted only if its certificate (over all LMIs of (10)) holds (so
+        an "optimal_inaccurate" that certifies is kept); anything else is an infeasible
         alpha (log det Y = -inf), never an exception.
         """
-        self.alpha.value = alpha
+        everything = tuple(range(len(self.systems)))
+        while True:
+            value, sol, status = self._solve_working(alpha)
+            if sol is None:
+                if self.working == everything:
+                    return value, sol, status
+                self.working = everything
+                continue
+            inv = sol[3].invariance
+            out = np.setdiff1d(everything, self.working)
+            violated = out[inv[out] < 0.0]
+            if len(violated):
+                self.working = tuple(sorted(set(self.working) | set(violated.tolist())))
+                continue
+            if sol[3].margin < -self.tol.lmi_margin:
+                return -math.inf, None, "certificate_failed"
+            if self.working == everything:
+                self.working = tuple(np.flatnonzero(inv < self.tol.sdp_active).tolist())
+            return value, sol, status
+
+    def _solve_working(self, alpha: float) -> tuple[float, tuple | None, str]:
+        """Solve the problem of the current working set; certificate over all LMIs."""
+        P = self._problem(self.working)
+        P.alpha.value = alpha
         eps = self.tol.sdp_solver_eps
         attempts = (
             ("optimal", {}),
@@ -157,48 +221,58 @@ class Problem10:
             try:
                 with warnings.catch_warnings():  # an inaccurate solve is judged below
                     warnings.simplefilter("ignore", UserWarning)
-                    self.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
-                                       tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps, **extra)
+                    P.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
+                                    tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps, **extra)
             except cp.error.SolverError:
                 status = "solver_error"
                 continue
-            status = str(self.problem.status)
-            if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or self.Yv.value is None:
+            status = str(P.problem.status)
+            if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or P.Y.value is None:
                 continue
-            sol = (self.Xv.value, self.Yv.value, self.Zv.value)
+            sol = (P.X.value, P.Y.value, P.Z.value)
             cert = self.certificate(alpha, *sol)
-            if cert.margin < -self.tol.lmi_margin:
+            # Violations outside the working set are handled by the caller.
+            if np.min(cert.invariance[list(self.working)]) < -self.tol.lmi_margin or \
+                    min(cert.state.min(), cert.input.min()) < -self.tol.lmi_margin:
                 status = "certificate_failed"
                 continue
-            return float(self.problem.value), (*sol, cert), label
+            return float(P.problem.value), (*sol, cert), label
         log.debug("alpha=%.4f: no certified solution (%s)", alpha, status)
         return -math.inf, None, status
 
     def certificate(self, alpha: float, Xs, Ys, Zs) -> Certificate:
         """Smallest eigenvalues of every LMI of (10), re-evaluated in numpy."""
         n, m = self.systems.n, self.systems.m
-        inv = []
-        for A, B in zip(self.systems.A, self.systems.B):
-            AXBZ, BY = A @ Xs + B @ Zs, B @ Ys
-            M = np.block([[(1 - alpha) * Xs, np.zeros((n, m)), AXBZ.T],
-                          [np.zeros((m, n)), alpha * Ys, BY.T],
-                          [AXBZ, BY, Xs]])
-            inv.append(_rel_min_eig(M))
+        N = len(self.systems)
+        AXBZ = self._AB @ np.vstack([Xs, Zs])                   # A_i X + B_i Z
+        BY = self.systems.B @ Ys
+        M = np.zeros((N, 2 * n + m, 2 * n + m))
+        M[:, :n, :n] = (1 - alpha) * Xs
+        M[:, n:n + m, n:n + m] = alpha * Ys
+        M[:, n + m:, :n] = AXBZ
+        M[:, n + m:, n:n + m] = BY
+        M[:, :n, n + m:] = AXBZ.transpose(0, 2, 1)
+        M[:, n:n + m, n + m:] = BY.transpose(0, 2, 1)
+        M[:, n + m:, n + m:] = Xs
+        inv = _rel_min_eig(M)
         state = np.array([1.0 - h @ Xs @ h / k**2 for h, k in zip(self.Xset.A, self.Xset.b)])
-        inp = np.array([_rel_min_eig(np.block([[np.array([[k**2]]), (g @ Zs)[None, :]],
-                                               [(g @ Zs)[:, None], Xs]]))
-                        for g, k in zip(self.Uset.A, self.Uset.b)])
-        return Certificate(np.array(inv), state, inp)
+        gZ = self.Uset.A @ Zs
+        L = np.zeros((len(gZ), 1 + n, 1 + n))
+        L[:, 0, 0] = self.Uset.b**2
+        L[:, 0, 1:], L[:, 1:, 0], L[:, 1:, 1:] = gZ, gZ, Xs
+        return Certificate(inv, state, _rel_min_eig(L))
 
 
-def _rel_min_eig(M: np.ndarray) -> float:
-    M = 0.5 * (M + M.T)
-    return float(np.linalg.eigvalsh(M)[0] / max(np.linalg.norm(M, 2), 1e-300))
+def _rel_min_eig(M: np.ndarray) -> np.ndarray:
+    """Smallest eigenvalue over spectral norm (max |eigenvalue|) of symmetric matrices."""
+    M = 0.5 * (M + np.swapaxes(M, -1, -2))
+    ev = np.linalg.eigvalsh(M)
+    return ev[..., 0] / np.maximum(np.max(np.abs(ev), axis=-1), 1e-300)
 
 
 def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
-                  tol: Tolerances = DEFAULT, alpha_hint: float | None = None
-                  ) -> EllipsoidalDesign:
+                  tol: Tolerances = DEFAULT, alpha_hint: float | None = None,
+                  working_hint=None) -> EllipsoidalDesign:
     """W*, P*, F* of problem (10) with a line search on alpha.
 
     The search evaluates a coarse grid of ``tol.alpha_grid`` points in
@@ -222,6 +296,9 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
         Solver tolerances, certificate margin and line-search settings.
     alpha_hint : float, optional
         Where to start the search on alpha.
+    working_hint : sequence of int, optional
+        The first working set of LMIs (10b) (see :class:`Problem10`); Algorithm 1 passes
+        the previous iteration's. It changes the cost, not the optimum.
 
     Returns
     -------
@@ -235,7 +312,7 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
         If no alpha gives a feasible, certified solution.
     """
     t0 = time.perf_counter()
-    prob = Problem10(systems, X, U, tol)
+    prob = Problem10(systems, X, U, tol, working_hint)
     cache: dict[float, tuple[float, tuple | None, str]] = {}
 
     def g(alpha: float) -> float:
@@ -285,4 +362,4 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     return EllipsoidalDesign(
         alpha=alpha_star, W=0.5 * (W + W.T), P=0.5 * (P + P.T), F=Zs @ P, logdet_Y=value,
         certificate=cert, alpha_curve=curve, solves=len(cache),
-        seconds=time.perf_counter() - t0)
+        seconds=time.perf_counter() - t0, working=prob.working)

@@ -118,3 +118,61 @@ def test_bad_inputs(case, cover, U0):
         Problem10(cover, shifted, U0)
     with pytest.raises(ValueError, match="R\\^2"):
         Problem10(cover, case.X, Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0]))
+
+
+@pytest.fixture(scope="module")
+def full_and_reduced(case, cover, U0, design0):
+    """Problem (10) at alpha* with every LMI (10b) handed to Clarabel, and with the
+    working set that the line search ended with."""
+    full = Problem10(cover, case.X, U0)
+    value_full, sol_full, _ = full._solve_working(design0.alpha)  # all 44 LMIs
+    reduced = Problem10(cover, case.X, U0, working=design0.working)
+    value_red, sol_red, _ = reduced.solve(design0.alpha)
+    return (value_full, sol_full), (value_red, sol_red), reduced
+
+
+def test_working_set_solves_the_full_problem(cover, design0, full_and_reduced):
+    """The reduced problem is a relaxation whose solution meets every LMI of (10): its
+    optimum is the full problem's (to Clarabel's accuracy: log det Y to ~1e-8; W*
+    only to ~sqrt of that, the objective being flat at the optimum)."""
+    (v_full, s_full), (v_red, s_red), reduced = full_and_reduced
+    assert len(design0.working) < len(cover)
+    out = np.setdiff1d(np.arange(len(cover)), reduced.working)
+    assert np.all(s_red[3].invariance[out] >= 0.0)
+    assert s_red[3].margin >= -TOL
+    assert v_red == pytest.approx(v_full, abs=1e-7)
+    W_full, W_red = np.linalg.inv(s_full[1]), np.linalg.inv(s_red[1])
+    assert np.max(np.abs(W_red - W_full)) <= 1e-4 * np.max(np.abs(W_full))
+
+
+def test_working_set_grows_from_one_system(case, cover, U0, design0, full_and_reduced):
+    """Started from a single LMI (10b), the violated ones are added until none is."""
+    (v_full, _), _, _ = full_and_reduced
+    prob = Problem10(cover, case.X, U0, working=[0])
+    value, sol, _ = prob.solve(design0.alpha)
+    assert sol[3].margin >= -TOL
+    assert value == pytest.approx(v_full, abs=1e-7)
+    assert set(design0.working) <= set(range(len(cover)))
+
+
+def test_vectorized_certificate_matches_the_block_matrices(case, cover, U0, design0):
+    """Certificate's batched eigenvalues against (10b) and (10d) assembled by np.block."""
+    prob = Problem10(cover, case.X, U0)
+    a, X, Y, Z = design0.alpha, np.linalg.inv(design0.P), np.linalg.inv(design0.W), \
+        design0.F @ np.linalg.inv(design0.P)
+    cert = prob.certificate(a, X, Y, Z)
+    n, m = cover.n, cover.m
+
+    def rel(M):
+        ev = np.linalg.eigvalsh(0.5 * (M + M.T))
+        return ev[0] / np.linalg.norm(M, 2)
+
+    for i in (0, 7, len(cover) - 1):
+        A, B = cover.A[i], cover.B[i]
+        M = np.block([[(1 - a) * X, np.zeros((n, m)), (A @ X + B @ Z).T],
+                      [np.zeros((m, n)), a * Y, (B @ Y).T],
+                      [A @ X + B @ Z, B @ Y, X]])
+        assert cert.invariance[i] == pytest.approx(rel(M), abs=1e-12)
+    for j, (g, k) in enumerate(zip(U0.A, U0.b)):
+        L = np.block([[np.array([[k**2]]), (g @ Z)[None, :]], [(g @ Z)[:, None], X]])
+        assert cert.input[j] == pytest.approx(rel(L), abs=1e-12)
