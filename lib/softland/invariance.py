@@ -155,7 +155,8 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
     V, _ = intersect_halfspaces(Al, bl, tol, rows=False, check_bounded=False)
     A, b = hull_of_points(V[:, :n], merge=tol.rci_merge, tol=tol)
     A, b = np.vstack([A, X.A]), np.r_[b, X.b]
-    V, rows = intersect_halfspaces(A, b, tol)
+    # A bounded X (X_rci in Algorithm 2) bounds the result: skip the 2 n recession LPs.
+    V, rows = intersect_halfspaces(A, b, tol, check_bounded=X.vertices is None)
     # Keep the rows of X even where Qhull's dual hull calls one redundant because a
     # merged facet nearly coincides with it: then C lies in X exactly.
     rows = np.union1d(rows, np.arange(len(b) - len(X.b), len(b)))
