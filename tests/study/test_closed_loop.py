@@ -17,7 +17,6 @@ from softland.study.design import load_design
 from softland.study.vehicle import nominal_model
 from softland.study.montecarlo import rule_error_sets, run, summarize, tunings
 from softland.mpc import InfeasibleStateError, QuantizedMPC
-from softland.study.recording import read_series, series, write_recording
 from softland.rounding import RoundingRule
 
 FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
@@ -131,17 +130,6 @@ def test_summary_counts(design, case):
     # Paired trials: every rule sees the same initial states.
     x0 = {k: np.array([t.x[0] for t in v]) for k, v in runs.items()}
     assert np.array_equal(x0[("designed", "fast")], x0[("naive", "slow")])
-
-
-def test_recording_reads_back(design, case, tmp_path):
-    runs = run(design, case, trials=2)
-    path = tmp_path / "cl.rrd"
-    write_recording(path, runs, design.X_rci.project([0, 1]), design.C.project([0, 1]))
-    back = read_series(path)
-    for (rule, tuning), trajs in runs.items():
-        for i, traj in enumerate(trajs):
-            for key, values in series(traj).items():
-                assert np.array_equal(back[f"{rule}/{tuning}/trial_{i:03d}/{key}"], values)
 
 
 def test_reruns_are_identical(design, case):

@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> None:
     data, fixed = montecarlo_json(design, case)
     paths.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
     save_trajectories(paths.TRAJECTORIES, fixed)
-    write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C))
+    write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
+                    selected=case.fig3_trial)
     for row in data["runs"]:
         print(f"{row['rule']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "

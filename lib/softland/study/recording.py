@@ -1,79 +1,353 @@
-"""rerun recordings of closed-loop trials: all rerun calls of softland live here.
+"""rerun recordings of closed-loop trials that open into a dashboard: all rerun calls live here.
 
 rerun's API moves between releases (0.41 removed ``set_time_sequence``, ``rr.Scalar``
 and ``rr.dataframe``), so the version is pinned and this module is the only place that
-touches it. Whole series are logged with ``send_columns`` after a trial (one ``rr.log``
-per sample would cost more than the MPC step). Open a file with ``rerun <file>.rrd``.
+touches it. Series are logged whole with ``send_columns`` (one ``rr.log`` per sample
+would cost more than the MPC step), and the phase-plane paths of a (rule, tuning) pair
+are one ``LineStrips2D`` with one strip per trial. Open a file with ``rerun <file>.rrd``.
 
-Entity layout::
+Entity layout (time series on the timelines ``time``, a duration t = k dt in seconds,
+and ``step``, the sample index k)::
 
-    sets/X, sets/C                                  projected sets (static line strips)
-    {rule}/{tuning}/trial_{i}/{series}              time series on timelines "step", "time"
-    {rule}/{tuning}/phase/trial_{i}                 (y, y') trajectory (static line strip)
+    phase                                         display transform, see VELOCITY_SCALE
+    phase/sets/X, phase/sets/C                    projected sets (static closed strips)
+    phase/{rule}/{tuning}/trials                  (y, y') of every trial (static strips)
+    phase/{rule}/{tuning}/outside_{C,X}           samples outside C, X (static, if any)
+    phase/{rule}/{tuning}/selected                state of the selected trial over time
+    inputs/{a,e}/{u,q}                            requested u, implemented q of that trial
+    margins/{rule}/{tuning}/{X,C}                 margins of every state to X, to C: one
+                                                  instance per trial (see margin_order)
+    margins/zero                                  the zero line: below it, the state left
+    key                                           colour key of the dashboard (markdown)
 
-with series ``x/position``, ``x/velocity``, ``x/filter``, ``u/e``, ``u/a``, ``q/e``,
-``q/a``, ``w/e``, ``w/a``, ``margin/X``, ``margin/C``.
+The blueprint stored with the recording (a separate blueprint store with the same
+application id in the same file, see :func:`read_blueprint`) lays these out as the
+dashboard: the phase plane per rule as in Fig. 2, Fig. 3 for the selected trial, and the
+margins of all trials on one plot.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
+from softland.polyhedra import Polytope, polygon
 from softland.simulation import Trajectory
-from softland.polyhedra import polygon
-from softland.polyhedra import Polytope
 
 APPLICATION_ID = "softland"
+RECORDING_ID = "softland-montecarlo"
+TIMELINE = "time"
+
+#: (rule, tuning) -> RGB. The tuning picks the hue family as in Fig. 2 (fast warm, slow
+#: cool), the rule the shade (designed saturated, naive light), so the four pairs stay
+#: apart on one plot; bright enough for the viewer's dark background.
+COLORS = {("designed", "fast"): (230, 50, 50), ("naive", "fast"): (255, 175, 80),
+          ("designed", "slow"): (60, 130, 255), ("naive", "slow"): (130, 225, 235)}
+COLOR_NAMES = {("designed", "fast"): "red", ("naive", "fast"): "orange",
+               ("designed", "slow"): "blue", ("naive", "slow"): "cyan"}
+SET_COLORS = {"X": (200, 200, 200), "C": (120, 200, 120)}
+OUTSIDE_COLORS = {"C": (255, 235, 0), "X": (255, 0, 255)}
+INPUT_COLORS = {"u": (80, 160, 255), "q": (255, 150, 40)}  # Fig. 3: tab:blue, tab:orange
+ACTUATORS = {"a": (1, "pneumatic"), "e": (0, "electric")}  # column of u, q; Fig. 3 order
+#: The 2D view keeps one unit of both axes the same length on screen; positions span
+#: ~60 m and velocities ~10 m/s, so the velocity axis is drawn this many times longer.
+#: Only the display is scaled (a transform on ``phase``): logged values are in m and m/s.
+VELOCITY_SCALE = 5.0
+#: What the phase-plane views show, in (m, m/s): Fig. 2's axes.
+PHASE_BOUNDS = ((-56.0, 5.0), (-1.2, 9.5))
+#: Series widths in UI points: margins to X thick, to C thin, so the two stay apart.
+MARGIN_WIDTHS = {"X": 1.6, "C": 0.7}
+#: The margins plot opens on this range, stretched down to 1.5x the lowest margin.
+MARGIN_ZOOM = (-0.05, 0.5)
 
 
-def series(traj: Trajectory) -> dict[str, np.ndarray]:
-    """The logged series of one trial; state-like series have one more sample than inputs."""
-    return {
-        "x/position": traj.x[:, 0], "x/velocity": traj.x[:, 1], "x/filter": traj.x[:, 2],
-        "u/e": traj.u[:, 0], "u/a": traj.u[:, 1], "q/e": traj.q[:, 0], "q/a": traj.q[:, 1],
-        "w/e": traj.w[:, 0], "w/a": traj.w[:, 1],
-        "margin/X": traj.margin_X, "margin/C": traj.margin_C,
-    }
+def _times(n: int, dt: float) -> list[rr.TimeColumn]:
+    """Index columns of n samples k = 0..n-1: ``step`` k and ``time`` k dt in seconds."""
+    steps = np.arange(n)
+    return [rr.TimeColumn("step", sequence=steps),
+            rr.TimeColumn(TIMELINE, duration=steps * dt)]
+
+
+def margin_order(trajectories: list[Trajectory]) -> list[int]:
+    """Trial indices, longest trial first: the instance order of a margins entity."""
+    return sorted(range(len(trajectories)), key=lambda i: -len(trajectories[i].x))
+
+
+def _landed_span(runs: dict[tuple[str, str], list[Trajectory]]) -> float:
+    """Seconds up to the end of the longest trial that reached the target (else of all)."""
+    trials = [t for v in runs.values() for t in v]
+    landed = [t for t in trials if t.reached_target] or trials
+    return max(t.time[-1] for t in landed)
+
+
+def _pair_label(rule: str, tuning: str) -> str:
+    return f"{rule}, {tuning}"
+
+
+def _key(runs: dict[tuple[str, str], list[Trajectory]], selected: tuple[str, str, int]) -> str:
+    """Markdown colour key of the dashboard."""
+    rows = "\n".join(
+        f"| {COLOR_NAMES[k]} | {k[0]} | {k[1]} | {len(v)} | "
+        f"{sum(t.violated_X for t in v)} | {sum(t.left_C for t in v)} |"
+        for k, v in runs.items())
+    rule, tuning, trial = selected
+    return (
+        "| colour | rule | tuning | trials | left X | left C |\n|---|---|---|---|---|---|\n"
+        f"{rows}\n\n"
+        "Phase plane: X grey, C green; samples outside C yellow, outside X magenta; the "
+        "white dot is the state of the Fig. 3 trial at the time cursor. The velocity axis is drawn "
+        f"{VELOCITY_SCALE:g}x (display only). Margins: to X thick, to C thin; below the "
+        f"zero line the state is outside. Fig. 3: {rule}, {tuning}, trial {trial}; "
+        "time in seconds.")
+
+
+def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
+              selected: tuple[str, str, int]) -> rrb.Blueprint:
+    """The blueprint of the recording: phase planes, Fig. 3 and the margins.
+
+    Parameters
+    ----------
+    runs
+        (rule, tuning) -> trajectories, as written by :func:`write_recording`.
+    selected
+        (rule, tuning, trial index) of the trial whose inputs are shown (Fig. 3).
+
+    Returns
+    -------
+    rerun.blueprint.Blueprint
+        Left: one phase-plane view per rule (both tunings, as Fig. 2) above the margins
+        of all trials; right: the inputs of the selected trial per actuator and the key.
+    """
+    (x0, x1), (v0, v1) = PHASE_BOUNDS
+    bounds = rrb.VisualBounds2D(x_range=[x0, x1],
+                                y_range=[-VELOCITY_SCALE * v1, -VELOCITY_SCALE * v0])
+    rules = list(dict.fromkeys(rule for rule, _ in runs))
+    phase = [rrb.Spatial2DView(
+        name=f"phase plane (y, y'): {rule} rule", origin="/",
+        contents=["/phase/sets/**", f"/phase/{rule}/**"], visual_bounds=bounds)
+        for rule in rules]
+    rule, tuning, trial = selected
+    inputs = [rrb.TimeSeriesView(
+        name=f"Fig. 3 {name}: requested u_{a}, implemented q_{a} ({rule}, {tuning}, "
+             f"trial {trial})",
+        origin=f"/inputs/{a}", plot_legend=rrb.PlotLegend(corner="RightTop"))
+        for a, (_, name) in ACTUATORS.items()]
+    # Exits are shallow (a few hundredths) next to margins of up to a few units: open
+    # the plot zoomed onto the zero line (scroll out for the rest).
+    lowest = min(min(t.margin_X.min(), t.margin_C.min()) for v in runs.values() for t in v)
+    margins = rrb.TimeSeriesView(
+        name="margins to X (thick) and C (thin), all trials, zoomed on 0", origin="/margins",
+        axis_y=rrb.ScalarAxis(range=(min(MARGIN_ZOOM[0], 1.5 * lowest), MARGIN_ZOOM[1])),
+        # A trial that never lands runs to max_steps; open on the landed trials' span.
+        axis_x=rrb.TimeAxis(view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=_landed_span(runs)))),
+        # One legend row per trial would cover the plot; the key view gives the colours.
+        plot_legend=rrb.PlotLegend(visible=False))
+    key = rrb.TextDocumentView(name="key", origin="/key")
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(rrb.Horizontal(*phase), margins, row_shares=[3, 2]),
+            rrb.Vertical(*inputs, key, row_shares=[2, 2, 1]),
+            column_shares=[3, 2]),
+        rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        auto_views=False, auto_layout=False)
 
 
 def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
-                    X_proj: Polytope, C_proj: Polytope) -> None:
-    """Write every trial of ``runs`` ((rule, tuning) -> trajectories) to an .rrd file."""
+                    X_proj: Polytope, C_proj: Polytope,
+                    selected: tuple[str, str, int]) -> None:
+    """Write the trials of ``runs`` and the dashboard blueprint to an .rrd file.
+
+    Parameters
+    ----------
+    path
+        The .rrd file (its folder is created).
+    runs
+        (rule, tuning) -> trajectories.
+    X_proj, C_proj
+        X (or X_rci) and C projected onto (position, velocity).
+    selected
+        (rule, tuning, trial index) of the trial of Fig. 3.
+    """
+    rule_s, tuning_s, trial_s = selected
+    if not 0 <= trial_s < len(runs[(rule_s, tuning_s)]):
+        raise ValueError(f"selected trial {selected} is not in runs")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id="softland-montecarlo")
-    rec.save(str(path))
-    for name, P in (("sets/X", X_proj), ("sets/C", C_proj)):
-        rec.log(name, rr.LineStrips2D([polygon(P.vertices)]), static=True)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=RECORDING_ID)
+    rec.save(str(path), default_blueprint=dashboard(runs, selected))
+    # The small views first: the viewer shows the key and Fig. 3 while the rest arrives.
+    rec.log("key", rr.TextDocument(_key(runs, selected), media_type=rr.MediaType.MARKDOWN),
+            static=True)
+    traj = runs[(rule_s, tuning_s)][trial_s]
+    for a, (j, _) in ACTUATORS.items():
+        for kind, values in (("u", traj.u[:, j]), ("q", traj.q[:, j])):
+            entity = f"inputs/{a}/{kind}"
+            what = "requested" if kind == "u" else "implemented"
+            # Step after: an input is held over its sample interval, as Fig. 3 draws it.
+            rec.log(entity, rr.SeriesLines(colors=[INPUT_COLORS[kind]], widths=[1.5],
+                                           names=[f"{what} {kind}_{a}"],
+                                           interpolation_mode="StepAfter"), static=True)
+            rec.send_columns(entity, indexes=_times(len(values), traj.dt),
+                             columns=rr.Scalars.columns(scalars=values))
+
+    # y down in rerun's 2D views: flip and stretch the velocity axis, for display only.
+    rec.log("phase", rr.Transform3D(mat3x3=np.diag([1.0, -VELOCITY_SCALE, 1.0])), static=True)
+    for name, P in (("X", X_proj), ("C", C_proj)):
+        rec.log(f"phase/sets/{name}", rr.LineStrips2D(
+            [polygon(P.vertices)], colors=[SET_COLORS[name]],
+            radii=rr.Radius.ui_points(1.5), labels=[name], show_labels=True), static=True)
+    selected_entity = f"phase/{rule_s}/{tuning_s}/selected"
+    rec.log(selected_entity, rr.Points2D.from_fields(
+        colors=[(255, 255, 255)], radii=rr.Radius.ui_points(4.0)), static=True)
+    rec.send_columns(selected_entity, indexes=_times(len(traj.x), traj.dt),
+                     columns=rr.Points2D.columns(positions=traj.x[:, :2]))
     for (rule, tuning), trajectories in runs.items():
-        for i, traj in enumerate(trajectories):
-            base = f"{rule}/{tuning}/trial_{i:03d}"
-            for key, values in series(traj).items():
-                steps = np.arange(len(values))
-                rec.send_columns(
-                    f"{base}/{key}",
-                    indexes=[rr.TimeColumn("step", sequence=steps),
-                             rr.TimeColumn("time", duration=steps * traj.dt)],
-                    columns=rr.Scalars.columns(scalars=values))
-            rec.log(f"{rule}/{tuning}/phase/trial_{i:03d}",
-                    rr.LineStrips2D([traj.x[:, :2]]), static=True)
+        color, label = COLORS[(rule, tuning)], _pair_label(rule, tuning)
+        rec.log(f"phase/{rule}/{tuning}/trials", rr.LineStrips2D(
+            [t.x[:, :2] for t in trajectories], colors=[color],
+            radii=rr.Radius.ui_points(0.5),
+            labels=[f"{label}, trial {i}" for i in range(len(trajectories))],
+            show_labels=False), static=True)
+        for s in ("C", "X"):  # outside X is also outside C (C is in X): X drawn on top
+            outside = np.vstack([t.x[t.margin_C < 0.0 if s == "C" else t.margin_X < 0.0, :2]
+                                 for t in trajectories])
+            if len(outside):
+                rec.log(f"phase/{rule}/{tuning}/outside_{s}", rr.Points2D(
+                    outside, colors=[OUTSIDE_COLORS[s]], radii=rr.Radius.ui_points(2.5)),
+                    static=True)
+
+    t_max = max(len(t.x) for v in runs.values() for t in v)
+    rec.log("margins/zero", rr.SeriesLines(colors=[(255, 255, 255)], widths=[1.0],
+                                           names=["0"]), static=True)
+    rec.send_columns("margins/zero", indexes=_times(2, (t_max - 1) * traj.dt),
+                     columns=rr.Scalars.columns(scalars=[0.0, 0.0]))
+    for (rule, tuning), trajectories in runs.items():
+        color, label = COLORS[(rule, tuning)], _pair_label(rule, tuning)
+        # One entity per (pair, set), one instance per trial: 8 entities, not 800 (the
+        # web viewer ingests entity by entity, slowly). Longest trial first: at step k the
+        # running trials are the first n_k instances, so instance j is one trial
+        # throughout and its line ends where the trial ends; see margin_order.
+        order = margin_order(trajectories)
+        lengths = np.array([sum(len(trajectories[i].x) > k for i in order)
+                            for k in range(len(trajectories[order[0]].x))])
+        for s in ("X", "C"):
+            entity = f"margins/{rule}/{tuning}/{s}"
+            rec.log(entity, rr.SeriesLines(
+                colors=[color] * len(order), widths=[MARGIN_WIDTHS[s]] * len(order),
+                names=[f"{label}, trial {i}: margin to {s}" for i in order]), static=True)
+            flat = np.concatenate([[getattr(trajectories[i], f"margin_{s}")[k]
+                                    for i in order[:n]] for k, n in enumerate(lengths)])
+            rec.send_columns(entity, indexes=_times(len(lengths), traj.dt),
+                             columns=rr.Scalars.columns(scalars=flat).partition(lengths))
     rec.flush()
     rec.disconnect()
 
 
-def read_series(path: Path) -> dict[str, np.ndarray]:
-    """Read the scalar series of a recording back: entity path -> values ordered by step."""
+def _chunks(path: Path, kind: str):
+    """The chunks of the first store of ``kind`` ('recording' or 'blueprint') in a file."""
     from rerun.chunk import RrdReader
 
-    out: dict[str, list[tuple[int, float]]] = {}
-    for chunk in RrdReader(str(path)).stream().to_chunks():
+    reader = RrdReader(str(path))
+    stores = reader.recordings() if kind == "recording" else reader.blueprints()
+    if not stores:
+        raise ValueError(f"{path} holds no {kind} store")
+    return stores[0], reader.stream(store=stores[0]).to_chunks()
+
+
+class Series(NamedTuple):
+    """One scalar series read back: ``step`` k, ``time`` in seconds, ``values``.
+
+    ``values`` is an array for a series of one instance, else a list (one row per
+    sample) of arrays of instances.
+    """
+
+    step: np.ndarray
+    time: np.ndarray
+    values: np.ndarray | list[np.ndarray]
+
+
+def read_series(path: Path) -> dict[str, Series]:
+    """Read the scalar series of a recording back: entity path -> series ordered by step."""
+    out: dict[str, list[tuple[int, int, list[float]]]] = {}
+    for chunk in _chunks(path, "recording")[1]:
         if chunk.is_static or "step" not in chunk.timeline_names:
             continue
         batch = chunk.to_record_batch()
+        if "Scalars:scalars" not in batch.schema.names:
+            continue
         steps = batch.column("step").to_pylist()
-        values = [v[0] for v in batch.column("Scalars:scalars").to_pylist()]
-        out.setdefault(chunk.entity_path.lstrip("/"), []).extend(zip(steps, values))
-    return {k: np.array([v for _, v in sorted(pairs)]) for k, pairs in out.items()}
+        ns = batch.column(TIMELINE).cast("int64").to_pylist()  # durations are stored in ns
+        rows = batch.column("Scalars:scalars").to_pylist()
+        out.setdefault(chunk.entity_path.lstrip("/"), []).extend(zip(steps, ns, rows))
+    series = {}
+    for entity, rows in out.items():
+        rows.sort(key=lambda r: r[0])
+        k, ns = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        values = [np.array(r[2], dtype=float) for r in rows]
+        single = all(len(v) == 1 for v in values)
+        series[entity] = Series(k, ns * 1e-9, np.concatenate(values) if single else values)
+    return series
+
+
+def read_static(path: Path, entity: str, component: str) -> list:
+    """The static values of ``component`` (e.g. ``"LineStrips2D:strips"``) of an entity."""
+    for chunk in _chunks(path, "recording")[1]:
+        if chunk.is_static and chunk.entity_path.lstrip("/") == entity:
+            batch = chunk.to_record_batch()
+            if component in batch.schema.names:
+                return batch.column(component).to_pylist()[-1]
+    raise KeyError(f"{entity} has no static {component}")
+
+
+_KINDS = {1: "tabs", 2: "horizontal", 3: "vertical", 4: "grid"}
+
+
+def read_blueprint(path: Path) -> dict:
+    """Read the blueprint stored in an .rrd file back as a tree of plain dicts.
+
+    Returns
+    -------
+    dict
+        ``application_id`` of the blueprint store, ``root`` (containers as ``{"kind",
+        "name", "shares", "children"}``, views as ``{"class", "name", "origin",
+        "contents", "properties"}``) and ``panels`` (panel name -> its fields, e.g. the
+        time panel's ``timeline``). Fields are rerun's component columns without the
+        archetype prefix.
+    """
+    store, chunks = _chunks(path, "blueprint")
+    fields: dict[str, dict[str, object]] = {}
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        entry = fields.setdefault(chunk.entity_path.lstrip("/"), {})
+        for name in batch.schema.names:
+            if ":" in name:  # component columns are "Archetype:field"
+                entry[name.split(":", 1)[1]] = batch.column(name).to_pylist()[-1]
+
+    def node(key: str) -> dict:
+        f = fields[key]
+        if key.startswith("container/"):
+            return {"kind": _KINDS[f["container_kind"][0]],
+                    "name": (f.get("display_name") or [None])[0],
+                    "shares": f.get("col_shares") or f.get("row_shares"),
+                    "children": [node(c) for c in f.get("contents") or []]}
+        props = {k.removeprefix(f"{key}/"): v for k, v in fields.items()
+                 if k.startswith(f"{key}/") and k != f"{key}/ViewContents"}
+        return {"class": f["class_identifier"][0], "name": (f.get("display_name") or [None])[0],
+                "origin": f["space_origin"][0],
+                "contents": fields.get(f"{key}/ViewContents", {}).get("query"),
+                "properties": props}
+
+    import uuid
+
+    root = fields["viewport"]["root_container"][0]
+    return {"application_id": store.application_id,
+            "root": node(f"container/{uuid.UUID(bytes=bytes(root))}"),
+            "panels": {k: v for k, v in fields.items() if k.endswith("_panel")}}

@@ -1,0 +1,187 @@
+"""The rerun recording and its dashboard blueprint, read back from the .rrd file."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from softland.invariance import phase_plane
+from softland.polyhedra import polygon
+from softland.study import paths
+from softland.study.design import load_design
+from softland.study.montecarlo import run
+from softland.study.recording import (
+    APPLICATION_ID,
+    VELOCITY_SCALE,
+    read_blueprint,
+    read_series,
+    read_static,
+    write_recording,
+)
+
+# Not the ledger's trial: the recording must show the trial it is given.
+SELECTED = ("naive", "fast", 2)
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design(paths.DESIGN)
+
+
+@pytest.fixture(scope="module")
+def runs(design, case):
+    return run(design, case, trials=3)
+
+
+@pytest.fixture(scope="module")
+def rrd(design, runs, tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "cl.rrd"
+    write_recording(path, runs, *phase_plane(design.X_rci, design.C), selected=SELECTED)
+    return path
+
+
+def views(node: dict) -> list[dict]:
+    """The views of a blueprint tree, depth first."""
+    if "class" in node:
+        return [node]
+    return [v for child in node["children"] for v in views(child)]
+
+
+def selects(query: str, entity: str) -> bool:
+    """Whether a view-contents expression of the form '/a/b/**' selects ``entity``."""
+    assert query.endswith("/**"), query  # the only form the dashboard uses
+    prefix = query.removesuffix("/**").lstrip("/")
+    return entity == prefix or entity.startswith(prefix + "/")
+
+
+def test_blueprint_is_in_the_file(rrd):
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(str(rrd))
+    (recording,) = reader.recordings()
+    bp = read_blueprint(rrd)
+    # The viewer applies a blueprint to the recordings of the same application id.
+    assert bp["application_id"] == recording.application_id == APPLICATION_ID
+    assert bp["panels"]["time_panel"]["timeline"] == ["time"]
+
+
+def test_blueprint_layout(rrd, runs):
+    root = read_blueprint(rrd)["root"]
+    assert root["kind"] == "horizontal" and len(root["children"]) == 2
+    left, right = root["children"]
+    assert left["kind"] == right["kind"] == "vertical"
+    by_origin = {}
+    for v in views(root):
+        by_origin.setdefault(v["origin"], []).append(v)
+    # Phase plane: one 2D view per rule, the sets and that rule's pairs (both tunings).
+    phase = left["children"][0]
+    assert phase["kind"] == "horizontal"
+    rules = sorted({rule for rule, _ in runs})
+    assert sorted(v["name"].rsplit(": ", 1)[1] for v in phase["children"]) == \
+        [f"{r} rule" for r in rules]
+    for v, rule in zip(phase["children"], rules, strict=True):
+        assert v["class"] == "2D" and v["origin"] == "/"
+        assert v["contents"] == ["/phase/sets/**", f"/phase/{rule}/**"]
+        (x_range, y_range), = ((b["x_range"], b["y_range"])
+                                for b in v["properties"]["VisualBounds2D"]["range"])
+        assert x_range[0] < 0.0 < x_range[1] and y_range[0] < 0.0 < y_range[1]
+    # Fig. 3 of the selected trial, one view per actuator, named after the trial.
+    rule, tuning, trial = SELECTED
+    for a in ("a", "e"):
+        (v,) = by_origin[f"/inputs/{a}"]
+        assert v["class"] == "TimeSeries" and v["contents"] == ["$origin/**"]
+        assert f"({rule}, {tuning}, trial {trial})" in v["name"]
+    # Margins of all trials on one plot, the zero line inside its initial range.
+    (v,) = by_origin["/margins"]
+    assert v in left["children"] and v["class"] == "TimeSeries"
+    lo, hi = v["properties"]["ScalarAxis"]["range"][0]
+    assert lo < 0.0 < hi
+    assert v["properties"]["PlotLegend"]["visible"] == [False]
+    (span,) = v["properties"]["TimeAxis"]["view_range"]  # in ns
+    assert span["start"] == 0
+    assert span["end"] == round(1e9 * max(t.time[-1] for v in runs.values() for t in v
+                                          if t.reached_target))
+
+
+def test_views_select_the_logged_entities(rrd, runs):
+    """Every view shows something, and a rule's phase view shows only that rule."""
+    from rerun.chunk import RrdReader
+
+    entities = {c.entity_path.lstrip("/") for c in RrdReader(str(rrd)).stream().to_chunks()}
+    for v in views(read_blueprint(rrd)["root"]):
+        queries = [q.replace("$origin", v["origin"].rstrip("/")) for q in v["contents"]]
+        shown = {e for e in entities if any(selects(q, e) for q in queries)}
+        assert shown, v["name"]
+        if v["class"] == "2D":
+            rule = v["contents"][1].split("/")[2]
+            assert {e.split("/")[1] for e in shown} == {"sets", rule}
+            assert {f"phase/{rule}/{t}/trials" for r, t in runs if r == rule} <= shown
+    series = read_series(rrd)
+    assert {e for e in series if e.startswith("margins/")} == \
+        {f"margins/{r}/{t}/{s}" for r, t in runs for s in "XC"} | {"margins/zero"}
+    assert {e for e in series if e.startswith("inputs/")} == \
+        {f"inputs/{a}/{k}" for a in "ae" for k in "uq"}
+
+
+def test_inputs_are_the_selected_trial_in_seconds(rrd, runs):
+    rule, tuning, trial = SELECTED
+    traj = runs[(rule, tuning)][trial]
+    series = read_series(rrd)
+    for a, j in (("e", 0), ("a", 1)):
+        for kind, values in (("u", traj.u[:, j]), ("q", traj.q[:, j])):
+            s = series[f"inputs/{a}/{kind}"]
+            assert np.array_equal(s.values, values)
+            assert np.array_equal(s.step, np.arange(len(values)))
+            np.testing.assert_allclose(s.time, s.step * traj.dt, rtol=0, atol=1e-9)
+
+
+def test_margins_are_every_trial(rrd, runs):
+    """Instance j of a margins entity is one trial throughout; the names say which."""
+    series = read_series(rrd)
+    for (rule, tuning), trajs in runs.items():
+        for s in ("X", "C"):
+            entity = f"margins/{rule}/{tuning}/{s}"
+            names = read_static(rrd, entity, "SeriesLines:names")
+            order = [int(re.search(r"trial (\d+):", n).group(1)) for n in names]
+            assert sorted(order) == list(range(len(trajs)))
+            back = series[entity]
+            for j, i in enumerate(order):
+                rows = [k for k, row in enumerate(back.values) if len(row) > j]
+                want = getattr(trajs[i], f"margin_{s}")
+                assert np.array_equal(back.step[rows], np.arange(len(want)))
+                assert np.array_equal([back.values[k][j] for k in rows], want)
+                np.testing.assert_allclose(back.time[rows], trajs[i].time, rtol=0, atol=1e-9)
+    zero = series["margins/zero"]
+    t_end = max(len(t.x) for v in runs.values() for t in v) - 1
+    assert np.array_equal(zero.values, [0.0, 0.0]) and list(zero.step) == [0, 1]
+    np.testing.assert_allclose(zero.time, [0.0, t_end * runs[SELECTED[:2]][0].dt])
+
+
+def test_phase_plane_is_the_trajectories_and_sets(rrd, runs, design):
+    X_proj, C_proj = phase_plane(design.X_rci, design.C)
+    for name, P in (("X", X_proj), ("C", C_proj)):
+        (strip,) = read_static(rrd, f"phase/sets/{name}", "LineStrips2D:strips")
+        np.testing.assert_allclose(strip, polygon(P.vertices), rtol=1e-6)  # stored as f32
+    for (rule, tuning), trajs in runs.items():
+        strips = read_static(rrd, f"phase/{rule}/{tuning}/trials", "LineStrips2D:strips")
+        assert len(strips) == len(trajs)
+        for strip, t in zip(strips, trajs, strict=True):
+            assert np.array_equal(np.array(strip, dtype=np.float32), t.x[:, :2].astype(np.float32))
+        outside = np.vstack([t.x[t.margin_C < 0, :2] for t in trajs])
+        if len(outside):
+            pts = read_static(rrd, f"phase/{rule}/{tuning}/outside_C", "Points2D:positions")
+            np.testing.assert_allclose(pts, outside, rtol=1e-6)
+        else:
+            with pytest.raises(KeyError):
+                read_static(rrd, f"phase/{rule}/{tuning}/outside_C", "Points2D:positions")
+    # The velocity axis is flipped (rerun draws y down) and stretched for display only.
+    (mat,) = read_static(rrd, "phase", "Transform3D:mat3x3")
+    assert np.array_equal(np.reshape(mat, (3, 3)), np.diag([1.0, -VELOCITY_SCALE, 1.0]))
+
+
+def test_unknown_selected_trial_is_refused(runs, design, tmp_path):
+    with pytest.raises(ValueError, match="not in runs"):
+        write_recording(tmp_path / "x.rrd", runs, *phase_plane(design.X_rci, design.C),
+                        selected=("designed", "slow", 3))
