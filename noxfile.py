@@ -154,3 +154,15 @@ def lint(session: nox.Session) -> None:
     """ruff on the library, tests, notebooks and this file."""
     session.install("ruff==0.17.7")
     session.run("ruff", "check", "lib", "tests", "notebooks", "noxfile.py")
+
+
+@nox.session(python=PYTHON[0], default=False)
+def viewer(session: nox.Session) -> None:
+    """Serve figures/closed_loop.rrd in rerun's web viewer; screenshot it to figures/viewer.png.
+
+    Not in CI: it needs Debian's ``chromium`` (software rendering) and a few minutes. A
+    missing recording is written first from the committed design (the Monte Carlo of
+    ``nox -s figures``, only the .rrd); ``-- --make`` rewrites it.
+    """
+    _install(session)
+    session.run("python", "-m", "softland.study.viewer", *session.posargs, env=ENV)
