@@ -14,68 +14,174 @@
 # %% [markdown]
 # # Fig. 1: the rounding rule, its Voronoi cells and the rounding-error set
 #
-# This notebook reproduces Fig. 1 of *Robust Soft-Landing Control with Quantized Input*.
-# It uses equations (6)-(10) and Algorithm 1. Everything is computed by the `softland`
-# library; this notebook only calls it and draws.
+# **Figure.** Fig. 1 of *Robust Soft-Landing Control with Quantized Input*: (a) the
+# rounding rule (7) with the designed weight $W^*$, (b) the naive rule $W = I$, (c) the
+# shifted Voronoi cells, their hull $\mathcal{W}$ (9) and the ellipse $\mathcal{E}(W^*)$.
 #
-# **The finite input set.** The vehicle has an electric actuator with commands
-# $q_e \in \{-1, 0, 1\}$ and a pneumatic one with $q_a \in \{-1, -0.5, 0, 0.5, 1\}$, so
-# $\mathcal{Q}$ has 15 points (Sec. 4).
+# **Equations.** The polytopic model (6); the rule (7)
+# $\mathbf{q}(u) = \arg\min_{q \in \mathcal{Q}} \|u - q\|_W^2$; the rounding error (8)
+# $w = u - \mathbf{q}(u)$; the error set (9)
+# $\mathcal{W} = \operatorname{conv}\{\mathcal{V}(q, \mathcal{Q}) - q\}$; the SDP (10)
+# for $W^*$ with its line search on $\alpha$; Algorithm 1, which grows the relaxed input
+# set $\mathcal{U}_{k+1} = \operatorname{conv}(\mathcal{Q} \oplus \mathcal{W}_k)$ from
+# $\mathcal{U}_0 = \operatorname{conv}(\mathcal{Q})$ while $\mathcal{W}_k \subseteq
+# \mathcal{E}(W_k^*)$.
+#
+# **Claim (Sec. 4).**
+# > By Corollary 2, it is possible to solve the soft-landing problem with this rounding
+# > rule since the set of rounding errors $\mathcal{W}$ is contained
+# > $\mathcal{W} \subseteq \mathcal{E}(W^*)$ in the ellipsoidal set $\mathcal{E}(W^*)$.
+#
+# Every number below is computed in this notebook by the `softland` library; the
+# expensive calls go through `softland.study.cache.cached`, so a rerun loads them.
 
-# %%
+# %% tags=["parameters"]
 import matplotlib.pyplot as plt
 import numpy as np
 
+from softland import DEFAULT, Polytope, RoundingRule, algorithm1, design_weight
+from softland.plotting import draw_alpha_curve
+from softland.rounding import validate_input_set
+from softland.study import claims, paths
+from softland.study.cache import cached
 from softland.study.case_study import CaseStudy
-from softland.study.design import DEFAULT_PATH, load_design, write_design
 from softland.study.figures import figure1
+from softland.study.report import load
+from softland.study.vehicle import corner_models, discrete_model, polytopic_cover, sample_parameters
 
-case = CaseStudy()
-print(case.Q)
+case = CaseStudy()  # every value of the case study, with unit and reason (the ledger)
+tol = DEFAULT  # every numerical threshold, with its reason (softland.tolerances)
+print("parameter intervals:", case.intervals, "dt =", case.dt, "s")
+print("Q (rows [q_e, q_a]):", case.Q.tolist())
 
 # %% [markdown]
-# **The offline design.** The MPC requests a relaxed input $u \in \mathcal{U}$, and the
-# rounding rule (7) $\mathbf{q}(u) = \arg\min_{q \in \mathcal{Q}} \|u - q\|_W^2$ implements a
-# point of $\mathcal{Q}$. The weight $W^*$ comes from the SDP (10): the largest ellipsoid
-# $\mathcal{E}(W^*)$ of errors $w = u - \mathbf{q}(u)$ (8) that a linear law $u = F x$
-# rejects for every vertex system (6) of the uncertain plant while its invariant
-# ellipsoid $\mathcal{E}(P^*)$ stays in the soft-landing cone $\mathcal{X}$ (4)-(5) and
-# $F\mathcal{E}(P^*)$ in $\mathcal{U}$. Algorithm 1 grows $\mathcal{U}$ from
-# $\operatorname{conv}(\mathcal{Q})$ by $\mathcal{U}_{k+1} = \operatorname{conv}(\mathcal{Q}
-# \oplus \mathcal{W}_k)$ as long as the error set (9) stays inside $\mathcal{E}(W_k^*)$.
+# ## 1. The finite input set and the polytopic cover (6)
 #
-# `write_design` runs this (or reuses `figures/data/design.json` when its inputs are
-# unchanged).
+# The paper assumes $0 \in \operatorname{int} \operatorname{conv}(\mathcal{Q})$;
+# `validate_input_set` raises if not. The cover is a finite set of vertex systems
+# $(A_i, B_i)$ whose hull contains the exact ZOH model of every $(m, b, k_a, k_e)$ in
+# the intervals. We check that on the 16 corners of the parameter box and on sampled
+# parameters: each model must be a convex combination of the vertex systems
+# (`PolytopicSystem.contains_model`, an LP).
 
 # %%
-write_design(DEFAULT_PATH)
-design = load_design(DEFAULT_PATH)
-for it in design.raw["algorithm1"]:
-    print(f"k={it['k']}: alpha*={it['alpha']:.4f}  log det Y={it['logdet_Y']:+.4f}  "
-          f"max w'W*w={it['max_wWw']:.4f}  contained={it['contained']}")
-print("chosen k:", design.raw["algorithm1_chosen_k"], "-", design.raw["algorithm1_stop_reason"])
-print("W* =", np.round(design.W_star, 4).tolist())
+validate_input_set(case.Q, tol)
+cover = cached(polytopic_cover, case, tol)
+samples = sample_parameters(case, np.random.default_rng(case.seed), 200)
+corners = corner_models(case)
+inside_corners = [cover.contains_model(A, B, tol) for A, B in zip(corners.A, corners.B)]
+inside_samples = [cover.contains_model(*discrete_model(case, *p), tol) for p in samples]
+print(f"cover: {len(cover)} vertex systems in R^{cover.n} x R^{cover.m}")
+print(f"corner models inside the cover: {sum(inside_corners)}/{len(inside_corners)}; "
+      f"sampled models: {sum(inside_samples)}/{len(inside_samples)}")
 
 # %% [markdown]
-# **Voronoi cells and the error set.** The cell $\mathcal{V}(q, \mathcal{Q})$ of a point is
-# where the rule (7) picks it; in the $W$-metric its boundaries are the hyperplanes
-# $2(p - q)^T W u = p^T W p - q^T W q$. A rounding error lies in the shifted cell
-# $\mathcal{V}(q, \mathcal{Q}) - q$, and all of them in the hull $\mathcal{W}$ (9).
-# Corollary 2 needs $\mathcal{W} \subseteq \mathcal{E}(W^*)$, i.e.
-# $\max_{w \in \operatorname{vert}\mathcal{W}} w^T W^* w \le 1$:
+# ## 2. Problem (10) at $\mathcal{U}_0 = \operatorname{conv}(\mathcal{Q})$
+#
+# For a fixed $\alpha$, (10) is an SDP in $X = P^{-1}$, $Y = W^{-1}$, $Z = FX$: the
+# largest error ellipsoid $\mathcal{E}(W)$ that a linear law $u = Fx$ rejects for every
+# vertex system while $\mathcal{E}(P) \subseteq \mathcal{X}$ and
+# $F\mathcal{E}(P) \subseteq \mathcal{U}$. `design_weight` searches $\alpha$ (a grid,
+# then golden section) and returns the curve it evaluated:
 
 # %%
-E = design.rule.error_set(design.U)
-value = max(float(w @ design.W_star @ w) for w in E.vertices)
-print(f"max over the vertices of W of w'W*w = {value:.4f}  (<= 1: W inside E(W*))")
+U0 = Polytope.from_vertices(case.Q, tol)
+d0 = cached(design_weight, cover, case.X, U0, tol)
+print(f"alpha* = {d0.alpha:.4f}, log det W0*^-1 = {d0.logdet_Y:.4f}, {d0.solves} SDP solves, "
+      f"smallest relative LMI eigenvalue at the solution {d0.certificate.margin:.2e}")
+print("W0* =", np.round(d0.W, 4).tolist())
+fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
+draw_alpha_curve(ax, d0.alpha_curve, d0.alpha, "line search of (10) at U_0 = conv(Q)")
+plt.show()
 
 # %% [markdown]
-# **Fig. 1.** (a) the designed rule on the relaxed set $\mathcal{U}$ of Algorithm 1;
-# (b) the naive rule $W = I$ on the same $\mathcal{U}$; (c) the shifted cells, their hull
+# ## 3. Algorithm 1
+#
+# Each iteration solves (10) on $\mathcal{U}_k$, computes the error set $\mathcal{W}_k$ of
+# the rule with $W_k^*$ on $\mathcal{U}_k$, tests $\mathcal{W}_k \subseteq
+# \mathcal{E}(W_k^*)$ (largest $w^T W_k^* w$ over the vertices of $\mathcal{W}_k$ at most
+# 1) and grows $\mathcal{U}$. As printed, the algorithm returns the failing iteration's
+# $\mathcal{U}$; we return the last one that passes (see the report's readings).
+
+# %%
+alg1 = cached(algorithm1, case.Q, cover, case.X, tol)
+print(" k | alpha*  | log det W_k*^-1 | max w'W_k*w | W_k in E(W_k*) | vertices of U_k | s")
+print("\n".join(f"{it.k:2d} | {it.design.alpha:.4f} | {it.design.logdet_Y:15.4f} | "
+                f"{it.max_wWw:11.4f} | {'yes' if it.contained else 'no':>14} | "
+                f"{len(it.U.vertices):15d} | {it.seconds:.1f}" for it in alg1.history))
+print(f"stopped: {alg1.stop_reason}; returned k = {alg1.chosen.k}")
+print("W* =", np.round(alg1.design.W, 4).tolist())
+print("U: vertices", np.round(alg1.U.vertices, 3).tolist())
+fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
+draw_alpha_curve(ax, alg1.design.alpha_curve, alg1.design.alpha,
+                 f"line search of (10) at the returned U_{alg1.chosen.k}")
+plt.show()
+
+# %% [markdown]
+# ## 4. The rule (7) on sample inputs
+#
+# A few requests $u \in \mathcal{U}$ (seeded draws), rounded by the designed rule and by
+# the naive rule $W = I$; the error $w = u - \mathbf{q}(u)$ (8) and its size in the
+# $W^*$-metric. The designed rule may pick a point that is farther in Euclidean distance
+# but whose error is smaller in $W^*$.
+
+# %%
+designed, naive = alg1.rule, RoundingRule(case.Q, np.eye(case.Q.shape[1]))
+box = np.random.default_rng(case.seed).uniform(alg1.U.vertices.min(0), alg1.U.vertices.max(0),
+                                               (40, 2))
+u = box[alg1.U.contains(box)][:8]
+q_d, q_n = designed(u), naive(u)
+w_d = designed.error(u)
+size = np.einsum("ij,jk,ik->i", w_d, alg1.design.W, w_d)
+print("        u        |  q (W*)   |   q (I)   |    w (W*)      | w'W*w")
+print("\n".join(f"({a[0]:+.3f}, {a[1]:+.3f}) | ({b[0]:+.0f}, {b[1]:+.1f}) | ({c[0]:+.0f}, "
+                f"{c[1]:+.1f}) | ({d[0]:+.3f}, {d[1]:+.3f}) | {s:.3f}"
+                for a, b, c, d, s in zip(u, q_d, q_n, w_d, size)))
+
+# %% [markdown]
+# ## 5. The error set (9) and $\mathcal{E}(W^*)$
+#
+# Corollary 2's condition on the returned $\mathcal{U}$; and, for comparison, where the
+# naive rule's errors on the same $\mathcal{U}$ reach in the $W^*$-metric (the guarantee
+# is computed for the designed rule's set only).
+
+# %%
+E = alg1.error_set
+inside, value = alg1.design.contains_errors(E.vertices, tol)
+E_naive = naive.error_set(alg1.U)
+_, value_naive = alg1.design.contains_errors(E_naive.vertices, tol)
+print(f"W: {len(E.vertices)} vertices; max w'W*w over them = {value:.4f} -> "
+      f"W inside E(W*): {inside}")
+print(f"naive rule's error set on the same U: max w'W*w = {value_naive:.4f}")
+
+# %% [markdown]
+# ## 6. The claim, from the numbers the report uses
+#
+# The report reads `figures/data/design.json` (written by `python -m
+# softland.study.pipeline`). The live design above must be that design, and the verdict
+# is the report's rule (`softland.study.claims.weight_exists`) applied to it.
+
+# %%
+data = load(paths.DATA)["design"]
+assert np.allclose(alg1.design.W, data["W_star"], rtol=0, atol=1e-8), "W* differs from design.json"
+assert alg1.chosen.k == data["algorithm1_chosen_k"] and alg1.stop_reason == data[
+    "algorithm1_stop_reason"]
+assert abs(value - data["max_wWw"]) <= 1e-8
+assert np.allclose(alg1.U.vertices, data["U"]["vertices"], rtol=0, atol=1e-8)
+assert all(inside_corners) and all(inside_samples), "a model lies outside the cover (6)"
+claim = claims.weight_exists(data)
+print("live design = design.json (W*, k, max w'W*w, U to 1e-8)")
+print(claim.summary())
+
+# %% [markdown]
+# ## Fig. 1
+#
+# (a) the designed rule on the relaxed set $\mathcal{U}$ of Algorithm 1; (b) the naive
+# rule $W = I$ on the same $\mathcal{U}$; (c) the shifted cells, their hull
 # $\mathcal{W}$ and the ellipse $\mathcal{E}(W^*)$.
 
 # %%
-fig = figure1(design.Q, design.W_star, design.U)
-fig.savefig("figures/fig1.png", dpi=150)
-fig.savefig("figures/fig1.pdf")
+fig = figure1(case.Q, alg1.design.W, alg1.U)
+fig.savefig(paths.figure("fig1"), dpi=150)
+fig.savefig(paths.figure("fig1", "pdf"))
 plt.show()

@@ -14,49 +14,212 @@
 # %% [markdown]
 # # Fig. 2: closed-loop landings over the projected X and C
 #
-# This notebook reproduces Fig. 2 of *Robust Soft-Landing Control with Quantized Input*.
-# It uses the MPC (11), the rounding rule (7), the robust control invariant set C of
-# Algorithm 2 and the admissible set $\mathcal{C}_{x,u}$ (13). The figures session
-# (`python -m softland.study.pipeline`) has run the Monte Carlo; this notebook reads its arrays.
+# **Figure.** Fig. 2 of *Robust Soft-Landing Control with Quantized Input*: position
+# against velocity of the closed-loop trials over the projected state constraints
+# $\mathcal{X}$ (4)-(5) and the projected invariant set $\mathcal{C}$; (a) with the
+# designed rule $W^*$, (b) with the naive rule $W = I$.
 #
-# **The set C.** Algorithm 2 iterates $\Omega_{k+1} = \mathrm{Pre}(\Omega_k) \cap \Omega_k$
-# from $\Omega_0 = \mathcal{X}$ (cut to a box, `X_rci`), with the predecessor (12) taken
-# over the 8 corner systems of the polytopic cover (6), the other cover systems bounded
-# by an additive box $D$, and every rounding error $w \in \mathcal{W}$ (9). The result is
-# checked by one LP per vertex of C (`invariance.certify`).
+# **Equations.** The predecessor (12)
+# $\mathrm{Pre}(\Omega) = \{x : \exists u \in \mathcal{U},\ A_i x + B_i u - B_i w \in
+# \Omega\ \forall i, \forall w \in \mathcal{W}\}$; Algorithm 2,
+# $\Omega_{k+1} = \mathrm{Pre}(\Omega_k) \cap \Omega_k$ from $\Omega_0 = \mathcal{X}$;
+# Prop. 4; the admissible set (13) $\mathcal{C}_{x,u}$; the MPC (11) with
+# $(x_0, u_0) \in \mathcal{C}_{x,u}$ (11d), followed by the rule (7).
+#
+# **Claims (Sec. 4).**
+# > Despite the model mismatch and input rounding, the controller was able to keep the
+# > state of the vehicle inside the state constraints as shown in Figure 2(a).
+#
+# > [With the naive rule $W = I$:] For every trajectory simulated using this rounding
+# > rule, the closed-loop trajectory violated the constraints.
+#
+# Every number below is computed here by the `softland` library (expensive calls through
+# `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone).
 
-# %%
-import json
-
+# %% tags=["parameters"]
 import matplotlib.pyplot as plt
+import numpy as np
 
-from softland.study.design import load_design
+from softland import (
+    DEFAULT,
+    Polytope,
+    QuantizedMPC,
+    admissible_set,
+    algorithm1,
+    algorithm2,
+    margin,
+    reduce_cover,
+)
 from softland.invariance import phase_plane
-from softland.study.pipeline import load_trajectories
+from softland.plotting import draw_histogram, draw_history
+from softland.study import claims, paths
+from softland.study.cache import cached
+from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import initial_states
+from softland.study.design import design_for
 from softland.study.figures import figure2
+from softland.study.montecarlo import run, summarize, tunings
+from softland.study.report import load
+from softland.study.vehicle import (
+    RATIO_BOX_CORNERS,
+    discrete_model,
+    nominal_model,
+    polytopic_cover,
+    sample_parameters,
+)
 
-design = load_design("figures/data/design.json")
-a2 = design.raw["algorithm2"]
-print(f"C: {a2['iterations']} iterations of Algorithm 2, {a2['facets']} facets, "
-      f"{a2['vertices']} vertices, certificate min slack {a2['certificate']['min_slack']:.2e}")
+case = CaseStudy()  # the ledger: every value with unit, equation and reason
+tol = DEFAULT  # every numerical threshold, with its reason
+TRIAL_STEPS = 6  # steps of the one trial written out below
+print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {case.horizon}, "
+      f"starts in y0 in {case.start_positions} m; tunings:",
+      {k: (t.Q, t.R) for k, t in tunings(case).items()})
 
 # %% [markdown]
-# **The closed loop.** Each trial draws the true mass, friction and actuator gains from
-# the intervals of Sec. 4 and simulates the exact zero-order hold of the true dynamics;
-# the MPC uses the nominal model. Two tunings of (11a): one that maximizes the approach
-# velocity (position error only) and one that minimizes it (velocity penalized).
-# (a) uses the designed rule with $W^*$, (b) the naive rule $W = I$ on the same trials.
+# ## 1. Inputs from Fig. 1: the cover (6), U, W* and the error set (9)
 
 # %%
-mc = json.load(open("figures/data/montecarlo.json"))
-for row in mc["runs"]:
-    print(f"{row['rule']:>9} / {row['tuning']:<4}: left X in {row['violated_X']}/{row['trials']}"
-          f" trials, left C in {row['left_C']}/{row['trials']}, landed in "
-          f"{row['reached_target']}/{row['trials']}")
+cover = cached(polytopic_cover, case, tol)
+alg1 = cached(algorithm1, case.Q, cover, case.X, tol)
+print(f"{len(cover)} vertex systems; U with {len(alg1.U.vertices)} vertices; error set W with "
+      f"{len(alg1.error_set.vertices)} vertices")
+
+# %% [markdown]
+# ## 2. `reduce_cover`: the systems Pre (12) runs on
+#
+# Pre over all 44 vertex systems is slow; we keep the 8 at the corners of the ratio box
+# and bound what the others add by an additive box $D$ (an LP per dropped system, then
+# support functions over $\mathcal{X}_{rci}$ and $\operatorname{conv}(\mathcal{Q})$).
+# $\mathcal{X}$ is unbounded, so Algorithm 2 starts from $\mathcal{X}_{rci}$, $\mathcal{X}$
+# cut to a box (ledger values `rci_y_min`, `rci_xq_max`).
 
 # %%
-trajectories = load_trajectories()
-fig = figure2(trajectories, *phase_plane(design.X_rci, design.C))
-fig.savefig("figures/fig2.png", dpi=150)
-fig.savefig("figures/fig2.pdf")
+reduced = reduce_cover(cover, RATIO_BOX_CORNERS, case.X_rci, Polytope.from_vertices(case.Q))
+print(f"kept {len(reduced.systems)} of {len(cover)} systems; D = "
+      f"{np.array2string(reduced.D, precision=2)}; largest residual entry "
+      f"{reduced.max_residual:.2e}")
+
+# %% [markdown]
+# ## 3. Algorithm 2 and its certificate (Prop. 4)
+#
+# The iteration stops when every vertex of $\Omega_k$ satisfies the rows of
+# $\Omega_{k+1}$ to within `tol.rci_stop`. The certificate is independent of the
+# iteration: one LP per vertex of $\mathcal{C}$ that finds $u \in \mathcal{U}$ keeping
+# every successor (each kept system, the worst $w \in \mathcal{W}$, the box $D$) in
+# $\mathcal{C}$ with the largest slack; $\mathcal{C}$ is robust control invariant iff
+# every slack is $\ge 0$.
+
+# %%
+rci = cached(algorithm2, reduced, case.X_rci, alg1.U, alg1.error_set, tol)
+cert = rci.certificate
+print(" k | facets | vertices | gap      | s")
+print("\n".join(f"{it['k']:2d} | {it['facets']:6d} | {it['vertices']:8d} | {it['gap']:.2e} | "
+                f"{it['seconds']:.1f}" for it in rci.iterations))
+print(f"C: {len(rci.C.b)} facets, {len(rci.C.vertices)} vertices (margin {rci.margin:g}); "
+      f"certificate: smallest slack {cert.min_slack:.2e} over {len(cert.slack)} vertices, "
+      f"C in X slack {cert.X_slack:.1e}, holds: {cert.holds}")
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), constrained_layout=True)
+draw_history(axes[0], rci.iterations, "k", ("facets", "vertices"),
+             "Algorithm 2: size of Omega_k", log=True)
+draw_histogram(axes[1], cert.slack, "slack of the vertex LP", 0.0,
+               "certificate: one LP per vertex of C")
+plt.show()
+
+# %% [markdown]
+# ## 4. The admissible set (13)
+#
+# $\mathcal{C}_{x,u}$: the pairs $(x, u)$ whose successor is in $\mathcal{C}$ for every
+# kept system and every $w \in \mathcal{W}$, intersected with $\mathcal{C} \times
+# \mathcal{U}$ (irredundant). The MPC constrains $(x_0, u_0)$ to it (11d).
+
+# %%
+C_xu = cached(admissible_set, rci.C, reduced, alg1.U, alg1.error_set, tol)
+print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices")
+
+# %% [markdown]
+# ## 5. One trial, step by step
+#
+# Trial 0 of the Monte Carlo with the slow tuning: its initial state in $\mathcal{C}$ and
+# its true parameters are drawn as the Monte Carlo draws them. At every step the MPC
+# solves (11) on the nominal model and returns $u_0$; the rule (7) rounds it to
+# $q \in \mathcal{Q}$; the true plant moves. The margins are the signed distances to
+# $\mathcal{X}$ and $\mathcal{C}$ (negative: outside).
+
+# %%
+A_nom, B_nom = nominal_model(case)
+mpc = QuantizedMPC(A_nom, B_nom, case.X, alg1.U, C_xu, tunings(case)["slow"])
+x = initial_states(case, rci.C, np.random.default_rng(case.seed), case.trials)[0]
+p = sample_parameters(case, np.random.default_rng([case.seed, 0]), 1)[0]
+A_true, B_true = discrete_model(case, *p)
+print("true (m, b, k_a, k_e) =", np.round(p, 3).tolist())
+print(" k | x = (y, y', x_q)           | u0              | q            | w               "
+      "| margin X | margin C")
+steps = [x]
+for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's calls only
+    u0 = mpc.step(x).u0
+    q = alg1.rule(u0[None])[0]
+    print(f"{k:2d} | ({x[0]:+8.3f}, {x[1]:+6.3f}, {x[2]:+6.3f}) | ({u0[0]:+.3f}, {u0[1]:+.3f}) "
+          f"| ({q[0]:+.0f}, {q[1]:+.1f}) | ({u0[0] - q[0]:+.3f}, {u0[1] - q[1]:+.3f}) | "
+          f"{margin(case.X, x)[0]:8.3f} | {margin(rci.C, x)[0]:8.3f}")
+    x = A_true @ x + B_true @ q
+    steps.append(x)
+
+# %% [markdown]
+# ## 6. The Monte Carlo
+#
+# Every (rule, tuning) pair sees the same seeded trials (trial $i$ draws from
+# `np.random.default_rng([seed, i])`). It runs on the design the pipeline stored in
+# `figures/data/design.json` (`design_for` loads it when its input hash matches), so the
+# counts can be compared with `figures/data/montecarlo.json`; the design must equal the
+# live one above.
+
+# %%
+design = design_for(case, tol)
+runs = cached(run, design, case)
+rows = summarize(runs)
+print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
+print("\n".join(f"{r['rule']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
+                f"{r['left_C']:3d}/{r['trials']:<3d}| {r['fallback_steps']:8d} | "
+                f"{r['corrected_steps']:9d} | {r['reached_target']:3d}/{r['trials']:<3d} | "
+                f"{r['mean_time_to_target'] or float('nan'):.1f}" for r in rows))
+
+# %% [markdown]
+# ## 7. The claims, from the numbers the report uses
+#
+# The report reads `design.json` and `montecarlo.json`; the live results above must be
+# those numbers, and the verdicts are the report's rules (`softland.study.claims`). A
+# claim that does not reproduce is printed as such, not asserted true.
+
+# %%
+files = load(paths.DATA)
+d, mc = files["design"], files["montecarlo"]
+assert np.allclose(design.W_star, alg1.design.W, rtol=0, atol=1e-8)
+assert np.allclose(design.C.b, rci.C.b, rtol=0, atol=1e-8) and np.allclose(
+    design.C.A, rci.C.A, rtol=0, atol=1e-8), "C differs from design.json"
+assert abs(cert.min_slack - d["algorithm2"]["certificate"]["min_slack"]) <= 1e-8
+assert len(rci.iterations) == d["algorithm2"]["iterations"]
+assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
+first = runs[("designed", "slow")][0]
+assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \
+    "the step-by-step trial is not the Monte Carlo's trial 0"
+counted = ("trials", "violated_X", "left_C", "reached_target", "fallback_steps",
+           "corrected_steps", "electric_sign_flips")
+assert [{k: r[k] for k in counted} for r in rows] == [
+    {k: r[k] for k in counted} for r in mc["runs"]], "live Monte Carlo != montecarlo.json"
+print("live design and Monte Carlo = design.json and montecarlo.json; the step-by-step "
+      "trial = the Monte Carlo's trial 0")
+print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
+                                       claims.designed_rule_keeps_constraints(mc),
+                                       claims.naive_rule_violates(mc))))
+
+# %% [markdown]
+# ## Fig. 2
+#
+# The trials of the Monte Carlo above over the projected $\mathcal{X}_{rci}$ and
+# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed.
+
+# %%
+fig = figure2(runs, *phase_plane(case.X_rci, rci.C))
+fig.savefig(paths.figure("fig2"), dpi=150)
+fig.savefig(paths.figure("fig2", "pdf"))
 plt.show()

@@ -14,33 +14,106 @@
 # %% [markdown]
 # # Fig. 3: requested and implemented inputs of one trial
 #
-# This notebook reproduces Fig. 3 of *Robust Soft-Landing Control with Quantized Input*:
-# the relaxed input $u$ requested by the MPC (11) and the input $q = \mathbf{q}(u)$ of the
-# rounding rule (7) with $W^*$, for the pneumatic and the electric actuator, in one trial
-# (the trial ``CaseStudy.fig3_trial`` of the ledger: rule, tuning, trial index).
+# **Figure.** Fig. 3 of *Robust Soft-Landing Control with Quantized Input*: the relaxed
+# input $u$ requested by the MPC (11) and the implemented input
+# $q = \mathbf{q}(u) \in \mathcal{Q}$ of the rule (7), for the pneumatic and the electric
+# actuator, against time, in one closed-loop trial.
+#
+# **Equations.** The MPC (11), the rule (7) with $W^*$, the rounding error (8)
+# $w = u - \mathbf{q}(u)$.
+#
+# **Claim (Sec. 4).**
+# > The implemented input $q_a$ for the pneumatic actuator roughly tracks the requested
+# > input $u_a$ [...]. However the implemented input $q_e$ for the electric actuator is
+# > often very different from the requested value $u_e$. In fact, the implement input
+# > $q_e$ for the electric actuator often has a different sign [from] the requested input
+# > $u_e$ depending on the requested input $u_a$ to the pneumatic actuator.
+#
+# The paper does not say which trial it shows; the ledger's `fig3_trial` names ours
+# (rule, tuning, trial index). This notebook re-simulates that trial from its seed,
+# exactly as the Monte Carlo does, and checks it against the trial the pipeline stored.
 
-# %%
+# %% tags=["parameters"]
 import matplotlib.pyplot as plt
+import numpy as np
 
+from softland import DEFAULT, QuantizedMPC, RoundingRule
+from softland.study import claims, paths
 from softland.study.case_study import CaseStudy
-from softland.study.montecarlo import sign_flips
-from softland.study.pipeline import load_trajectories
+from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.design import design_for
 from softland.study.figures import figure3
+from softland.study.montecarlo import rule_weight, sign_flips, tunings
+from softland.study.pipeline import load_trajectories
+from softland.study.report import load
+from softland.study.vehicle import nominal_model
 
-rule, tuning, trial = CaseStudy().fig3_trial
-traj = load_trajectories()[(rule, tuning)][trial]
-u, q = traj["u"], traj["q"]
+case = CaseStudy()  # the ledger
+tol = DEFAULT
+rule, tuning, trial = case.fig3_trial
+print(f"Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning "
+      f"({tunings(case)[tuning]})")
 
 # %% [markdown]
-# The paper observes that $q_a$ roughly tracks $u_a$ while $q_e$ often has the opposite
-# sign of $u_e$: the weighted metric $W^*$ trades electric for pneumatic error.
+# ## 1. The trial, re-simulated from its seed
+#
+# The design is the one in `figures/data/design.json` (Fig. 1 and 2 notebooks check it
+# against the live Algorithms 1 and 2). As in `montecarlo.run`: the initial states of all
+# trials come from `np.random.default_rng(seed)`, trial $i$'s true parameters from
+# `np.random.default_rng([seed, i])`.
 
 # %%
-print(f"steps: {len(u)}; electric command of opposite sign to the request in "
-      f"{sign_flips(u, q):.1%} of the steps with u_e != 0")
+design = design_for(case, tol)
+mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu, tunings(case)[tuning])
+rr = RoundingRule(design.Q, rule_weight(design, rule))
+x0 = initial_states(case, design.C, np.random.default_rng(case.seed), case.trials)[trial]
+traj = simulate_vehicle(mpc, rr, case, case.X, design.C, x0,
+                        np.random.default_rng([case.seed, trial]), case.max_steps)
+print(f"x0 = {np.round(x0, 3).tolist()}, true (m, b, k_a, k_e) = "
+      f"{np.round(traj.params[0], 3).tolist()}")
+print(f"{traj.steps} steps ({traj.steps * case.dt:.1f} s), reached the target: "
+      f"{traj.reached_target}; smallest margin to X {traj.margin_X.min():.3f}, to C "
+      f"{traj.margin_C.min():.3f}")
+
+# %% [markdown]
+# ## 2. What the rounding did
+#
+# The first steps, then the averages over the trial: how far $q$ is from $u$ per
+# actuator, and how often $q_e$ has the sign opposite to a nonzero $u_e$
+# (`montecarlo.sign_flips`, the measure the report uses).
 
 # %%
-fig = figure3(traj, CaseStudy().dt)
-fig.savefig("figures/fig3.png", dpi=150)
-fig.savefig("figures/fig3.pdf")
+print(" k |  u_e    u_a   | q_e  q_a  |  w_e    w_a")
+print("\n".join(f"{k:2d} | {u[0]:+.3f} {u[1]:+.3f} | {q[0]:+.0f} {q[1]:+.1f} | {w[0]:+.3f} "
+                f"{w[1]:+.3f}" for k, (u, q, w) in enumerate(zip(traj.u[:10], traj.q[:10],
+                                                                   traj.w[:10]))))
+print(f"mean |u_a - q_a| = {np.mean(np.abs(traj.w[:, 1])):.3f}, "
+      f"mean |u_e - q_e| = {np.mean(np.abs(traj.w[:, 0])):.3f}")
+print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of this "
+      "trial's steps")
+
+# %% [markdown]
+# ## 3. The claim, from the numbers the report uses
+#
+# The re-simulated trial must be the one the pipeline stored in
+# `figures/data/trajectories.npz` (same seed, same design, same code). The verdict is
+# the report's rule (`softland.study.claims.sign_flips_often`) on the rates over all
+# trials in `montecarlo.json`, with the ledger's thresholds for 'often' and 'partly'.
+
+# %%
+stored = load_trajectories(paths.TRAJECTORIES)[(rule, tuning)][trial]
+assert all(np.array_equal(stored[name], getattr(traj, name)) for name in ("x", "u", "q")), \
+    "the re-simulated trial differs from the stored one"
+files = load(paths.DATA)
+claim = claims.sign_flips_often(files["design"], files["montecarlo"])
+print("re-simulated trial = stored trial (x, u, q bit for bit)")
+print(claim.summary())
+
+# %% [markdown]
+# ## Fig. 3
+
+# %%
+fig = figure3(traj, case.dt)
+fig.savefig(paths.figure("fig3"), dpi=150)
+fig.savefig(paths.figure("fig3", "pdf"))
 plt.show()

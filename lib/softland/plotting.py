@@ -69,5 +69,54 @@ def draw_phase_plane_sets(ax, X_proj: Polytope, C_proj: Polytope) -> None:
     ax.set_ylabel(r"velocity $\dot y$ [m/s]")
     ax.grid(True, linewidth=0.3)
 
-__all__ = ["draw_cells", "draw_error_sets", "draw_phase_plane_sets", "draw_polytope",
-           "ellipse", "polygon"]
+
+def draw_alpha_curve(ax, curve: list[dict], alpha_star: float, title: str = "") -> None:
+    """The line search of problem (10): log det Y against alpha, infeasible alphas marked.
+
+    ``curve`` is :attr:`softland.synthesis.EllipsoidalDesign.alpha_curve` (one dict per
+    evaluated alpha, ``logdet_Y`` None where no certified solution was found).
+    """
+    ok = [(c["alpha"], c["logdet_Y"]) for c in curve if c["logdet_Y"] is not None]
+    bad = [c["alpha"] for c in curve if c["logdet_Y"] is None]
+    a, v = np.array(ok).T
+    ax.plot(a, v, "o-", ms=3, linewidth=0.8, label="certified solve")
+    if bad:
+        ax.plot(bad, np.full(len(bad), v.min()), "rx", label="infeasible (plotted at min)")
+    ax.axvline(alpha_star, color="k", linestyle=":", linewidth=1.0,
+               label=rf"$\alpha^* = {alpha_star:.4f}$")
+    ax.set_xlabel(r"$\alpha$")
+    ax.set_ylabel(r"$\log\det Y = \log\det W^{-1}$")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, linewidth=0.3)
+    ax.legend(fontsize=7)
+
+
+def draw_histogram(ax, values, xlabel: str, threshold: float | None = 0.0,
+                   title: str = "", bins: int = 40) -> None:
+    """Histogram of ``values`` (e.g. the certificate's per-vertex slacks) with a threshold line."""
+    values = np.asarray(values, dtype=float)
+    ax.hist(values, bins=bins, color="tab:blue", alpha=0.8)
+    if threshold is not None:
+        ax.axvline(threshold, color="r", linewidth=1.0, label=f"{threshold:g}")
+        ax.legend(fontsize=7)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("count")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, linewidth=0.3)
+
+
+def draw_history(ax, rows: list[dict], x: str, ys: tuple[str, ...], title: str = "",
+                 log: bool = False) -> None:
+    """Per-iteration values of an algorithm (``rows`` of dicts) against the key ``x``."""
+    for key in ys:
+        ax.plot([r[x] for r in rows], [r[key] for r in rows], "o-", ms=3, label=key)
+    if log:
+        ax.set_yscale("log")
+    ax.set_xlabel(x)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, linewidth=0.3)
+    ax.legend(fontsize=7)
+
+
+__all__ = ["draw_alpha_curve", "draw_cells", "draw_error_sets", "draw_histogram",
+           "draw_history", "draw_phase_plane_sets", "draw_polytope", "ellipse", "polygon"]

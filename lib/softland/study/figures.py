@@ -21,6 +21,11 @@ def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
     return fig
 
 
+def _field(trial, name: str) -> np.ndarray:
+    """An array of a trial: a :class:`softland.simulation.Trajectory` or a dict of arrays."""
+    return trial[name] if isinstance(trial, dict) else getattr(trial, name)
+
+
 RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
 TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
                 "slow": ("tab:blue", "minimizes approach velocity")}
@@ -29,18 +34,18 @@ TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0)):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
-    ``trajectories`` maps (rule, tuning) to lists of dicts with arrays ``x`` and
-    ``margin_X``; samples outside X are marked with crosses.
+    ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
+    with arrays ``x`` and ``margin_X``); samples outside X are marked with crosses.
     """
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
     for ax, rule in zip(axes, ("designed", "naive")):
         draw_phase_plane_sets(ax, X_proj, C_proj)
         for tuning, (color, label) in TUNING_STYLE.items():
             for i, tr in enumerate(trajectories.get((rule, tuning), [])):
-                x = tr["x"]
+                x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
                         label=label if i == 0 else None)
-                bad = tr["margin_X"] < 0.0
+                bad = _field(tr, "margin_X") < 0.0
                 if np.any(bad):
                     ax.plot(x[bad, 0], x[bad, 1], "kx", ms=4,
                             label="outside X" if i == 0 else None)
@@ -51,9 +56,12 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     return fig
 
 
-def figure3(traj: dict, dt: float):
-    """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators."""
-    u, q = traj["u"], traj["q"]
+def figure3(traj, dt: float):
+    """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators.
+
+    ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``.
+    """
+    u, q = _field(traj, "u"), _field(traj, "q")
     t = dt * np.arange(len(u))
     fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.0), sharex=True, constrained_layout=True)
     for ax, j, name, sub in ((axes[0], 1, "pneumatic", "a"), (axes[1], 0, "electric", "e")):
