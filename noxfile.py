@@ -136,6 +136,20 @@ def bench(session: nox.Session) -> None:
 
 
 @nox.session(python=PYTHON[0], default=False)
+def atlas(session: nox.Session) -> None:
+    """The claim atlas on dask.distributed into figures/data/atlas.json (hours; not in CI).
+
+    Extra arguments go to ``python -m softland.study atlas``, e.g.
+    ``nox -s atlas -- --scheduler tcp://host:8786`` for a running cluster. Rows are cached
+    per configuration (.cache/softland/atlas), so an interrupted run resumes.
+    """
+    t0 = time.perf_counter()
+    install_s = _install(session)
+    session.run("python", "-m", "softland.study", "atlas", *session.posargs, env=ENV)
+    _record(session, install_s, t0)
+
+
+@nox.session(python=PYTHON[0], default=False)
 def lint(session: nox.Session) -> None:
     """ruff on the library, tests, notebooks and this file."""
     session.install("ruff==0.17.7")
