@@ -258,16 +258,35 @@ class QuantizedMPC:
         self._lU_tol = self._lU - tol.qp_check
         self._neg = np.full(self._L, -INF)
         self._zeros = np.zeros(self._L, dtype=np.intc)
-        self._ones = np.ones(self._L, dtype=np.intc)
         self._buf = np.empty(self._L)  # G z - upper, filled block by block
+        self._none = np.zeros(0, dtype=np.intp)
         self._buf_xu, self._buf_c = self._buf[: self._nxu], self._buf[self._nxu:]
         self._reset()
         self._setup_solver()
 
     def _reset(self) -> None:
         """Discard the warm start (after a failed or infeasible step, and at construction)."""
-        self._ws = np.zeros(0, dtype=np.intp)  # rows active at the last verified optimum
+        self._ws = np.zeros(0, dtype=np.intp)  # the working set: rows active lately
         self._Gw = self.G[self._ws]
+        self._sense = self._zeros[:0]  # 1 on the rows active at the last optimum
+        self._last = np.full(self._L, -1, dtype=np.int64)  # step at which a row was active
+        self._t = 0  # verified steps since the reset
+
+    def _remember(self, rows, Gw, lam) -> None:
+        """Keep the working set for the next step, its last active rows warm-started.
+
+        A row stays while it was active within the last ``qp_memory`` steps (pruned every
+        ``qp_memory`` steps, so the cost per step is two small vector operations).
+        """
+        active = lam != 0.0
+        self._t += 1
+        self._last[rows[active]] = self._t
+        sense = active.astype(np.intc)
+        memory = self.tol.qp_memory
+        if self._t % memory == 0:
+            keep = self._last[rows] > self._t - memory
+            rows, Gw, sense = rows[keep], Gw[keep], sense[keep]
+        self._ws, self._Gw, self._sense = rows, Gw, sense
 
     # -- input checks -----------------------------------------------------------------
     def _state(self, x0, name: str = "x0") -> np.ndarray:
@@ -286,7 +305,10 @@ class QuantizedMPC:
                              sp.csc_matrix(self.G), np.full(len(self.g), -np.inf),
                              self.g.copy(), verbose=False, eps_abs=self.tol.osqp_eps,
                              eps_rel=self.tol.osqp_eps, max_iter=self.tol.osqp_max_iter,
-                             polishing=False, warm_starting=True)
+                             polishing=True, warm_starting=True)
+            # Polishing (a KKT solve on OSQP's guess of the active set) makes the answer
+            # exact where the guess is right; without it, u0 was seen 0.66 from the optimum
+            # (H is ill-conditioned: R = 1e-3), at about the same time per step.
 
     def qp_data(self, x0):
         """(H, f, G, upper) of the QP at x0 (implied C_xu rows set to +inf).
@@ -313,20 +335,21 @@ class QuantizedMPC:
         self._buf -= upper
         return self._buf
 
-    def _kkt(self, z, f, lam, Gw, v_rows) -> bool:
+    def _kkt(self, z, f, lam, Gw, v) -> bool:
         """True if (z, lam) certify the optimum of the QP restricted to the rows of ``Gw``.
 
-        Stationarity H z + f + Gw' lam = 0, dual feasibility lam >= 0 and the duality gap
-        lam' (upper - Gw z) = -lam' v_rows, each to ``qp_kkt`` (1 + |f|); primal
-        feasibility is the caller's check of every row. A non-finite z fails.
+        Given that z meets every row (the caller's check of v = G z - upper), the KKT
+        conditions are stationarity H z + f + Gw' lam = 0, lam >= 0 and a zero duality gap
+        lam' (upper - Gw z); each is checked to ``qp_kkt`` (1 + |f|). A non-finite z fails.
         """
         eps = self.tol.qp_kkt * (1.0 + math.sqrt(f @ f))
         res = self.H @ z
         res += f
-        res += lam @ Gw
-        if not res @ res <= eps * eps:
-            return False
-        return not lam.size or (lam.min() >= -eps and lam @ v_rows >= -eps)
+        if lam.size:
+            res += lam @ Gw
+            if not (lam.min() >= -eps and lam @ v >= -eps):
+                return False
+        return bool(res @ res <= eps * eps)
 
     def _new_rows(self, v: np.ndarray) -> np.ndarray:
         """The rows violated by more than ``qp_check``, at most ``m`` + 1 of them from C_xu.
@@ -334,6 +357,8 @@ class QuantizedMPC:
         All C_xu rows constrain the same u_0 in R^m, so at most m of them are active; a
         poor working set (the first step, a state far from the last) violates hundreds.
         """
+        if v.max() <= self.tol.qp_check:  # the common case: no row violated
+            return self._none
         new = np.flatnonzero(v > self.tol.qp_check)
         cap = self.m + 1
         if len(new) > cap and np.count_nonzero(new >= self._nxu) > cap:
@@ -380,7 +405,7 @@ class QuantizedMPC:
         if self.backend == "osqp":
             return self._step_osqp(x0, f, upper, t0)
         tol = self.tol
-        rows, Gw, sense = self._ws, self._Gw, self._ones[: len(self._ws)]
+        rows, Gw, sense = self._ws, self._Gw, self._sense
         its = 0
         for k in range(1, tol.qp_rounds + 1):
             z, _, flag, info = daqp.solve(self.H, f, Gw, upper[rows], self._neg[: len(rows)],
@@ -394,8 +419,7 @@ class QuantizedMPC:
             if not new.size:
                 if not self._kkt(z, f, lam, Gw, v[rows]):
                     break
-                active = lam != 0.0
-                self._ws, self._Gw = rows[active], Gw[active]
+                self._remember(rows, Gw, lam)
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
                                   its, z, k)
             rows = np.concatenate((rows, new))
@@ -427,7 +451,7 @@ class QuantizedMPC:
             lam = info["lam"]
             if np.max(v) <= tol.qp_check and self._kkt(z, f, lam, Gw, v[rows]):
                 active = lam != 0.0
-                self._ws, self._Gw = rows[active], Gw[active]
+                self._remember(rows[active], Gw[active], lam[active])
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
                                   its, z, tol.qp_rounds + 1)
         return self._certified(x0, upper, t0, its)

@@ -142,8 +142,15 @@ class Tolerances:
     qp_rounds: int = _online(
         12,
         "Cap on the rounds of constraint generation in one MPC step before the full QP is "
-        "solved from scratch: closed-loop steps need 1-2 rounds, states of C in random "
-        "order up to ~6.")
+        "solved from scratch (exact either way): with the working set of qp_memory, 99 % "
+        "of the case study's steps need 1-2 rounds; the most seen from a cold start was 11.")
+    qp_memory: int = _online(
+        50,
+        "Steps a row of the QP stays in the MPC's working set after it was last active "
+        "(measured on the case study, slow tuning, rounds per step / rows kept: 1 step "
+        "1.4 / 12 in closed loop and 4.0 / 18 on states of C in random order; 50 steps "
+        "1.07 / 52 and 1.13 / 74; for ever 1.02 / 105 and 1.01 / 137: a round costs about "
+        "what 60 rows do, and 50 was fastest for both tunings).")
     simplex: float = _offline(
         1e-12,
         "Error allowed in sum(xi) = 1 for a point xi of the simplex of (6) (weights are "

@@ -1,9 +1,16 @@
 """Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes figures/data/bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache);
-- ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed on the
-  states of closed-loop trials, median and 90th percentile;
-- ``cvxpy_baseline``: the same QP re-solved through cvxpy with x0 as a Parameter;
+- ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed in closed
+  loop: on the states of 20 landings (designed rule, slow tuning) from initial states
+  spread uniformly over C, replayed in order by a fresh controller (so it sees the
+  sequence, and keeps the warm starts, it would see in the loop); median and 90th
+  percentile over three passes;
+- ``mpc_step_random``: the same on states drawn uniformly from C, in random order (no
+  useful warm start);
+- ``cvxpy_baseline`` / ``cvxpy_baseline_random``: the same QP re-solved through cvxpy with
+  x0 as a Parameter (Clarabel) on the first 200 of the same states, in the same run;
+  ``speedup``: the baseline's median over the default backend's;
 - ``montecarlo``: the 4 x 100 trials of the Monte Carlo.
 
 Timings are measurements, not tests; targets are printed beside them.
@@ -21,16 +28,20 @@ import cvxpy as cp
 import numpy as np
 
 from softland import __version__
+from softland.mpc import QuantizedMPC
+from softland.polyhedra import Polytope
+from softland.rounding import RoundingRule
 from softland.study import paths
 from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import simulate_vehicle
 from softland.study.design import compute_design
-from softland.study.vehicle import nominal_model
 from softland.study.montecarlo import run, tunings
-from softland.mpc import QuantizedMPC
-from softland.rounding import RoundingRule
+from softland.study.vehicle import nominal_model
 
-TARGETS = {"offline_total_s": 30.0, "mpc_step_median_us": 50.0, "montecarlo_s": 60.0}
+TARGETS = {"offline_total_s": 30.0, "mpc_step_median_us": 50.0,
+           "mpc_step_random_median_us": 150.0, "montecarlo_s": 60.0}
 BACKENDS = ("daqp", "osqp")
+BASELINE_STATES = 200  # cvxpy takes ~11 ms a solve
 
 
 def _percentiles(seconds: list[float]) -> dict[str, float]:
@@ -38,18 +49,35 @@ def _percentiles(seconds: list[float]) -> dict[str, float]:
     return {"median_us": float(np.median(us)), "p90_us": float(np.percentile(us, 90))}
 
 
-def _states(design, case: CaseStudy, count: int = 20) -> np.ndarray:
-    runs = run(design, case, trials=count, rules=("designed",))
-    return np.vstack([t.x[:-1] for trajs in runs.values() for t in trajs])
+def uniform_in(C: Polytope, rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` states uniform in the bounded polytope C (rejection from its bounding box)."""
+    lo, hi = C.vertices.min(0), C.vertices.max(0)
+    out: list[np.ndarray] = []
+    while sum(len(o) for o in out) < count:
+        P = rng.uniform(lo, hi, (4 * count, len(lo)))
+        out.append(P[C.contains(P)])
+    return np.vstack(out)[:count]
 
 
-def time_step(mpc: QuantizedMPC, rule: RoundingRule, states: np.ndarray,
-              repeats: int = 3) -> list[float]:
-    """Wall time of mpc.step + rounding at each state (after one warm-up pass)."""
-    for x in states[:10]:
-        rule(mpc.step(x).u0[None])
+def closed_loop_states(mpc: QuantizedMPC, design, case: CaseStudy, count: int = 20,
+                       seed: int = 0) -> np.ndarray:
+    """The states of ``count`` landings (designed rule) from states spread over C, in order."""
+    rng = np.random.default_rng(seed)
+    rule = RoundingRule(design.Q, design.W_star)
+    return np.vstack([simulate_vehicle(mpc, rule, case, case.X, design.C, x0,
+                                       np.random.default_rng([seed, i]), case.max_steps).x[:-1]
+                      for i, x0 in enumerate(uniform_in(design.C, rng, count))])
+
+
+def time_step(make, rule: RoundingRule, states: np.ndarray, repeats: int = 3) -> list[float]:
+    """Wall time of mpc.step + rounding at each state, in order, for a fresh ``make()``
+    controller per pass (after one warm-up pass on another controller)."""
+    warm = make()
+    for x in states[:50]:
+        rule(warm.step(x).u0[None])
     out = []
     for _ in range(repeats):
+        mpc = make()
         for x in states:
             t0 = time.perf_counter()
             rule(mpc.step(x).u0[None])
@@ -64,11 +92,46 @@ def cvxpy_baseline(mpc: QuantizedMPC, states: np.ndarray) -> list[float]:
     prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(mpc.H)) + (mpc.F @ x0) @ z),
                       [mpc.G @ z <= mpc.g + mpc.S @ x0])
     out = []
-    for x in states[:200]:
+    for x in states[:BASELINE_STATES]:
         x0.value = x
         t0 = time.perf_counter()
         prob.solve(solver=cp.CLARABEL)
         out.append(time.perf_counter() - t0)
+    return out
+
+
+def time_steps(design, case: CaseStudy) -> dict[str, object]:
+    """The step timings of bench.json: both backends, closed loop and random order, cvxpy."""
+    A, B = nominal_model(case)
+    rule = RoundingRule(design.Q, design.W_star)
+    tuning = tunings(case)["slow"]
+
+    def make(backend: str = "daqp"):
+        return lambda: QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning,
+                                    backend=backend)
+
+    loop = closed_loop_states(make()(), design, case)
+    shuffled = uniform_in(design.C, np.random.default_rng(1), 2000)
+    out: dict[str, object] = {"mpc_step": {}, "mpc_step_random": {}}
+    for backend in BACKENDS:
+        # OSQP needs thousands of iterations on these QPs (~0.1 s a step): fewer states.
+        thin = 1 if backend == "daqp" else max(1, len(loop) // 100)
+        repeats = 3 if backend == "daqp" else 1
+        for key, states in (("mpc_step", loop), ("mpc_step_random", shuffled)):
+            sample = states[::thin] if key == "mpc_step" else states[: len(states) // thin]
+            out[key][backend] = {**_percentiles(time_step(make(backend), rule, sample, repeats)),
+                                 "states": len(sample), "repeats": repeats}
+    default = min(out["mpc_step"], key=lambda k: out["mpc_step"][k]["median_us"])
+    mpc = make(default)()
+    out["cvxpy_baseline"] = {**_percentiles(cvxpy_baseline(mpc, loop)),
+                             "states": min(len(loop), BASELINE_STATES)}
+    out["cvxpy_baseline_random"] = {**_percentiles(cvxpy_baseline(mpc, shuffled)),
+                                    "states": min(len(shuffled), BASELINE_STATES)}
+    out["speedup"] = {
+        "closed_loop": out["cvxpy_baseline"]["median_us"] / out["mpc_step"][default]["median_us"],
+        "random_order": (out["cvxpy_baseline_random"]["median_us"]
+                         / out["mpc_step_random"][default]["median_us"])}
+    out["default_backend"] = default
     return out
 
 
@@ -78,33 +141,17 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     case = CaseStudy()
     t0 = time.perf_counter()
-    offline = compute_design(case)
+    design = compute_design(case)
     wall = time.perf_counter() - t0
-    s = offline.seconds
-    design = offline
-    states = _states(design, case)
-    A, B = nominal_model(case)
-    rule = RoundingRule(design.Q, design.W_star)
-    tuning = tunings(case)["slow"]
-    mpc_step = {}
-    for backend in BACKENDS:
-        mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
-        # OSQP needs thousands of iterations on these QPs (~0.1 s a step): fewer states.
-        sample = states if backend == "daqp" else states[:: max(1, len(states) // 100)]
-        mpc_step[backend] = {**_percentiles(time_step(mpc, rule, sample,
-                                                      3 if backend == "daqp" else 1)),
-                             "states": len(sample)}
-    default = min(mpc_step, key=lambda k: mpc_step[k]["median_us"])
-    mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=default)
-    baseline = _percentiles(cvxpy_baseline(mpc, states))
+    s = design.seconds
+    steps = time_steps(design, case)
+    default = steps["default_backend"]
     t1 = time.perf_counter()
     runs = run(design, case, backend=default)
     mc_s = time.perf_counter() - t1
     out = {
         "softland_version": __version__, "machine": platform.platform(),
-        "python": platform.python_version(), "targets": TARGETS,
-        "default_backend": default, "mpc_step": mpc_step,
-        "cvxpy_baseline": {"median_us": baseline["median_us"], "p90_us": baseline["p90_us"]},
+        "python": platform.python_version(), "targets": TARGETS, **steps,
         "offline": {"algorithm1_s": s["algorithm1_s"], "algorithm2_s": s["algorithm2_s"],
                     "certificate_s": s["certificate_s"],
                     "admissible_set_s": s["admissible_set_s"], "total_s": s["total_s"],
@@ -115,15 +162,23 @@ def main(argv: list[str] | None = None) -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"{'measure':<34}{'value':>12}{'target':>10}")
-    print(f"{'offline total [s]':<34}{s['total_s']:>12.1f}{TARGETS['offline_total_s']:>10.0f}")
+    print(f"{'measure':<44}{'value':>14}{'target':>10}")
+    print(f"{'offline total [s]':<44}{s['total_s']:>14.1f}{TARGETS['offline_total_s']:>10.0f}")
     for k in ("algorithm1_s", "algorithm2_s", "certificate_s", "admissible_set_s"):
-        print(f"{'  ' + k:<34}{s[k]:>12.2f}")
-    for backend, v in mpc_step.items():
-        print(f"{'MPC step ' + backend + ' median/p90 [us]':<34}"
-              f"{v['median_us']:>6.0f}/{v['p90_us']:<5.0f}{TARGETS['mpc_step_median_us']:>10.0f}")
-    print(f"{'cvxpy baseline median [us]':<34}{baseline['median_us']:>12.0f}")
-    print(f"{'Monte Carlo 4 x 100 trials [s]':<34}{mc_s:>12.1f}{TARGETS['montecarlo_s']:>10.0f}")
+        print(f"{'  ' + k:<44}{s[k]:>14.2f}")
+    for key, label, target in (("mpc_step", "closed loop", "mpc_step_median_us"),
+                               ("mpc_step_random", "random order", "mpc_step_random_median_us")):
+        for backend, v in steps[key].items():
+            print(f"{'MPC step ' + backend + ', ' + label + ', median/p90 [us]':<44}"
+                  f"{v['median_us']:>7.0f}/{v['p90_us']:<6.0f}"
+                  f"{TARGETS[target] if backend == default else '':>10}")
+    for key, label in (("cvxpy_baseline", "closed loop"), ("cvxpy_baseline_random", "random")):
+        b = steps[key]
+        print(f"{'cvxpy baseline, ' + label + ', median/p90 [us]':<44}"
+              f"{b['median_us']:>7.0f}/{b['p90_us']:<6.0f}")
+    print(f"{'speedup over cvxpy (closed loop / random)':<44}"
+          f"{steps['speedup']['closed_loop']:>7.0f}/{steps['speedup']['random_order']:<6.0f}")
+    print(f"{'Monte Carlo 4 x 100 trials [s]':<44}{mc_s:>14.1f}{TARGETS['montecarlo_s']:>10.0f}")
     print(f"default backend: {default}")
 
 
