@@ -188,10 +188,15 @@ class Problem10:
         alpha (log det Y = -inf), never an exception.
         """
         everything = tuple(range(len(self.systems)))
+        before = self.working
         while True:
             value, sol, status = self._solve_working(alpha)
             if sol is None:
                 if self.working == everything:
+                    # A failed alpha (Clarabel's numerical trouble near alpha = 1) says
+                    # nothing about which LMIs are active elsewhere: keep the old set,
+                    # or every later solve of the line search would carry all of them.
+                    self.working = before
                     return value, sol, status
                 self.working = everything
                 continue
@@ -337,6 +342,10 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
         grid, values = np.array(pts), [g(a) for a in pts]
     if grid is None or not 0 < best < len(grid) - 1 or not math.isfinite(values[best]):
         grid = np.linspace(lo, hi, tol.alpha_grid)
+        # Middle first: the first solve, with every LMI, then leaves the small working set
+        # of a typical alpha (near alpha = lo most LMIs are active). Same values either way.
+        for a in sorted(grid, key=lambda a: abs(a - 0.5 * (lo + hi))):
+            g(float(a))
         values = [g(float(a)) for a in grid]
         best = int(np.argmax(values))
     if not math.isfinite(values[best]):
