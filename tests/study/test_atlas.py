@@ -138,3 +138,20 @@ def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch
     resumed, _ = atlas.run_atlas(tasks, 2, workers=1, cache_dir=tmp_path, out=out)
     assert "(3 from cache)" in out.getvalue()
     assert [r["runs"] for r in resumed] == [r["runs"] for r in rows]  # seeded: identical
+
+
+def test_dimension_effects_find_the_dimension_a_claim_depends_on():
+    """Synthetic rows where the naive rule violates iff dt > 0.5: dt ranks first, with an
+    effect of 1 (every bin above 0.5 reproduces it, none below)."""
+    import numpy as np
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for i, p in enumerate(atlas.sobol_points(64, 5)):
+        v = claims.REPRODUCED if p["dt"] > 0.5 else claims.NOT_REPRODUCED
+        rows.append({"id": f"sobol_{i:03d}", "values": p, "design": "ok",
+                     "claims": {"naive_violates_X": v,
+                                "noise": claims.REPRODUCED if rng.random() < 0.5 else "x"}})
+    eff = atlas.dimension_effects(rows, "naive_violates_X")
+    assert eff[0]["dimension"] == "dt" and eff[0]["effect"] >= 0.9
+    assert all(e["effect"] <= 0.8 for e in eff[1:])

@@ -444,12 +444,40 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     return out
 
 
+def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:
+    """How much each dimension moves a claim: the dimensions ranked by effect.
+
+    For each dimension the designed Sobol configurations are split into ``bins`` equal
+    ranges of its unit scale (a factor: its levels) and the fraction in which ``claim``
+    is reproduced is taken per bin; the effect is the largest minus the smallest of those
+    fractions (bins with fewer than 4 configurations left out). A transparent, marginal
+    measure: it ranks what to plot, it is not a model of interactions.
+    """
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")
+          and str(r.get("id", "")).startswith("sobol_")]
+    out = []
+    for d in DIMENSIONS:
+        groups: dict[object, list[bool]] = {}
+        for r in ok:
+            v = r["values"][d.name]
+            key = v if d.scale == "factor" else min(int(d.unit(v) * bins), bins - 1)
+            groups.setdefault(key, []).append(r["claims"][claim] == claims.REPRODUCED)
+        fractions = {str(k): float(np.mean(g)) for k, g in sorted(groups.items(), key=str)
+                     if len(g) >= 4}
+        effect = max(fractions.values()) - min(fractions.values()) if fractions else 0.0
+        out.append({"dimension": d.name, "effect": effect, "fractions": fractions})
+    return sorted(out, key=lambda e: -e["effect"])
+
+
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
-            "holds": holds_fraction(rows), "paper_like": paper_like(rows)}
+            "holds": holds_fraction(rows), "paper_like": paper_like(rows),
+            "effects": {c: dimension_effects(rows, c)[:4]
+                        for c in (rows and next((r["claims"] for r in rows if r.get("claims")),
+                                                {}))}}
 
 
 def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
