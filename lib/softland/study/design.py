@@ -165,7 +165,7 @@ def _export(case: CaseStudy, tol: Tolerances, systems: PolytopicSystem,
 
 
 def relaxed_input_set(case: CaseStudy, systems: PolytopicSystem,
-                      tol: Tolerances = DEFAULT) -> RelaxedInputSet:
+                      tol: Tolerances = DEFAULT, call=None) -> RelaxedInputSet:
     """Algorithm 1 with the returned U chosen as ``case.relaxed_input`` says.
 
     'last_passing': the last U_k whose error set lies in E(W_k*) (what
@@ -173,36 +173,62 @@ def relaxed_input_set(case: CaseStudy, systems: PolytopicSystem,
     iteration); 'first_failing': the paper's literal reading of 'until W_k not in
     E(W_k*); U = U_k', the first U_k that fails. If Algorithm 1 stopped for another
     reason (a fixed point, the iteration cap, an infeasible SDP), no U_k failed and the
-    last passing one is returned; ``stop_reason`` says which.
+    last passing one is returned; ``stop_reason`` says which. ``call(fn, *args)`` runs
+    Algorithm 1 (default: directly; :func:`compute_design` passes the cache).
     """
+    call = _direct if call is None else call
     if case.relaxed_input == "conv_q":
-        return algorithm1(case.Q, systems, case.X,
-                          dataclasses.replace(tol, max_algorithm1_iterations=1))
-    alg1 = algorithm1(case.Q, systems, case.X, tol)
+        return call(algorithm1, case.Q, systems, case.X,
+                    dataclasses.replace(tol, max_algorithm1_iterations=1))
+    alg1 = call(algorithm1, case.Q, systems, case.X, tol)
     last = alg1.history[-1]
     if case.relaxed_input == "first_failing" and not last.contained:
         return dataclasses.replace(alg1, chosen=last)
     return alg1
 
 
-def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT) -> Design:
-    """Run the offline design of a case study: cover (6), Algorithm 1, Algorithm 2, C_xu (13)."""
+def _direct(fn, *args):
+    return fn(*args)
+
+
+def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
+                   cache: bool = False) -> Design:
+    """Run the offline design of a case study: cover (6), Algorithm 1, Algorithm 2, C_xu (13).
+
+    With ``cache`` every stage goes through :func:`softland.study.cache.cached` with the
+    arguments the notebooks pass, so the figures pipeline and the notebooks compute a
+    design once between them; ``seconds`` then says which stages were loaded
+    (``from_cache``), whose times are load times.
+    """
     case = CaseStudy() if case is None else case
+    if cache:
+        from softland.study.cache import cached, is_cached
+
+        hits = []
+
+        def call(fn, *args):  # the cached call, noting which stages were loaded
+            if is_cached(fn, *args):
+                hits.append(fn.__name__)
+            return cached(fn, *args)
+    else:
+        call, hits = _direct, []
     t0 = time.perf_counter()
-    systems = polytopic_cover(case, tol)
+    systems = call(polytopic_cover, case, tol)
     t1 = time.perf_counter()
-    alg1 = relaxed_input_set(case, systems, tol)
+    alg1 = relaxed_input_set(case, systems, tol, call)
     t2 = time.perf_counter()
     X_rci = case.X_rci
     reduced = reduce_cover(systems, RATIO_BOX_CORNERS, X_rci, Polytope.from_vertices(case.Q))
-    rci = algorithm2(reduced, X_rci, alg1.U, alg1.error_set, tol)
+    rci = call(algorithm2, reduced, X_rci, alg1.U, alg1.error_set, tol)
     t3 = time.perf_counter()
-    C_xu = admissible_set(rci.C, reduced, alg1.U, alg1.error_set, tol)
+    C_xu = call(admissible_set, rci.C, reduced, alg1.U, alg1.error_set, tol)
     t4 = time.perf_counter()
     seconds = {"cover_s": t1 - t0, "algorithm1_s": t2 - t1,
                "algorithm2_s": t3 - t2 - rci.certificate.seconds,
                "certificate_s": rci.certificate.seconds, "admissible_set_s": t4 - t3,
                "total_s": t4 - t0}
+    if hits:
+        seconds["from_cache"] = hits
     raw = _export(case, tol, systems, nominal_model(case), alg1, reduced, rci, C_xu, seconds)
     # Through JSON and back: a computed design and a loaded one hold the same values.
     return Design.from_json(json.loads(json.dumps(raw)), algorithm1=alg1, rci=rci)
@@ -226,7 +252,7 @@ def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
                 old.update(docs)
                 path.write_text(json.dumps(old, indent=1) + "\n")
             return old
-    data = compute_design(case, tol).to_json()
+    data = compute_design(case, tol, cache=True).to_json()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1) + "\n")
     log.info("wrote %s in %.1f s", path, data["seconds"]["total_s"])

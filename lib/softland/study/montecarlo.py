@@ -115,8 +115,11 @@ def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
 
 def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
     """Run the Monte Carlo (fixed and per-step realizations); return (json, fixed runs)."""
+    from softland.study.cache import cached
+
     t0 = time.perf_counter()
-    fixed = run(design, case, backend=backend)
+    # Through the cache with the arguments of the Fig. 2 notebook: computed once for both.
+    fixed = cached(run, design, case, backend=backend)
     t1 = time.perf_counter()
     varying = run(design, case, time_varying=True, backend=backend)
     t2 = time.perf_counter()
