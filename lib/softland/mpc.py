@@ -13,17 +13,23 @@ z = [u_0; ...; u_{N-1}], x_{1..N} = Phi x_0 + Gamma z, so (11) is the QP
 with the rows of G ordered X (x_1..x_N), U (u_0..u_{N-1}), C_xu (on u_0). Everything
 but x_0 is built once.
 
-The DAQP step is exact constraint generation. A row of (11d) whose right side at x_0 is
-at least the support of U in its direction (scaled for the tolerance, see
-``_implied``) holds for every u_0 in U: it is implied, and most rows are. The step
-solves the QP restricted to a small working set of rows (the rows active at the previous
-step), checks the solution against every X and U row and every live row of (11d), adds
-the violated rows and solves again. A solution of a restricted QP that violates no row
-and satisfies the KKT conditions of the restricted QP is the (unique: R > 0) optimum of
-the full QP; an infeasible restricted QP means an infeasible full QP, which is then
-certified by a Farkas multiplier of an LP (:meth:`QuantizedMPC.certify_infeasible`), and a
-state where a single row of (11d) cannot be met by any u in U is refused without a solve.
-No exit flag is trusted without one of these checks. cvxpy with Clarabel solves the same
+The DAQP step is exact constraint generation. It solves the QP restricted to a working
+set of rows (those active within the last ``tol.qp_memory`` steps, the last active ones
+warm-started as active), checks the solution against every row (one mat-vec over the X
+and U rows, one over the C_xu rows: Cu u_0 against the right side at x_0), adds the
+violated rows (at most m + 1 of C_xu per round: they all act on u_0) and solves again. A
+solution that violates no row by more than ``tol.qp_check`` and meets the KKT conditions
+of its restricted QP (``tol.qp_kkt``) is the unique (R > 0) optimum of the full QP. After
+``tol.qp_rounds`` rounds, or when a solve fails its check, the full QP is solved from
+scratch and checked. An infeasible restricted QP implies an infeasible full QP, but its
+exit flag is not taken on trust: a single row of (11d) that no u in U meets is an exact
+certificate, and otherwise :meth:`QuantizedMPC.certify_infeasible` checks a Farkas
+multiplier of an LP. Solves are fresh ``daqp.solve`` calls, so no solver state survives a
+step; a failed or infeasible step also discards the working set.
+
+A row of (11d) whose right side at x_0 is at least the support of U in its direction
+(scaled for ``qp_check``, see ``_implied``) holds for every u_0 in U: it is implied (most
+rows are) and is left out of the full QP and the LP. cvxpy with Clarabel solves the same
 QP as the reference in the tests and the benchmark.
 """
 
@@ -45,6 +51,7 @@ from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT, Tolerances
 
 INF = 1e30  # DAQP's infinite bound
+_max, _min = np.maximum.reduce, np.minimum.reduce
 _OSQP_USABLE = {int(osqp.SolverStatus.OSQP_SOLVED), int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE),
                 int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)}
 
@@ -248,35 +255,39 @@ class QuantizedMPC:
         self._implied = np.where(self.hU > 0, self.hU * scale, self.hU / scale)
         self._lU = np.min(Cu @ U.vertices.T, axis=1)  # rows with b - Cx x0 below: infeasible
         self._zmax = scale * np.max(np.abs(U.vertices))  # |z|_inf for z with u_k in U (+eps)
-        # Layout for the step: one mat-vec gives [S x0; F x0]; C-contiguous transposes make
-        # the mat-vecs with few columns fast.
-        self._nxu, self._L = len(gx) + len(gu), len(self.g)
-        self._SFT = np.ascontiguousarray(np.vstack([self.S, self.F]).T)
-        self._CxT = np.ascontiguousarray(Cx.T)
-        self._CuT = np.ascontiguousarray(Cu.T)
-        self._Gxu = np.ascontiguousarray(self.G[: self._nxu])
+        # Layout for the step, in the coordinates w = [1; x0; z]: the right sides are
+        # B [1; x0] (B = [g, S]), the residuals G z - g - S x0 of the X and U rows are
+        # M_xu w, those of C_xu are M_c [1; x0; u0] (a prefix of w), and H z + F x0 is
+        # [F, H] [x0; z]: one mat-vec each, so that a step makes few numpy calls.
+        nxu = len(gx) + len(gu)
+        self._nxu, self._L, self._nw = nxu, len(self.g), 1 + n + m
+        self._B = np.hstack([self.g[:, None], self.S])
+        # Stored transposed (w @ M.T): numpy's matrix-vector product with a C-ordered
+        # matrix of few columns was measured 3-5x slower than the vector-matrix one.
+        self._MxuT = np.ascontiguousarray(np.hstack([-self._B[:nxu], self.G[:nxu]]).T)
+        self._McT = np.ascontiguousarray(np.hstack([-C_xu.b[:, None], Cx, Cu]).T)
+        self._FH = np.hstack([self.F, self.H])
+        self._Fnorm = float(np.linalg.norm(self.F, 2))  # |F x0| <= |F| |x0| scales qp_kkt
+        self._one = np.ones(1)
         self._lU_tol = self._lU - tol.qp_check
         self._neg = np.full(self._L, -INF)
         self._zeros = np.zeros(self._L, dtype=np.intc)
-        self._buf = np.empty(self._L)  # G z - upper, filled block by block
-        self._none = np.zeros(0, dtype=np.intp)
-        self._buf_xu, self._buf_c = self._buf[: self._nxu], self._buf[self._nxu:]
         self._reset()
         self._setup_solver()
 
     def _reset(self) -> None:
         """Discard the warm start (after a failed or infeasible step, and at construction)."""
         self._ws = np.zeros(0, dtype=np.intp)  # the working set: rows active lately
-        self._Gw = self.G[self._ws]
+        self._Gw, self._Bw = self.G[self._ws], self._B[self._ws]
         self._sense = self._zeros[:0]  # 1 on the rows active at the last optimum
         self._last = np.full(self._L, -1, dtype=np.int64)  # step at which a row was active
         self._t = 0  # verified steps since the reset
 
-    def _remember(self, rows, Gw, lam) -> None:
+    def _remember(self, rows, Gw, Bw, lam) -> None:
         """Keep the working set for the next step, its last active rows warm-started.
 
         A row stays while it was active within the last ``qp_memory`` steps (pruned every
-        ``qp_memory`` steps, so the cost per step is two small vector operations).
+        ``qp_memory`` steps, so the cost per step is a few small vector operations).
         """
         active = lam != 0.0
         self._t += 1
@@ -285,8 +296,8 @@ class QuantizedMPC:
         memory = self.tol.qp_memory
         if self._t % memory == 0:
             keep = self._last[rows] > self._t - memory
-            rows, Gw, sense = rows[keep], Gw[keep], sense[keep]
-        self._ws, self._Gw, self._sense = rows, Gw, sense
+            rows, Gw, Bw, sense = rows[keep], Gw[keep], Bw[keep], sense[keep]
+        self._ws, self._Gw, self._Bw, self._sense = rows, Gw, Bw, sense
 
     # -- input checks -----------------------------------------------------------------
     def _state(self, x0, name: str = "x0") -> np.ndarray:
@@ -325,46 +336,32 @@ class QuantizedMPC:
         upper[self.rows_c] = c
         return self.H, self.F @ x0, self.G, upper
 
-    def _residual(self, z: np.ndarray, upper: np.ndarray) -> np.ndarray:
-        """G z - upper for every row (<= 0 where z meets it), in a buffer reused by the step.
+    def _kkt(self, w, lam, Gw, bw, eps: float) -> bool:
+        """True if (z, lam) certify the optimum of the QP restricted to the rows (Gw, bw).
 
-        The C_xu rows constrain u_0 only; implied rows come out negative.
+        w = [1; x0; z]. Given that z meets every row (the caller's check), the KKT
+        conditions are stationarity H z + F x0 + Gw' lam = 0, lam >= 0 and a zero duality
+        gap lam' (bw - Gw z); each is checked to ``eps``. A non-finite z fails.
         """
-        np.matmul(self._Gxu, z, out=self._buf_xu)
-        np.matmul(z[: self.m], self._CuT, out=self._buf_c)
-        self._buf -= upper
-        return self._buf
-
-    def _kkt(self, z, f, lam, Gw, v) -> bool:
-        """True if (z, lam) certify the optimum of the QP restricted to the rows of ``Gw``.
-
-        Given that z meets every row (the caller's check of v = G z - upper), the KKT
-        conditions are stationarity H z + f + Gw' lam = 0, lam >= 0 and a zero duality gap
-        lam' (upper - Gw z); each is checked to ``qp_kkt`` (1 + |f|). A non-finite z fails.
-        """
-        eps = self.tol.qp_kkt * (1.0 + math.sqrt(f @ f))
-        res = self.H @ z
-        res += f
+        res = self._FH @ w[1:]
         if lam.size:
-            res += lam @ Gw
-            if not (lam.min() >= -eps and lam @ v >= -eps):
+            gl = lam @ Gw
+            res += gl
+            if not (_min(lam) >= -eps and lam @ bw - gl @ w[self.n + 1:] <= eps):
                 return False
         return bool(res @ res <= eps * eps)
 
-    def _new_rows(self, v: np.ndarray) -> np.ndarray:
-        """The rows violated by more than ``qp_check``, at most ``m`` + 1 of them from C_xu.
+    def _new_rows(self, v_xu, v_c) -> np.ndarray:
+        """The rows violated by more than ``qp_check``, at most m + 1 of them from C_xu.
 
         All C_xu rows constrain the same u_0 in R^m, so at most m of them are active; a
         poor working set (the first step, a state far from the last) violates hundreds.
         """
-        if v.max() <= self.tol.qp_check:  # the common case: no row violated
-            return self._none
-        new = np.flatnonzero(v > self.tol.qp_check)
-        cap = self.m + 1
-        if len(new) > cap and np.count_nonzero(new >= self._nxu) > cap:
-            c = new[new >= self._nxu]
-            new = np.concatenate((new[new < self._nxu], c[np.argpartition(v[c], -cap)[-cap:]]))
-        return new
+        qc, cap = self.tol.qp_check, self.m + 1
+        c = np.flatnonzero(v_c > qc)
+        if len(c) > cap:
+            c = c[np.argpartition(v_c[c], -cap)[-cap:]]
+        return np.concatenate((np.flatnonzero(v_xu > qc), c + self._nxu))
 
     def step(self, x0) -> StepResult:
         """Solve (11) at x0; the returned u0 is the verified optimum, admissible in C_xu and U.
@@ -398,36 +395,47 @@ class QuantizedMPC:
             solution.
         """
         t0 = time.perf_counter()
-        x0 = self._state(x0)
-        y = x0 @ self._SFT
-        upper = self.g + y[: self._L]
-        f = y[self._L:]
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (self.n,):
+            raise ValueError(f"x0 must have shape ({self.n},), got {x0.shape}")
+        xl = x0.tolist()  # Python floats: faster than numpy for a short vector
+        if not all(map(math.isfinite, xl)):
+            raise ValueError(f"x0 must be finite, got {x0}")
+        w0 = np.concatenate((self._one, x0))
+        f = self.F @ x0
         if self.backend == "osqp":
-            return self._step_osqp(x0, f, upper, t0)
+            return self._step_osqp(x0, f, self._B @ w0, t0)
         tol = self.tol
-        rows, Gw, sense = self._ws, self._Gw, self._sense
+        qc, nw = tol.qp_check, self._nw
+        eps = tol.qp_kkt * (1.0 + self._Fnorm * math.sqrt(sum(v * v for v in xl)))
+        rows, Gw, Bw, sense = self._ws, self._Gw, self._Bw, self._sense
         its = 0
         for k in range(1, tol.qp_rounds + 1):
-            z, _, flag, info = daqp.solve(self.H, f, Gw, upper[rows], self._neg[: len(rows)],
-                                          sense, primal_tol=tol.qp_primal)
+            bw = Bw @ w0
+            z, _, flag, info = daqp.solve(self.H, f, Gw, bw, self._neg[: len(rows)], sense,
+                                          primal_tol=tol.qp_primal)
             its += info["iterations"]
             if flag != 1:
                 break  # infeasible or failed restricted QP: resolved below
-            v = self._residual(z, upper)
-            new = self._new_rows(v)
+            w = np.concatenate((w0, z))
+            v_xu, v_c = w @ self._MxuT, w[:nw] @ self._McT
             lam = info["lam"]
-            if not new.size:
-                if not self._kkt(z, f, lam, Gw, v[rows]):
+            # Every row met (False for a NaN); ufunc.reduce skips ndarray.max's Python layer.
+            if _max(v_xu) <= qc and _max(v_c) <= qc:
+                if not self._kkt(w, lam, Gw, bw, eps):
                     break
-                self._remember(rows, Gw, lam)
+                self._remember(rows, Gw, Bw, lam)
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
                                   its, z, k)
+            new = self._new_rows(v_xu, v_c)
+            if not new.size:
+                break  # a non-finite z
             rows = np.concatenate((rows, new))
-            Gw = np.vstack((Gw, self.G[new]))
+            Gw, Bw = np.vstack((Gw, self.G[new])), np.vstack((Bw, self._B[new]))
             sense = np.concatenate(((lam != 0.0).astype(np.intc), self._zeros[: len(new)]))
-        return self._resolve(x0, f, upper, t0, its)
+        return self._resolve(x0, f, self._B @ w0, t0, its, eps)
 
-    def _resolve(self, x0, f, upper, t0, its) -> StepResult:
+    def _resolve(self, x0, f, upper, t0, its, eps) -> StepResult:
         """No verified optimum from the working sets: certify infeasibility or solve afresh.
 
         A single C_xu row that no u in U meets is an exact certificate; otherwise the full
@@ -442,16 +450,18 @@ class QuantizedMPC:
             raise InfeasibleStateError(f"no u in U meets row {i} of C_xu at x0 = {x0}")
         rows = np.concatenate((np.arange(self._nxu),
                                np.flatnonzero(r < self._implied) + self._nxu))
-        Gw = self.G[rows]
-        z, _, flag, info = daqp.solve(self.H, f, Gw, upper[rows], self._neg[: len(rows)],
+        Gw, bw = self.G[rows], upper[rows]
+        z, _, flag, info = daqp.solve(self.H, f, Gw, bw, self._neg[: len(rows)],
                                       self._zeros[: len(rows)], primal_tol=tol.qp_primal)
         its += info["iterations"]
         if flag == 1:
-            v = self._residual(z, upper)
+            w = np.concatenate((self._one, x0, z))
             lam = info["lam"]
-            if np.max(v) <= tol.qp_check and self._kkt(z, f, lam, Gw, v[rows]):
+            if (np.max(w @ self._MxuT) <= tol.qp_check
+                    and np.max(w[: self._nw] @ self._McT) <= tol.qp_check
+                    and self._kkt(w, lam, Gw, bw, eps)):
                 active = lam != 0.0
-                self._remember(rows[active], Gw[active], lam[active])
+                self._remember(rows[active], Gw[active], self._B[rows[active]], lam[active])
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
                                   its, z, tol.qp_rounds + 1)
         return self._certified(x0, upper, t0, its)

@@ -14,6 +14,7 @@ and all errors lie in the polytope W = conv{V(q, Q) - q : q in Q} (9).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,7 +118,9 @@ class RoundingRule:
             raise ValueError(f"u must be an array of numbers, got {u!r}") from err
         if u.ndim == 0 or u.shape[-1] != self.m:
             raise ValueError(f"u must have last dimension {self.m}, got shape {u.shape}")
-        if not np.isfinite(u).all():
+        # A short u (one input of the closed loop) is checked in Python, faster than numpy.
+        if not (all(map(math.isfinite, u.ravel().tolist())) if u.size <= 16
+                else np.isfinite(u).all()):
             raise ValueError("u must be finite (a non-finite relaxed input has no rounding)")
         return np.argmin(self._qWq - u @ self._WQ2, axis=-1)
 
