@@ -142,8 +142,9 @@ class Tolerances:
     qp_rounds: int = _online(
         12,
         "Cap on the rounds of constraint generation in one MPC step before the full QP is "
-        "solved from scratch (exact either way): with the working set of qp_memory, 99 % "
-        "of the case study's steps need 1-2 rounds; the most seen from a cold start was 11.")
+        "solved from scratch (exact either way): with the working set of qp_memory, 97-99 % "
+        "of the case study's steps need 1-2 rounds (closed loop and random order, both "
+        "tunings); the most seen was 8.")
     qp_memory: int = _online(
         50,
         "Steps a row of the QP stays in the MPC's working set after it was last active "
