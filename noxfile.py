@@ -141,7 +141,7 @@ def atlas(session: nox.Session) -> None:
 
     Extra arguments go to ``python -m softland.study atlas``, e.g.
     ``nox -s atlas -- --scheduler tcp://host:8786`` for a running cluster. Rows are cached
-    per configuration (.cache/softland/atlas), so an interrupted run resumes.
+    per configuration (figures/data/atlas_rows/), so an interrupted run resumes.
     """
     t0 = time.perf_counter()
     install_s = _install(session)

@@ -15,8 +15,9 @@ baseline and named rows: the one-factor slice of the old sensitivity sweep and t
 baseline values the atlas questions on physical grounds. Each configuration is one pure
 task of (configuration, code version) on dask.distributed: a ``LocalCluster`` with one
 single-threaded worker process per core by default, or any cluster by its scheduler
-address. Results are cached per configuration by content hash, so an interrupted run
-resumes where it stopped; a failing configuration is a row, never a crash.
+address. Results are cached per configuration by content hash in ``figures/data/atlas_rows/``
+(tracked, so a run interrupted on one machine resumes on another); a failing
+configuration is a row, never a crash.
 
 ``python -m softland.study atlas`` runs it (``nox -s atlas``); the rows go to
 ``figures/data/atlas.json``.
@@ -212,16 +213,21 @@ def named_rows(base: CaseStudy | None = None) -> list[tuple[str, dict[str, objec
 
 
 def code_version() -> str:
-    """Hash of the library code an atlas row depends on (the core and the study's design,
-    model, closed loop, Monte Carlo, claims and atlas), with the package version."""
+    """Hash of the code an atlas row depends on: the core, the study's design, model,
+    closed loop, Monte Carlo and claims, this module's task (its dimensions, mapping and
+    evaluation, not its analysis), the ledger's defaults, and the package version."""
+    import inspect
+
     root = Path(softland.__file__).parent
     files = sorted(root.glob("*.py")) + [root / "study" / f for f in (
-        "atlas.py", "case_study.py", "claims.py", "closed_loop.py", "design.py",
-        "montecarlo.py", "vehicle.py")]
+        "claims.py", "closed_loop.py", "design.py", "montecarlo.py", "vehicle.py")]
     h = hashlib.sha256(softland.__version__.encode())
     for f in files:
         h.update(f.name.encode())
         h.update(f.read_bytes())
+    for obj in (configure, evaluate, _run_summary, _verdicts):
+        h.update(inspect.getsource(obj).encode())
+    h.update(repr(DIMENSIONS).encode() + repr(CaseStudy()).encode())
     return h.hexdigest()[:16]
 
 
@@ -344,7 +350,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     from dask.distributed import Client, LocalCluster, as_completed
 
     version = code_version()
-    cache_dir = Path(cache_dir or paths.CACHE / "atlas")
+    cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
     rows: dict[int, dict] = {}
     pending = []
     for i, (_, values) in enumerate(tasks):
