@@ -30,7 +30,7 @@ ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
 # Executed in this order: the tutorial, then Fig. 1 (computes the design through the cache),
 # Fig. 2 (loads it, adds Algorithm 2 and the Monte Carlo), Fig. 3.
 NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
-             "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py"]
+             "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py", "notebooks/atlas.py"]
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 NOTEBOOK_HTML = Path("figures/notebooks")
 # In the kernel, figures are shown inline (into the HTML); savefig writes the same files as

@@ -475,6 +475,43 @@ def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[
     return sorted(out, key=lambda e: -e["effect"])
 
 
+def load(path: Path | None = None) -> dict | None:
+    """``figures/data/atlas.json`` as written by :func:`main` (None if not run yet)."""
+    path = paths.ATLAS if path is None else Path(path)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def dimensions_table() -> str:
+    """The dimensions, one line each: range or levels, scale, baseline."""
+    return "\n".join(
+        f"{d.name:>22}: " + (f"{list(d.levels)}" if d.scale == "factor" else
+                             f"[{d.low:g}, {d.high:g}] ({d.scale})")
+        + f"; baseline {d.baseline!r}" for d in DIMENSIONS)
+
+
+def claims_table(rows: list[dict]) -> str:
+    """Per claim: the fraction reproduced and partly, and the three dimensions that move it
+    most (:func:`dimension_effects`)."""
+    lines = []
+    for c, h in holds_fraction(rows).items():
+        top = ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
+                        for e in dimension_effects(rows, c)[:3])
+        lines.append(f"{c:>26}: reproduced {h['reproduced']:5.0%}, partly {h['partly']:5.0%} "
+                     f"of {h['of']}; moved most by {top}")
+    return "\n".join(lines)
+
+
+def figure_choice(rows: list[dict], count: int = 3) -> dict[str, list[str]]:
+    """The claims the atlas figure shows (those of Fig. 2-3 that do not hold everywhere, in
+    the order naive violates X, naive leaves C, flips, designed keeps X) and, for each, its
+    two most effective dimensions."""
+    holds = holds_fraction(rows)
+    shown = [c for c in ("naive_violates_X", "naive_leaves_C", "sign_flips_often",
+                         "designed_keeps_X") if c in holds and holds[c]["reproduced"] < 1.0]
+    return {c: [e["dimension"] for e in dimension_effects(rows, c)[:2]]
+            for c in shown[:count]}
+
+
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,

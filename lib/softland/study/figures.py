@@ -74,3 +74,67 @@ def figure3(traj, dt: float):
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[1].set_xlabel("time [s]")
     return fig
+
+
+VERDICT_STYLE = {"reproduced": ("tab:green", "o"), "partly": ("tab:orange", "o"),
+                 "not reproduced": ("tab:red", "o")}
+CLAIM_TITLES = {"weight_exists": r"$\mathcal{W} \subseteq \mathcal{E}(W^*)$",
+                "invariant_set_certified": r"$\mathcal{C}$ certified",
+                "designed_keeps_X": r"$W^*$ keeps $\mathcal{X}$",
+                "naive_violates_X": r"$W = I$ violates $\mathcal{X}$",
+                "naive_violates_X_visibly": r"$W = I$ violates $\mathcal{X}$ visibly",
+                "naive_leaves_C": r"$W = I$ leaves $\mathcal{C}$",
+                "sign_flips_often": r"$q_e$ flips often"}
+
+
+def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, list[str]],
+                 dimensions: dict[str, object]):
+    """The claim atlas: the fraction of configurations per verdict for every claim, then,
+    for each claim in ``claims_shown``, the Sobol configurations in the plane of its two
+    most effective dimensions (``dims[claim]``), coloured by verdict; the baseline is a
+    black star, the paper-like configuration (if any) a black diamond."""
+    rows = [r for r in atlas["rows"] if str(r["id"]).startswith("sobol_")]
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
+    n = 1 + len(claims_shown)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), constrained_layout=True)
+    ax = axes[0]
+    names = list(atlas["holds"])
+    bottom = np.zeros(len(names))
+    for verdict, key in (("reproduced", "reproduced"), ("partly", "partly")):
+        frac = np.array([atlas["holds"][c][key] for c in names])
+        ax.barh(range(len(names)), frac, left=bottom, color=VERDICT_STYLE[verdict][0],
+                label=verdict)
+        bottom += frac
+    ax.barh(range(len(names)), 1 - bottom, left=bottom, color="tab:red",
+            label="not reproduced")
+    ax.set_yticks(range(len(names)), [CLAIM_TITLES.get(c, c) for c in names], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_xlabel(f"fraction of {len(ok)} designed configurations")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title("(a) where each claim holds", fontsize=10)
+    base = atlas["paper_like"]
+    for k, (ax, claim) in enumerate(zip(axes[1:], claims_shown)):
+        dx, dy = dims[claim][:2]
+        for verdict, (color, marker) in VERDICT_STYLE.items():
+            pts = [r for r in ok if r["claims"][claim] == verdict]
+            ax.scatter([r["values"][dx] for r in pts], [r["values"][dy] for r in pts], s=14,
+                       c=color, marker=marker, label=verdict, alpha=0.8)
+        ax.scatter([r["values"][dx] for r in failed], [r["values"][dy] for r in failed],
+                   s=14, c="0.6", marker="x", label="design failed")
+        ax.scatter([dimensions[dx].baseline], [dimensions[dy].baseline], s=120, c="k",
+                   marker="*", label="baseline")
+        if base.get("qualifies"):
+            ax.scatter([base["values"][dx]], [base["values"][dy]], s=70, c="k", marker="D",
+                       label="paper-like")
+        for axis, d in ((ax.xaxis, dimensions[dx]), (ax.yaxis, dimensions[dy])):
+            if d.scale == "log":
+                (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+        ax.set_xlabel(dx)
+        ax.set_ylabel(dy)
+        ax.grid(True, linewidth=0.3)
+        ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
+        if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    return fig

@@ -39,7 +39,7 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "sweep", "bench", "sessions")
+FILES = ("design", "montecarlo", "sweep", "bench", "sessions", "atlas")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -201,16 +201,33 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
         "they happen depends on W* and on how often the MPC requests small |u_e|, both of "
         "which follow from values the paper does not give.",
     ]
+    corrected = sum(r["corrected_steps"] for r in (*mc["runs"], *mc["runs_time_varying"]))
+    out += ["", "**The online step.** The MPC step solves (11) by exact "
+            "constraint generation on a working set of rows and accepts an answer only after "
+            "checking it against every row of the QP and its KKT conditions; an infeasible "
+            "state raises, whatever was solved before (`QuantizedMPC.step`). Steps whose u0 "
+            f"had to be projected back into C_xu ('corrected'): {corrected} in all "
+            f"{sum(r['steps'] for r in (*mc['runs'], *mc['runs_time_varying']))} steps of "
+            "both Monte Carlos. (Version 0.1.0's persistent DAQP model reported 'optimal' on "
+            "QPs that are infeasible, and such steps were counted as corrected; they are now "
+            "fallbacks.)"]
     if bench:
-        step = bench["mpc_step"][bench["default_backend"]]["median_us"]
-        target = bench["targets"]["mpc_step_median_us"]
-        if step > target:
-            out += ["", f"**Speed.** One MPC step takes {step:.0f} µs (median, "
-                    f"{bench['default_backend']}), above the {target:g} µs the closed-loop "
-                    f"issue asks. DAQP's update and each of its iterations process every row "
-                    f"of the QP, among them the {len(d['C_xu']['b'])} rows of C_xu, also those "
-                    "that are set to +inf at the state because every u ∈ U satisfies them; "
-                    "leaving those out would need a new DAQP setup at every step."]
+        be = bench["default_backend"]
+        step, target = bench["mpc_step"][be]["median_us"], bench["targets"]["mpc_step_median_us"]
+        rnd = bench.get("mpc_step_random", {}).get(be)
+        t_rnd = bench["targets"].get("mpc_step_random_median_us")
+        if step > target or (rnd and t_rnd and rnd["median_us"] > t_rnd):
+            out += ["", f"**Speed.** One MPC step (QP and rounding) takes {step:.0f} µs "
+                    f"(median, {be}) in closed loop against the {target:g} µs target"
+                    + (f", and {rnd['median_us']:.0f} µs on states of C in random order "
+                       f"against {t_rnd:g} µs" if rnd and t_rnd else "")
+                    + f"; the cvxpy + Clarabel reference takes "
+                    f"{bench['cvxpy_baseline']['median_us'] / 1000:.1f} ms on the same states. "
+                    "Constraint generation hands DAQP a few dozen of the "
+                    f"{len(d['C_xu']['b'])} rows of C_xu; what remains is the fixed cost of a "
+                    "DAQP call and of the numpy calls that check the answer against every "
+                    "row, each a few microseconds in CPython. The target is missed; a "
+                    "compiled step (or an explicit, cached active-set law) is the next step."]
     return "\n".join(out)
 
 
@@ -256,16 +273,69 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
                   if name == bench["default_backend"] else ""] for name, s in steps.items()]
         b = bench["cvxpy_baseline"]
         rows += [["MPC step, cvxpy + Clarabel (reference), median / p90 [µs]",
-                  f"{b['median_us']:.0f} / {b['p90_us']:.0f}", "", ""],
-                 [f"Monte Carlo, {bench['montecarlo']['trials']} trials "
+                  f"{b['median_us']:.0f} / {b['p90_us']:.0f}", "", ""]]
+        t_rnd = t.get("mpc_step_random_median_us")
+        for name, s_ in bench.get("mpc_step_random", {}).items():
+            default = name == bench["default_backend"]
+            rows.append([f"MPC step on states of C in random order, {name}, median / p90 [µs]",
+                         f"{s_['median_us']:.0f} / {s_['p90_us']:.0f}",
+                         f"{t_rnd:g}" if default and t_rnd else "",
+                         met(s_["median_us"], t_rnd) if default and t_rnd else ""])
+        if "cvxpy_baseline_random" in bench:
+            br = bench["cvxpy_baseline_random"]
+            rows.append(["same states, cvxpy + Clarabel (reference), median / p90 [µs]",
+                         f"{br['median_us']:.0f} / {br['p90_us']:.0f}", "", ""])
+        if "speedup" in bench:
+            sp = bench["speedup"]
+            rows.append(["speed-up over the reference (closed loop / random order)",
+                         f"{sp['closed_loop']:.0f}x / {sp['random_order']:.0f}x", "", ""])
+        rows += [
+                 f"Monte Carlo, {bench['montecarlo']['trials']} trials "
                   f"({bench['montecarlo']['steps']} steps) [s]",
                   f"{bench['montecarlo']['seconds']:.1f}", f"{t['montecarlo_s']:g}",
-                  met(bench["montecarlo"]["seconds"], t["montecarlo_s"])]]
+                  met(bench["montecarlo"]["seconds"], t["montecarlo_s"])]
         out += [f"Measured by `nox -s bench` (softland {bench['softland_version']}, Python "
                 f"{bench['python']}, {bench['machine']}); the targets are the issues':", "",
                 _table(["measure", "value", "target", ""], rows)]
     if sessions:
         out += ["", sessions_table(sessions)]
+    return "\n".join(out)
+
+
+def _atlas(atlas: dict | None) -> str:
+    """The claim atlas: the fraction of the space in which each claim holds, the dimensions
+    that move each claim most, and the paper-like configuration."""
+    if not atlas:
+        return ("The atlas (`python -m softland.study atlas`, `nox -s atlas`) has not been run "
+                "to completion yet; `figures/data/atlas.json` is missing.")
+    rows = atlas["rows"]
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    out = [f"{len(rows)} configurations ({sum(str(r['id']).startswith('sobol_') for r in rows)} "
+           f"Sobol points, seed {atlas['seed']}, and the named rows), each a full design and "
+           f"{atlas['engine']['trials']} paired trials per rule and tuning, on "
+           f"{atlas['engine']['name']} {atlas['engine']['version']} "
+           f"({atlas['engine']['scheduler']}); {atlas['failed']} failed to design or "
+           f"simulate (reasons in `atlas.json`), {len(ok)} evaluated.", ""]
+    names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
+             "designed_keeps_X": "W* keeps X", "naive_violates_X": "W = I violates X (at all)",
+             "naive_violates_X_visibly": "W = I violates X (visibly)",
+             "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
+    out.append(_table(["claim", "reproduced", "partly", "of", "moved most by"],
+                      [[names.get(c, c), f"{h['reproduced']:.0%}", f"{h['partly']:.0%}",
+                        h["of"], ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
+                                           for e in atlas["effects"].get(c, [])[:3])]
+                       for c, h in atlas["holds"].items()]))
+    pl = atlas["paper_like"]
+    out += ["", "*Moved most by*: the dimensions whose bins (quartiles of the unit scale, or "
+            "levels) differ most in the fraction reproduced (`atlas.dimension_effects`).", ""]
+    if pl["qualifies"]:
+        out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
+                   f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
+                   f"from the baseline; {len(pl['qualifying'])} configurations qualify.")
+    elif pl["id"] is not None:
+        out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
+                   f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
+                   + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
     return "\n".join(out)
 
 
@@ -305,7 +375,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, sw, bench, sessions = (files[name] for name in FILES)
+    d, mc, sw, bench, sessions, atlas = (files.get(name) for name in FILES)
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
@@ -326,6 +396,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "sweep_table": sweep_table,
         "sweep_ledger": sweep_ledger,
         "timings": _timings(bench, sessions),
+        "atlas": _atlas(atlas),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),
         "readings_tables": _readings(d),

@@ -1,0 +1,99 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The claim atlas: where the paper's claims hold
+#
+# **Figure.** `figures/atlas.png`: for every claim of the paper, the fraction of the
+# configurations in which it is reproduced, and where in the space of unspecified choices
+# the claims of Fig. 2(b) and Fig. 3 hold.
+#
+# **Equations.** The whole method: the SDP (10) and Algorithm 1, Algorithm 2 with its
+# certificate, the MPC (11) with the rounding rule (7), for every configuration.
+#
+# **Claims (Sec. 4).** $\mathcal{W} \subseteq \mathcal{E}(W^*)$ (Corollary 2), $\mathcal{C}$
+# robust control invariant (Prop. 4), with $W^*$ no trajectory leaves $\mathcal{X}$
+# (Fig. 2(a)), with $W = I$
+# > For every trajectory simulated using this rounding rule, the closed-loop trajectory
+# > violated the constraints.
+#
+# and $q_e$ "often has a different sign" from $u_e$ (Fig. 3). The paper prints no
+# parameters, so each verdict of the report holds for one point of a large space.
+#
+# **How.** `python -m softland.study atlas` (`nox -s atlas`) evaluates a scrambled Sobol
+# design over `softland.study.atlas.DIMENSIONS` plus named rows, each configuration a full
+# offline design and a paired Monte Carlo, on dask.distributed, and writes
+# `figures/data/atlas.json`. This notebook reads it (nothing expensive is computed here).
+
+# %% tags=["parameters"]
+import matplotlib.pyplot as plt
+
+from softland.study import atlas, paths
+from softland.study.figures import figure_atlas
+
+data = atlas.load()
+print("atlas.json:", "missing: run `nox -s atlas`" if data is None else
+      f"{len(data['rows'])} configurations, {data['failed']} failed, engine "
+      f"{data['engine']['name']} {data['engine']['version']} ({data['engine']['scheduler']})")
+
+# %% [markdown]
+# ## The dimensions
+#
+# Every choice the paper leaves open that the atlas varies, with its range and scale; the
+# reason for each is in `atlas.DIMENSIONS` and in the report. Not varied yet:
+
+# %%
+print(atlas.dimensions_table())
+print("not varied:", atlas.NOT_VARIED)
+
+# %% [markdown]
+# ## Where each claim holds, and what moves it
+#
+# The fraction of the designed configurations in which each claim is reproduced,
+# recomputed from the rows with the report's rules (`softland.study.claims`), and the
+# dimensions ranked by the spread of that fraction over the quartiles of their scale
+# (levels for a factor): a marginal measure that says what to plot, not a model.
+
+# %%
+assert data is None or atlas.holds_fraction(data["rows"]) == data["holds"], \
+    "atlas.json's fractions are not what its rows give"
+print(atlas.claims_table(data["rows"]) if data else "(no atlas yet)")
+
+# %% [markdown]
+# ## The paper-like configuration
+#
+# The criterion was written in the readings (`case_study.READINGS`) before the atlas ran:
+# every claim reproduced, then the nearest to the baseline in normalized distance; if
+# none qualifies, the one with the fewest claims missed, and what it misses.
+
+# %%
+paper_like = atlas.paper_like(data["rows"]) if data else None
+assert data is None or paper_like == data["paper_like"], "the criterion picks another row"
+if paper_like:
+    print({k: paper_like[k] for k in ("qualifies", "id", "distance", "missed")})
+    print("its values:", paper_like["values"])
+
+# %% [markdown]
+# ## The figure
+#
+# (a) the fraction per verdict for every claim; then, for each claim of Fig. 2-3 that
+# does not hold everywhere, the Sobol configurations over the two dimensions that move it
+# most (green reproduced, orange partly, red not; grey crosses failed to design; the star
+# is the ledger baseline, a diamond the paper-like configuration).
+
+# %%
+if data is not None:
+    choice = atlas.figure_choice(data["rows"])
+    fig = figure_atlas(data, tuple(choice), choice, {d.name: d for d in atlas.DIMENSIONS})
+    fig.savefig(paths.figure("atlas"), dpi=150)
+    plt.show()
