@@ -42,7 +42,8 @@ def diff(old, new, path: str, key: str, out: list[tuple[str, str]]) -> None:
         for i, (a, b) in enumerate(zip(old, new)):
             diff(a, b, f"{path}[{i}]", key, out)
     elif isinstance(old, float) or isinstance(new, float):
-        if not math.isclose(old, new, rel_tol=REL, abs_tol=ABS):
+        numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (old, new))
+        if not numbers or not math.isclose(old, new, rel_tol=REL, abs_tol=ABS):
             out.append((key, f"{path}: {old!r} -> {new!r}"))
     elif old != new:
         out.append((key, f"{path}: {old!r} -> {new!r}"))
