@@ -108,12 +108,17 @@ def serve(recording: Path, timeout: float = 60.0) -> Iterator[str]:
         proxy = urllib.parse.quote(f"rerun+http://{HOST}:{grpc}/proxy", safe="")
         yield f"http://{HOST}:{web}/?url={proxy}"
     except BaseException:
-        log.seek(0)
-        sys.stderr.write(log.read().decode(errors="replace")[-4000:])
+        _print_tail(log)
         raise
     finally:
         _stop(proc)
         log.close()
+
+
+def _print_tail(log) -> None:
+    """The last lines a failed child process wrote, to stderr (why it failed)."""
+    log.seek(0)
+    sys.stderr.write(log.read().decode(errors="replace")[-4000:])
 
 
 class _DevTools:
@@ -259,8 +264,7 @@ def chromium(url: str) -> Iterator[Page]:
             with contextlib.suppress(RuntimeError, OSError):
                 cdp.call("Browser.close")
         except BaseException:
-            log.seek(0)
-            sys.stderr.write(log.read().decode(errors="replace")[-4000:])
+            _print_tail(log)
             raise
         finally:
             _stop(proc)
