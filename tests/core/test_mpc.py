@@ -194,10 +194,11 @@ class Clarabel:
         self.x0 = cp.Parameter(mpc.n)
         self.z = cp.Variable(len(mpc.H))
         self.prob = cp.Problem(
-            cp.Minimize(0.5 * cp.quad_form(self.z, cp.psd_wrap(mpc.H)) + (mpc.F @ self.x0) @ self.z),
+            cp.Minimize(0.5 * cp.quad_form(self.z, cp.psd_wrap(mpc.H))
+                        + (mpc.F @ self.x0) @ self.z),
             [mpc.G @ self.z <= mpc.g + mpc.S @ self.x0])
 
-    def __call__(self, x0) -> np.ndarray | None | str:
+    def __call__(self, x0) -> np.ndarray | str | None:
         """u0, None if certified infeasible, or "unknown" (inaccurate)."""
         self.x0.value = np.asarray(x0, float)
         self.prob.solve(solver=cp.CLARABEL)

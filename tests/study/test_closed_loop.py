@@ -11,13 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from softland.mpc import InfeasibleStateError, QuantizedMPC
+from softland.rounding import RoundingRule
 from softland.study.closed_loop import initial_states, margin
 from softland.study.closed_loop import simulate_vehicle as simulate
 from softland.study.design import load_design
-from softland.study.vehicle import nominal_model
 from softland.study.montecarlo import rule_error_sets, run, summarize, tunings
-from softland.mpc import InfeasibleStateError, QuantizedMPC
-from softland.rounding import RoundingRule
+from softland.study.vehicle import nominal_model
 
 FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
 

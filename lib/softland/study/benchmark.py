@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes figures/data/bench.json.
+"""Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache);
 - ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed in closed
