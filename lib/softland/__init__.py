@@ -9,6 +9,7 @@ linear plant with a finite input set, one module per mathematical object:
 - :mod:`softland.synthesis`: the SDP (10) for the weight W* and its line search;
 - :mod:`softland.relaxed_input`: Algorithm 1, the relaxed input set U;
 - :mod:`softland.invariance`: Pre (12), Algorithm 2, its certificate, C_xu (13);
+- :mod:`softland.exact`: the certificate rechecked in exact rational arithmetic;
 - :mod:`softland.mpc`: the MPC (11) as a QP (DAQP, OSQP);
 - :mod:`softland.simulation`: the closed loop (11) -> (7) -> (6) on a caller's plant;
 - :mod:`softland.plotting`: matplotlib helpers (the ``plot`` extra);
@@ -28,6 +29,7 @@ Examples
 
 __version__ = "0.1.0"  # also in CITATION.cff (tests/test_readme.py checks)
 
+from softland.exact import ExactCertificate, exact_certificate
 from softland.invariance import (
     InvarianceCertificate,
     InvarianceError,
@@ -57,6 +59,7 @@ from softland.tolerances import DEFAULT, Tolerances
 __all__ = [
     "DEFAULT",
     "EllipsoidalDesign",
+    "ExactCertificate",
     "GeometryError",
     "InfeasibleDesignError",
     "InfeasibleStateError",
@@ -80,6 +83,7 @@ __all__ = [
     "algorithm2",
     "certify",
     "design_weight",
+    "exact_certificate",
     "margin",
     "predecessor",
     "reduce_cover",

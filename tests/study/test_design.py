@@ -71,7 +71,7 @@ def test_tolerance_ledger_is_complete():
 def test_cache_hit_and_force(tmp_path, monkeypatch, offline):
     calls = []
 
-    def fake_compute(case, tol, cache=False):
+    def fake_compute(case, tol, cache=False, exact=False):
         calls.append(1)
         return offline
 

@@ -1,7 +1,8 @@
 """The offline design pipeline of the case study and its export to ``design.json``.
 
 Runs, in order: the polytopic cover (6), Algorithm 1 with problem (10) and the error
-set (9), Algorithm 2 with its certificate and the admissible set C_xu (13); writes
+set (9), Algorithm 2 with its certificate, the certificate's exact rational recheck
+(:mod:`softland.exact`) and the admissible set C_xu (13); writes
 everything a reader (or a later stage) needs into one JSON file
 whose H-representations are ``{"A": [[...]], "b": [...]}`` meaning ``A x <= b``.
 
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from softland import __version__, tolerances
+from softland.exact import ExactCertificate, exact_certificate
 from softland.invariance import RCISet, ReducedModel, admissible_set, algorithm2, reduce_cover
 from softland.polyhedra import Polytope
 from softland.relaxed_input import RelaxedInputSet, algorithm1
@@ -85,6 +87,11 @@ class Design:
         return RoundingRule(self.Q, self.W_star)
 
     @property
+    def exact_certificate(self) -> dict[str, object] | None:
+        """The exact rational recheck of C's certificate (:mod:`softland.exact`) as JSON."""
+        return self.raw.get("exact_certificate")
+
+    @property
     def seconds(self) -> dict[str, float]:
         """Wall time of each offline stage."""
         return self.raw["seconds"]
@@ -118,7 +125,7 @@ class Design:
 
 def _export(case: CaseStudy, tol: Tolerances, systems: PolytopicSystem,
             nominal: tuple[np.ndarray, np.ndarray], alg1: RelaxedInputSet,
-            reduced: ReducedModel, rci: RCISet, C_xu: Polytope,
+            reduced: ReducedModel, rci: RCISet, exact: ExactCertificate | None, C_xu: Polytope,
             seconds: dict[str, float]) -> dict[str, object]:
     """The ``design.json`` dictionary of a computed design."""
     d = alg1.design
@@ -160,6 +167,7 @@ def _export(case: CaseStudy, tol: Tolerances, systems: PolytopicSystem,
         "C_xu": {"A": C_xu.A.tolist(), "b": C_xu.b.tolist()},
         "algorithm2": {**rci.to_json(), "tolerance": tol.rci_stop,
                        "merge": tol.rci_merge},
+        "exact_certificate": exact.to_json() if exact is not None else None,
         "seconds": seconds,
     }
 
@@ -192,8 +200,12 @@ def _direct(fn, *args):
 
 
 def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
-                   cache: bool = False) -> Design:
+                   cache: bool = False, exact: bool = False) -> Design:
     """Run the offline design of a case study: cover (6), Algorithm 1, Algorithm 2, C_xu (13).
+
+    With ``exact`` the certificate of C is also rechecked in exact rational arithmetic
+    (:func:`softland.exact.exact_certificate`, ~20 s on the baseline: done for the designs
+    written to ``design.json``, not for the atlas's or the benchmark's).
 
     With ``cache`` every stage goes through :func:`softland.study.cache.cached` with the
     arguments the notebooks pass, so the figures pipeline and the notebooks compute a
@@ -221,15 +233,25 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
     reduced = reduce_cover(systems, RATIO_BOX_CORNERS, X_rci, Polytope.from_vertices(case.Q))
     rci = call(algorithm2, reduced, X_rci, alg1.U, alg1.error_set, tol)
     t3 = time.perf_counter()
+    recheck = None
+    if exact:
+        recheck = call(exact_certificate, rci.C, reduced, alg1.U, alg1.error_set,
+                       rci.certificate.inputs, X_rci)
+        log.info("exact recheck of C: invariant %s, holds %s (%s), %d exact vertices, %.1f s",
+                 recheck.invariant, recheck.holds, recheck.reason or "all checks pass",
+                 recheck.vertices, recheck.seconds)
+    t3x = time.perf_counter()
     C_xu = call(admissible_set, rci.C, reduced, alg1.U, alg1.error_set, tol)
     t4 = time.perf_counter()
     seconds = {"cover_s": t1 - t0, "algorithm1_s": t2 - t1,
                "algorithm2_s": t3 - t2 - rci.certificate.seconds,
-               "certificate_s": rci.certificate.seconds, "admissible_set_s": t4 - t3,
-               "total_s": t4 - t0}
+               "certificate_s": rci.certificate.seconds,
+               "exact_certificate_s": t3x - t3,
+               "admissible_set_s": t4 - t3x, "total_s": t4 - t0}
     if hits:
         seconds["from_cache"] = hits
-    raw = _export(case, tol, systems, nominal_model(case), alg1, reduced, rci, C_xu, seconds)
+    raw = _export(case, tol, systems, nominal_model(case), alg1, reduced, rci, recheck, C_xu,
+                  seconds)
     # Through JSON and back: a computed design and a loaded one hold the same values.
     return Design.from_json(json.loads(json.dumps(raw)), algorithm1=alg1, rci=rci)
 
@@ -241,7 +263,8 @@ def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
     path = Path(path)
     if not force and path.exists():
         old = json.loads(path.read_text())
-        if old.get("input_hash") == input_hash(case, tol):
+        # A design.json from before the exact recheck (softland.exact) is recomputed.
+        if old.get("input_hash") == input_hash(case, tol) and "exact_certificate" in old:
             log.info("design cache hit: %s (hash %s)", path, old["input_hash"])
             # Only the offline values are inputs (the hash); the rest of the parameters, the
             # ledgers and the readings are documentation: keep them current.
@@ -252,7 +275,7 @@ def write_design(path: Path = DEFAULT_PATH, case: CaseStudy | None = None,
                 old.update(docs)
                 path.write_text(json.dumps(old, indent=1) + "\n")
             return old
-    data = compute_design(case, tol, cache=True).to_json()
+    data = compute_design(case, tol, cache=True, exact=True).to_json()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=1) + "\n")
     log.info("wrote %s in %.1f s", path, data["seconds"]["total_s"])
