@@ -34,23 +34,35 @@
 #
 # Every number below is computed in this notebook by the `softland` library; the
 # expensive calls go through `softland.study.cache.cached`, so a rerun loads them.
+#
+# **Case.** The environment variable `SOFTLAND_CASE` names the case study
+# (`softland.study.cases`): `baseline` (default, the ledger's values; data in
+# `figures/data/`, figure `figures/fig1.png`) or `paper_like` (the claim atlas's paper-like
+# configuration from `figures/data/atlas.json`; data in `figures/data/paper_like/`, figure
+# `figures/paper_like/fig1.png`). Run `python -m softland.study pipeline --case <case>`
+# first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt
 import numpy as np
 
-from softland import DEFAULT, Polytope, RoundingRule, algorithm1, design_weight
+from softland import DEFAULT, Polytope, RoundingRule, design_weight
 from softland.plotting import draw_alpha_curve
 from softland.rounding import validate_input_set
-from softland.study import claims, paths
+from softland.study import cases, claims
 from softland.study.cache import cached
-from softland.study.case_study import CaseStudy
+from softland.study.design import relaxed_input_set
 from softland.study.figures import figure1
 from softland.study.report import load
 from softland.study.vehicle import corner_models, discrete_model, polytopic_cover, sample_parameters
 
-case = CaseStudy()  # every value of the case study, with unit and reason (the ledger)
+chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+# Every value of the case study, with unit and reason (the ledger), and the case's files
+# (paths.DATA, paths.figure(...)) under the names of softland.study.paths.
+case, paths = chosen.study, chosen.paths
 tol = DEFAULT  # every numerical threshold, with its reason (softland.tolerances)
+print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
+      + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 print("parameter intervals:", case.intervals, "dt =", case.dt, "s")
 print("Q (rows [q_e, q_a]):", case.Q.tolist())
 
@@ -101,10 +113,13 @@ plt.show()
 # the rule with $W_k^*$ on $\mathcal{U}_k$, tests $\mathcal{W}_k \subseteq
 # \mathcal{E}(W_k^*)$ (largest $w^T W_k^* w$ over the vertices of $\mathcal{W}_k$ at most
 # 1) and grows $\mathcal{U}$. As printed, the algorithm returns the failing iteration's
-# $\mathcal{U}$; we return the last one that passes (see the report's readings).
+# $\mathcal{U}$; which $\mathcal{U}_k$ is returned is the ledger's `relaxed_input`
+# (`last_passing` for the baseline: the last one that passes, see the report's readings).
+# `relaxed_input_set` runs Algorithm 1 (through the cache) and applies that choice.
 
 # %%
-alg1 = cached(algorithm1, case.Q, cover, case.X, tol)
+alg1 = relaxed_input_set(case, cover, tol, cached)
+print(f"relaxed_input = {case.relaxed_input!r}")
 print(" k | alpha*  | log det W_k*^-1 | max w'W_k*w | W_k in E(W_k*) | vertices of U_k | s")
 print("\n".join(f"{it.k:2d} | {it.design.alpha:.4f} | {it.design.logdet_Y:15.4f} | "
                 f"{it.max_wWw:11.4f} | {'yes' if it.contained else 'no':>14} | "
@@ -157,9 +172,10 @@ print(f"naive rule's error set on the same U: max w'W*w = {value_naive:.4f}")
 # %% [markdown]
 # ## 6. The claim, from the numbers the report uses
 #
-# The report reads `figures/data/design.json` (written by `python -m
-# softland.study.pipeline`). The live design above must be that design, and the verdict
-# is the report's rule (`softland.study.claims.weight_exists`) applied to it.
+# The report reads the case's `design.json` (`figures/data/design.json` for the baseline,
+# `figures/data/paper_like/design.json` for the paper-like case; written by `python -m
+# softland.study pipeline --case <case>`). The live design above must be that design, and
+# the verdict is the report's rule (`softland.study.claims.weight_exists`) applied to it.
 
 # %%
 data = load(paths.DATA)["design"]

@@ -35,6 +35,12 @@
 #
 # Every number below is computed here by the `softland` library (expensive calls through
 # `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone).
+#
+# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`): `baseline`
+# (default; data in `figures/data/`, figure `figures/fig2.png`) or `paper_like` (the claim
+# atlas's paper-like configuration; data in `figures/data/paper_like/`, figure
+# `figures/paper_like/fig2.png`). Run `python -m softland.study pipeline --case <case>`
+# first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt
@@ -45,18 +51,16 @@ from softland import (
     Polytope,
     QuantizedMPC,
     admissible_set,
-    algorithm1,
     algorithm2,
     margin,
     reduce_cover,
 )
 from softland.invariance import phase_plane
 from softland.plotting import draw_histogram, draw_history
-from softland.study import claims, paths
+from softland.study import cases, claims
 from softland.study.cache import cached
-from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import initial_states
-from softland.study.design import design_for
+from softland.study.design import design_for, relaxed_input_set
 from softland.study.figures import figure2
 from softland.study.montecarlo import run, summarize, tunings
 from softland.study.report import load
@@ -68,8 +72,13 @@ from softland.study.vehicle import (
     sample_parameters,
 )
 
-case = CaseStudy()  # the ledger: every value with unit, equation and reason
+chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+# The ledger (every value with unit, equation and reason) and the case's files
+# (paths.DATA, paths.DESIGN, paths.figure(...)) under the names of softland.study.paths.
+case, paths = chosen.study, chosen.paths
 tol = DEFAULT  # every numerical threshold, with its reason
+print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
+      + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 TRIAL_STEPS = 6  # steps of the one trial written out below
 print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {case.horizon}, "
       f"starts in y0 in {case.start_positions} m; tunings:",
@@ -80,7 +89,7 @@ print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {
 
 # %%
 cover = cached(polytopic_cover, case, tol)
-alg1 = cached(algorithm1, case.Q, cover, case.X, tol)
+alg1 = relaxed_input_set(case, cover, tol, cached)  # U_k as the ledger's relaxed_input says
 print(f"{len(cover)} vertex systems; U with {len(alg1.U.vertices)} vertices; error set W with "
       f"{len(alg1.error_set.vertices)} vertices")
 
@@ -168,13 +177,13 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 # ## 6. The Monte Carlo
 #
 # Every (rule, tuning) pair sees the same seeded trials (trial $i$ draws from
-# `np.random.default_rng([seed, i])`). It runs on the design the pipeline stored in
-# `figures/data/design.json` (`design_for` loads it when its input hash matches), so the
-# counts can be compared with `figures/data/montecarlo.json`; the design must equal the
+# `np.random.default_rng([seed, i])`). It runs on the design the pipeline stored in the
+# case's `design.json` (`design_for` loads it when its input hash matches), so the
+# counts can be compared with the case's `montecarlo.json`; the design must equal the
 # live one above.
 
 # %%
-design = design_for(case, tol)
+design = design_for(case, tol, paths.DESIGN)
 runs = cached(run, design, case)
 rows = summarize(runs)
 print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
@@ -216,10 +225,12 @@ print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
 # ## Fig. 2
 #
 # The trials of the Monte Carlo above over the projected $\mathcal{X}_{rci}$ and
-# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed.
+# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed. The axes are the baseline's
+# for the baseline, and fit the trajectories for another case (`Case.fig2_limits`).
 
 # %%
-fig = figure2(runs, *phase_plane(case.X_rci, rci.C))
+xlim, ylim = chosen.fig2_limits(runs)
+fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
 fig.savefig(paths.figure("fig2"), dpi=150)
 fig.savefig(paths.figure("fig2", "pdf"))
 plt.show()

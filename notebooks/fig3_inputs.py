@@ -29,17 +29,25 @@
 # > $q_e$ for the electric actuator often has a different sign [from] the requested input
 # > $u_e$ depending on the requested input $u_a$ to the pneumatic actuator.
 #
-# The paper does not say which trial it shows; the ledger's `fig3_trial` names ours
-# (rule, tuning, trial index). This notebook re-simulates that trial from its seed,
-# exactly as the Monte Carlo does, and checks it against the trial the pipeline stored.
+# The paper does not say which trial it shows. For the baseline the ledger's `fig3_trial`
+# names ours (rule, tuning, trial index); for the paper-like case the ledger's `fig3_rule`
+# chooses it from the stored trials (`median_flip_fast`: the designed rule's fast-tuning
+# trial with the median sign-flip fraction, the lower median for an even count, then the
+# lowest index; `softland.study.cases.median_flip_trial`). This notebook re-simulates that
+# trial from its seed, exactly as the Monte Carlo does, and checks it against the trial
+# the pipeline stored.
+#
+# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`): `baseline`
+# (default; data in `figures/data/`, figure `figures/fig3.png`) or `paper_like` (data in
+# `figures/data/paper_like/`, figure `figures/paper_like/fig3.png`). Run `python -m
+# softland.study pipeline --case <case>` first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt
 import numpy as np
 
 from softland import DEFAULT, QuantizedMPC, RoundingRule
-from softland.study import claims, paths
-from softland.study.case_study import CaseStudy
+from softland.study import cases, claims
 from softland.study.closed_loop import initial_states, simulate_vehicle
 from softland.study.design import design_for
 from softland.study.figures import figure3
@@ -48,22 +56,26 @@ from softland.study.pipeline import load_trajectories
 from softland.study.report import load
 from softland.study.vehicle import nominal_model
 
-case = CaseStudy()  # the ledger
+chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+case, paths = chosen.study, chosen.paths  # the ledger; the case's files
 tol = DEFAULT
-rule, tuning, trial = case.fig3_trial
+stored_runs = load_trajectories(paths.TRAJECTORIES)  # every trial the pipeline stored
+rule, tuning, trial = chosen.fig3_trial(stored_runs)  # fig3_trial, or the fig3_rule's pick
+print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
+      + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 print(f"Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning "
       f"({tunings(case)[tuning]})")
 
 # %% [markdown]
 # ## 1. The trial, re-simulated from its seed
 #
-# The design is the one in `figures/data/design.json` (Fig. 1 and 2 notebooks check it
+# The design is the one in the case's `design.json` (Fig. 1 and 2 notebooks check it
 # against the live Algorithms 1 and 2). As in `montecarlo.run`: the initial states of all
 # trials come from `np.random.default_rng(seed)`, trial $i$'s true parameters from
 # `np.random.default_rng([seed, i])`.
 
 # %%
-design = design_for(case, tol)
+design = design_for(case, tol, paths.DESIGN)
 mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu, tunings(case)[tuning])
 rr = RoundingRule(design.Q, rule_weight(design, rule))
 x0 = initial_states(case, design.C, np.random.default_rng(case.seed), case.trials)[trial]
@@ -95,13 +107,13 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # %% [markdown]
 # ## 3. The claim, from the numbers the report uses
 #
-# The re-simulated trial must be the one the pipeline stored in
-# `figures/data/trajectories.npz` (same seed, same design, same code). The verdict is
-# the report's rule (`softland.study.claims.sign_flips_often`) on the rates over all
-# trials in `montecarlo.json`, with the ledger's thresholds for 'often' and 'partly'.
+# The re-simulated trial must be the one the pipeline stored in the case's
+# `trajectories.npz` (same seed, same design, same code). The verdict is the report's
+# rule (`softland.study.claims.sign_flips_often`) on the rates over all trials in
+# `montecarlo.json`, with the ledger's thresholds for 'often' and 'partly'.
 
 # %%
-stored = load_trajectories(paths.TRAJECTORIES)[(rule, tuning)][trial]
+stored = stored_runs[(rule, tuning)][trial]
 assert all(np.array_equal(stored[name], getattr(traj, name)) for name in ("x", "u", "q")), \
     "the re-simulated trial differs from the stored one"
 files = load(paths.DATA)

@@ -1,9 +1,23 @@
 """The figures pipeline: offline design, Monte Carlo, recording, sweep (``nox -s figures``).
 
-``python -m softland.study.pipeline`` writes ``figures/data/design.json`` (cached by hash),
-``figures/data/montecarlo.json``, ``figures/data/trajectories.npz`` (the arrays the
-Fig. 2/3 notebooks plot), ``figures/closed_loop.rrd`` and, with ``--sweep``,
-``figures/data/sweep.json``.
+``python -m softland.study.pipeline`` writes, for the baseline case,
+``figures/data/design.json`` (cached by hash), ``figures/data/montecarlo.json``,
+``figures/data/trajectories.npz`` (the arrays the Fig. 2/3 notebooks plot),
+``figures/closed_loop.rrd`` and, with ``--sweep``, ``figures/data/sweep.json``.
+
+``--case paper_like`` (or ``SOFTLAND_CASE=paper_like``; see :mod:`softland.study.cases`)
+runs the claim atlas's paper-like configuration, read from ``figures/data/atlas.json``,
+with the case's own trial count, into ``figures/data/paper_like/``: ``design.json`` (same
+schema), ``montecarlo.json``, ``trajectories.npz`` and ``case.json`` (the atlas row's id and
+values, and the Fig. 3 trial its ``fig3_rule`` picks). The recording and the sweep are the
+baseline's only: the viewer shows one recording, and the sweep is a slice around the
+ledger's values. Then the same notebooks draw the case's figures into
+``figures/paper_like/``::
+
+    python -m softland.study pipeline --case paper_like
+    SOFTLAND_CASE=paper_like jupytext --to ipynb --execute --run-path . \\
+        --output figures/notebooks/paper_like/fig1_rounding.ipynb notebooks/fig1_rounding.py
+    # ... the same for notebooks/fig2_closed_loop.py, then notebooks/fig3_inputs.py
 """
 
 from __future__ import annotations
@@ -18,8 +32,8 @@ import numpy as np
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
 from softland.study import paths
-from softland.study.case_study import CaseStudy
-from softland.study.design import DEFAULT_PATH, load_design, write_design
+from softland.study.cases import CaseNotAvailableError, selected
+from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
 
@@ -47,19 +61,39 @@ def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], 
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--force", action="store_true", help="recompute the cached design")
-    parser.add_argument("--sweep", action="store_true", help="also run the sensitivity sweep")
+    parser.add_argument("--sweep", action="store_true", help="also run the sensitivity sweep "
+                        "(baseline only)")
+    parser.add_argument("--case", choices=paths.CASES, default=None,
+                        help="the case study (default: $SOFTLAND_CASE, else baseline)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
-    case = CaseStudy()
-    write_design(DEFAULT_PATH, case, force=args.force)
-    design = load_design(DEFAULT_PATH)
-    data, fixed = montecarlo_json(design, case)
-    paths.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
-    save_trajectories(paths.TRAJECTORIES, fixed)
-    write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
-                    selected=case.fig3_trial)
+    try:
+        chosen = selected(args.case)
+    except (CaseNotAvailableError, ValueError) as err:  # no atlas yet, or a bad SOFTLAND_CASE
+        parser.error(str(err))
+    if args.sweep and chosen.name != "baseline":
+        parser.error("--sweep is the baseline's sensitivity sweep; run it without --case "
+                     f"{chosen.name}")
+    case, files = chosen.study, chosen.paths
+    for folder in (files.DATA, files.FIGURES):  # the notebooks save the case's figures there
+        folder.mkdir(parents=True, exist_ok=True)
+    write_design(files.DESIGN, case, force=args.force)
+    design = load_design(files.DESIGN)
+    data, fixed = montecarlo_json(design, case)  # case.trials trials per (rule, tuning)
+    files.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
+    save_trajectories(files.TRAJECTORIES, fixed)
+    fig3 = chosen.fig3_trial(fixed)
+    if chosen.name == "baseline":
+        write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
+                        selected=fig3)
+    else:
+        files.CASE.write_text(json.dumps({**chosen.to_json(), "fig3_trial": list(fig3)},
+                                         indent=1) + "\n")
+    print(f"case {chosen.name}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id
+                                   else "") + f": data in {files.DATA}; Fig. 3 shows {fig3}")
     for row in data["runs"]:
         print(f"{row['rule']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "

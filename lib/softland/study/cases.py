@@ -1,0 +1,206 @@
+"""Which case study the pipeline and the figure notebooks run: the baseline or the paper-like one.
+
+Two cases have their own data and figures:
+
+- ``baseline``: the ledger's values (``CaseStudy()``), data in ``figures/data/``, figures
+  ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the ledger's ``fig3_trial``;
+- ``paper_like``: the claim atlas's paper-like configuration (the criterion is written in
+  ``case_study.READINGS``; :func:`softland.study.atlas.paper_like` applies it), read from
+  ``figures/data/atlas.json`` key ``paper_like`` and mapped to a :class:`CaseStudy` by
+  :func:`softland.study.atlas.configure`, as the atlas evaluated it; data in
+  ``figures/data/paper_like/``, figures in ``figures/paper_like/``; Fig. 3 shows the trial
+  that the ledger's ``fig3_rule`` picks (:func:`median_flip_trial`).
+
+The case is named by ``--case`` (pipeline) or the environment variable ``SOFTLAND_CASE``
+(default ``baseline``), so the same notebooks draw either case. To regenerate the
+paper-like figures once the atlas has written ``figures/data/atlas.json``::
+
+    python -m softland.study pipeline --case paper_like
+    SOFTLAND_CASE=paper_like jupytext --to ipynb --execute --run-path . \\
+        --output figures/notebooks/paper_like/fig1_rounding.ipynb notebooks/fig1_rounding.py
+    # ... and the same for fig2_closed_loop.py, fig3_inputs.py (in this order)
+
+(``SOFTLAND_CASE=paper_like nox -s notebooks`` runs the pipeline and every notebook for
+the paper-like case, but writes the executed notebooks over the baseline's HTML in
+``figures/notebooks/``.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from softland.study import paths
+from softland.study.case_study import CaseStudy
+from softland.tolerances import DEFAULT, Tolerances
+
+log = logging.getLogger(__name__)
+
+#: The environment variable naming the case of the notebooks (and the pipeline's default).
+ENV_VAR = "SOFTLAND_CASE"
+DEFAULT_CASE = "baseline"
+#: Fig. 2's axes for the baseline (kept, so that the committed fig2.png does not change).
+BASELINE_FIG2_LIMITS = ((-55.0, 4.0), (-1.2, 9.0))
+
+
+class CaseNotAvailableError(RuntimeError):
+    """The case asked for cannot be built (the atlas has not written what it needs)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case study: its ledger values, its files, and where it came from.
+
+    ``study`` is the :class:`CaseStudy` (every value, with the ledger's reasons);
+    ``paths`` its files (:class:`softland.study.paths.CasePaths`: ``DATA``, ``DESIGN``,
+    ``MONTECARLO``, ``TRAJECTORIES``, ``figure()``). For the paper-like case ``atlas_id``
+    is the atlas row's id, ``values`` its configuration, ``distance`` its normalized
+    distance to the baseline and ``qualifies`` whether it meets the paper-like criterion
+    (False: the atlas's closest configuration, which misses ``missed``).
+    """
+
+    name: str
+    study: CaseStudy
+    paths: paths.CasePaths
+    atlas_id: str | None = None
+    values: dict | None = field(default=None, compare=False)
+    distance: float | None = None
+    qualifies: bool | None = None
+    missed: tuple[str, ...] = ()
+
+    def fig3_trial(self, trajectories: dict) -> tuple[str, str, int]:
+        """(rule, tuning, trial index) of Fig. 3.
+
+        The baseline keeps the ledger's ``fig3_trial`` (``trajectories`` unused); another
+        case applies the ledger's ``fig3_rule`` to ``trajectories`` ((rule, tuning) ->
+        list of trials, as :func:`softland.study.montecarlo.run` returns or
+        :func:`softland.study.pipeline.load_trajectories` reads them back).
+        """
+        if self.name == "baseline":
+            return tuple(self.study.fig3_trial)
+        return fig3_by_rule(self.study.fig3_rule, trajectories)
+
+    def fig2_limits(self, trajectories: dict) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(xlim, ylim) of Fig. 2: the baseline's fixed axes; for another case from 10 %
+        beyond the farthest start to the target, and up to 10 % above the fastest sample
+        (at least the baseline's 9 m/s)."""
+        if self.name == "baseline":
+            return BASELINE_FIG2_LIMITS
+        x = [np.asarray(_field(t, "x")) for trials in trajectories.values() for t in trials]
+        far = min([self.study.start_positions[0], *(float(a[:, 0].min()) for a in x)])
+        fast = max([0.0, *(float(a[:, 1].max()) for a in x)])
+        return (1.1 * far, 4.0), (-1.2, max(BASELINE_FIG2_LIMITS[1][1], 1.1 * fast))
+
+    def to_json(self) -> dict[str, object]:
+        """Where the case came from (written to ``paths.CASE`` by the pipeline)."""
+        return {"case": self.name, "atlas_id": self.atlas_id, "values": self.values,
+                "distance": self.distance, "qualifies": self.qualifies,
+                "missed": list(self.missed), "fig3_rule": self.study.fig3_rule,
+                "trials": self.study.trials}
+
+
+def case_name(name: str | None = None) -> str:
+    """``name``, else ``$SOFTLAND_CASE``, else 'baseline'; checked against ``paths.CASES``."""
+    name = name or os.environ.get(ENV_VAR) or DEFAULT_CASE
+    if name not in paths.CASES:
+        raise ValueError(f"unknown case {name!r} (from {ENV_VAR} or --case); choose one of "
+                         f"{paths.CASES}")
+    return name
+
+
+def study_at(values: dict[str, object], base: CaseStudy | None = None) -> CaseStudy:
+    """The :class:`CaseStudy` of an atlas configuration, exactly as
+    :func:`softland.study.atlas.evaluate` builds it (``configure``, then the named rows'
+    private ``_rci_xq_max`` override)."""
+    from softland.study import atlas
+
+    study = atlas.configure({k: v for k, v in values.items() if not k.startswith("_")}, base)
+    if "_rci_xq_max" in values:
+        study = dataclasses.replace(study, rci_xq_max=values["_rci_xq_max"])
+    return study
+
+
+def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:
+    """The ``paper_like`` entry of ``atlas.json``; :class:`CaseNotAvailableError` if the file is
+    missing or the entry has no configuration."""
+    path = paths.ATLAS if atlas_path is None else Path(atlas_path)
+    if not path.exists():
+        raise CaseNotAvailableError(
+            f"the paper-like case needs the claim atlas's {path}, which does not exist; run "
+            f"the atlas first (`nox -s atlas` or `python -m softland.study atlas`), or use "
+            f"{ENV_VAR}=baseline")
+    entry = json.loads(path.read_text()).get("paper_like") or {}
+    if not entry.get("values"):
+        raise CaseNotAvailableError(
+            f"{path} has no paper-like configuration (key 'paper_like' has no 'values': no "
+            f"atlas row had a design and a Monte Carlo); there is no paper-like case to draw")
+    return entry
+
+
+def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
+    """The case named ``name`` (default: ``$SOFTLAND_CASE``, else 'baseline').
+
+    'paper_like' reads ``atlas_path`` (default ``paths.ATLAS``); a configuration that
+    does not qualify (the atlas's closest one) is returned with ``qualifies=False`` and a
+    warning naming the claims it misses.
+    """
+    name = case_name(name)
+    if name == "baseline":
+        return Case(name, CaseStudy(), paths.for_case(name))
+    entry = paper_like_entry(atlas_path)
+    case = Case(name, study_at(entry["values"]), paths.for_case(name),
+                atlas_id=None if entry.get("id") is None else str(entry["id"]),
+                values=dict(entry["values"]), distance=entry.get("distance"),
+                qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
+    if not case.qualifies:
+        log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
+                    "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
+    return case
+
+
+def _field(trial, name: str) -> np.ndarray:
+    """An array of a trial: a Trajectory or a dict of arrays (``load_trajectories``)."""
+    return trial[name] if isinstance(trial, dict) else getattr(trial, name)
+
+
+def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:
+    """Each trial's sign-flip fraction (:func:`softland.study.montecarlo.sign_flips`:
+    steps with u_e != 0 whose q_e has the opposite sign), the measure the report uses."""
+    from softland.study.montecarlo import sign_flips
+
+    return [sign_flips(_field(t, "u"), _field(t, "q"), tol=tol) for t in trials]
+
+
+def median_flip_trial(trials, tol: Tolerances = DEFAULT) -> int:
+    """Index of the trial whose sign-flip fraction is the median over ``trials``.
+
+    The ledger's rule (``fig3_rule``): for an even count the lower median (the
+    ``(n - 1) // 2``-th of the sorted fractions, 0-based), and of the trials with that
+    fraction the lowest index. E.g. fractions [0.1, 0.5, 0.3] -> 2; [0.1, 0.5, 0.3, 0.2]
+    -> 3 (lower median 0.2); [0.3, 0.1, 0.3] -> 0.
+    """
+    fractions = flip_fractions(trials, tol)
+    if not fractions:
+        raise ValueError("no trials to choose Fig. 3's trial from")
+    median = sorted(fractions)[(len(fractions) - 1) // 2]
+    return fractions.index(median)
+
+
+#: Each ``CaseStudy.fig3_rule``: the (rule, tuning) whose trials it chooses from.
+FIG3_RULES = {"median_flip_fast": ("designed", "fast")}
+
+
+def fig3_by_rule(rule_name: str, trajectories: dict) -> tuple[str, str, int]:
+    """(rule, tuning, trial) that the ledger's ``fig3_rule`` picks from ``trajectories``."""
+    if rule_name not in FIG3_RULES:
+        raise ValueError(f"unknown fig3_rule {rule_name!r}; known: {sorted(FIG3_RULES)}")
+    rule, tuning = FIG3_RULES[rule_name]
+    if (rule, tuning) not in trajectories:
+        raise KeyError(f"fig3_rule {rule_name!r} needs the ({rule}, {tuning}) trials")
+    return rule, tuning, median_flip_trial(trajectories[(rule, tuning)])

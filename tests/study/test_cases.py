@@ -1,0 +1,296 @@
+"""Which case study the pipeline and notebooks run (softland.study.cases), without the atlas.
+
+A fake ``atlas.json`` whose paper-like values are the atlas baseline stands in for the
+atlas run; the pipeline's wiring is checked with its expensive stages replaced by fakes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from softland.study import atlas, cases, paths, pipeline
+from softland.study.case_study import CaseStudy
+
+ROOT = Path(__file__).resolve().parents[2]
+FIGURE_NOTEBOOKS = ("fig1_rounding.py", "fig2_closed_loop.py", "fig3_inputs.py")
+
+
+@pytest.fixture
+def tree(tmp_path, monkeypatch):
+    """paths pointed at an empty figures tree in tmp_path; SOFTLAND_CASE unset."""
+    figures = tmp_path / "figures"
+    monkeypatch.setattr(paths, "FIGURES", figures)
+    monkeypatch.setattr(paths, "DATA", figures / "data")
+    monkeypatch.setattr(paths, "ATLAS", figures / "data" / "atlas.json")
+    monkeypatch.setattr(paths, "RECORDING", figures / "closed_loop.rrd")
+    monkeypatch.delenv(cases.ENV_VAR, raising=False)
+    (figures / "data").mkdir(parents=True)
+    return figures
+
+
+def write_atlas(figures: Path, paper_like: dict) -> Path:
+    path = figures / "data" / "atlas.json"
+    # Through JSON as the atlas writes it: booleans, integers and strings survive.
+    path.write_text(json.dumps({"rows": [], "paper_like": paper_like}))
+    return path
+
+
+def paper_like_entry(values=None, **extra) -> dict:
+    values = dict(atlas.BASELINE) if values is None else values
+    return {"qualifies": True, "id": "baseline", "values": values,
+            "distance": atlas.distance(values), "missed": [], "qualifying": ["baseline"],
+            **extra}
+
+
+def trial(flip: float, steps: int = 20) -> dict:
+    """A synthetic trial: u_e = +1 every step, q_e = -1 in ``flip`` of them (else +1)."""
+    k = round(flip * steps)
+    u = np.column_stack([np.ones(steps), np.zeros(steps)])
+    q = np.column_stack([np.r_[-np.ones(k), np.ones(steps - k)], np.zeros(steps)])
+    return {"u": u, "q": q}
+
+
+# -- selecting a case -------------------------------------------------------------------
+
+def test_baseline_is_the_default_and_keeps_todays_files(tree):
+    chosen = cases.selected()
+    assert chosen.name == "baseline" and chosen.study == CaseStudy()
+    assert chosen.atlas_id is None
+    assert chosen.paths.DATA == paths.DATA and chosen.paths.FIGURES == paths.FIGURES
+    assert chosen.paths.DESIGN == paths.DATA / "design.json"
+    assert chosen.paths.MONTECARLO == paths.DATA / "montecarlo.json"
+    assert chosen.paths.TRAJECTORIES == paths.DATA / "trajectories.npz"
+    assert chosen.paths.figure("fig1") == paths.FIGURES / "fig1.png"
+    assert chosen.paths.figure("fig2", "pdf") == paths.FIGURES / "fig2.pdf"
+    # Fig. 3: the ledger's fixed trial, whatever the trajectories.
+    assert chosen.fig3_trial({}) == CaseStudy().fig3_trial
+    assert chosen.fig2_limits({}) == ((-55.0, 4.0), (-1.2, 9.0))
+
+
+def test_unchanged_module_paths_for_the_real_tree():
+    """for_case('baseline') is exactly today's files (the committed numbers' places)."""
+    base = paths.for_case("baseline")
+    assert (base.DATA, base.DESIGN, base.MONTECARLO, base.TRAJECTORIES) == (
+        paths.DATA, paths.DESIGN, paths.MONTECARLO, paths.TRAJECTORIES)
+    assert base.figure("fig3") == paths.figure("fig3")
+    pl = paths.for_case("paper_like")
+    assert pl.DATA == paths.DATA / "paper_like" and pl.FIGURES == paths.FIGURES / "paper_like"
+
+
+def test_paper_like_from_the_atlas(tree, monkeypatch):
+    write_atlas(tree, paper_like_entry())
+    monkeypatch.setenv(cases.ENV_VAR, "paper_like")
+    chosen = cases.selected()
+    assert chosen.name == "paper_like" and chosen.atlas_id == "baseline"
+    assert chosen.study == atlas.configure(atlas.BASELINE)
+    assert chosen.qualifies is True and chosen.values == atlas.BASELINE
+    assert chosen.paths.DATA == tree / "data" / "paper_like"
+    assert chosen.paths.FIGURES == tree / "paper_like"
+    assert chosen.paths.DESIGN == tree / "data" / "paper_like" / "design.json"
+    assert chosen.paths.MONTECARLO == tree / "data" / "paper_like" / "montecarlo.json"
+    assert chosen.paths.TRAJECTORIES == tree / "data" / "paper_like" / "trajectories.npz"
+    assert chosen.paths.figure("fig1") == tree / "paper_like" / "fig1.png"
+    assert chosen.paths.figure("fig3", "pdf") == tree / "paper_like" / "fig3.pdf"
+    # The argument wins over the environment.
+    assert cases.selected("baseline").study == CaseStudy()
+
+
+def test_paper_like_is_the_case_the_atlas_evaluated(tree):
+    """Values away from the baseline, and the named rows' private _rci_xq_max override."""
+    values = {**atlas.BASELINE, "gamma_max": 0.2, "dt": 0.25, "N": 12,
+              "start_speed": "upper_boundary", "_rci_xq_max": 1.0}
+    write_atlas(tree, paper_like_entry(values, id="|x_q| <= 1.0"))
+    chosen = cases.selected("paper_like")
+    expected = atlas.configure({k: v for k, v in values.items() if k != "_rci_xq_max"})
+    assert chosen.study.rci_xq_max == 1.0 and expected.rci_xq_max == 1.5
+    assert chosen.study == CaseStudy(**{**expected.parameters(), "rci_xq_max": 1.0})
+    assert chosen.study.gamma_max == 0.2 and chosen.study.horizon == 12
+    assert chosen.study.max_steps == 1200  # the atlas's 300 s at dt = 0.25 s
+    assert chosen.atlas_id == "|x_q| <= 1.0"
+
+
+def test_a_closest_configuration_that_does_not_qualify_is_usable_and_says_so(tree, caplog):
+    write_atlas(tree, paper_like_entry(qualifies=False, missed=["naive_violates_X"],
+                                       qualifying=[]))
+    chosen = cases.selected("paper_like")
+    assert chosen.qualifies is False and chosen.missed == ("naive_violates_X",)
+    assert "naive_violates_X" in caplog.text
+
+
+def test_missing_atlas_is_a_clear_error(tree):
+    with pytest.raises(cases.CaseNotAvailableError, match=r"atlas\.json.*does not exist"):
+        cases.selected("paper_like")
+
+
+@pytest.mark.parametrize("entry", [None, {}, {"qualifies": False, "id": None, "values": None,
+                                               "missed": ["weight_exists"]}])
+def test_an_atlas_without_paper_like_values_is_a_clear_error(tree, entry):
+    path = tree / "data" / "atlas.json"
+    path.write_text(json.dumps({"rows": []} if entry is None else {"paper_like": entry}))
+    with pytest.raises(cases.CaseNotAvailableError, match="no paper-like configuration"):
+        cases.selected("paper_like")
+
+
+def test_unknown_case_names(tree, monkeypatch):
+    with pytest.raises(ValueError, match="unknown case"):
+        cases.selected("paperlike")
+    monkeypatch.setenv(cases.ENV_VAR, "nope")
+    with pytest.raises(ValueError, match="SOFTLAND_CASE"):
+        cases.selected()
+    with pytest.raises(ValueError, match="unknown case"):
+        paths.for_case("nope")
+
+
+# -- Fig. 3's trial by the ledger's rule ------------------------------------------------
+
+def test_flip_fractions_are_the_reports_measure():
+    assert cases.flip_fractions([trial(0.1), trial(0.5), trial(0.3)]) == pytest.approx(
+        [0.1, 0.5, 0.3])
+
+
+@pytest.mark.parametrize(("flips", "picked"), [
+    ([0.1, 0.5, 0.3], 2),              # odd count: the middle value
+    ([0.1, 0.5, 0.3, 0.2], 3),         # even count: the lower median (0.2)
+    ([0.3, 0.1, 0.3], 0),              # the median value twice: the lowest index
+    ([0.0, 0.0, 0.0, 0.0], 0),         # slow-tuning-like trials without a flip
+    ([0.45], 0),
+])
+def test_median_flip_trial(flips, picked):
+    assert cases.median_flip_trial([trial(f) for f in flips]) == picked
+
+
+def test_median_flip_trial_accepts_trajectory_objects():
+    objs = [SimpleNamespace(**trial(f)) for f in (0.2, 0.6, 0.4, 0.8, 0.0)]
+    assert cases.median_flip_trial(objs) == 2  # sorted 0, .2, .4, .6, .8: 0.4 is trial 2
+
+
+def test_median_flip_trial_needs_trials():
+    with pytest.raises(ValueError, match="no trials"):
+        cases.median_flip_trial([])
+
+
+def test_paper_like_fig3_picks_the_designed_fast_median(tree):
+    write_atlas(tree, paper_like_entry())
+    chosen = cases.selected("paper_like")
+    runs = {("designed", "fast"): [trial(f) for f in (0.1, 0.5, 0.3)],
+            ("naive", "fast"): [trial(f) for f in (0.9, 0.0, 0.2)],
+            ("designed", "slow"): [trial(0.0)] * 3}
+    assert chosen.study.fig3_rule == "median_flip_fast"
+    assert chosen.fig3_trial(runs) == ("designed", "fast", 2)
+    with pytest.raises(KeyError, match="designed, fast"):
+        chosen.fig3_trial({("designed", "slow"): runs[("designed", "slow")]})
+
+
+# -- the pipeline's wiring (expensive stages faked) -------------------------------------
+
+def _fake_trajectory(flip: float, x0: float) -> SimpleNamespace:
+    t = trial(flip, steps=10)
+    x = np.column_stack([np.linspace(x0, 0.0, 10), np.linspace(2.0, 0.0, 10), np.zeros(10)])
+    return SimpleNamespace(**t, x=x, margin_X=np.ones(10), margin_C=np.ones(10))
+
+
+@pytest.fixture
+def fake_stages(monkeypatch):
+    """pipeline with design, Monte Carlo and recording replaced by recorders."""
+    calls: dict[str, list] = {"design": [], "montecarlo": [], "recording": []}
+
+    def write_design(path, case, force=False):
+        calls["design"].append((Path(path), case))
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text("{}")
+        return {}
+
+    def montecarlo_json(design, case):
+        calls["montecarlo"].append(case)
+        fixed = {(r, t): [_fake_trajectory(f, -case.start_positions[0])
+                          for f in (0.4, 0.1, 0.2, 0.3)]
+                 for r in ("designed", "naive") for t in ("fast", "slow")}
+        rows = [{"rule": r, "tuning": t, "trials": case.trials, "violated_X": 0, "left_C": 0,
+                 "reached_target": case.trials} for (r, t) in fixed]
+        return {"runs": rows}, fixed
+
+    def write_recording(path, runs, *planes, selected):
+        calls["recording"].append((Path(path), selected))
+
+    monkeypatch.setattr(pipeline, "write_design", write_design)
+    monkeypatch.setattr(pipeline, "load_design", lambda path: SimpleNamespace(X_rci=None, C=None))
+    monkeypatch.setattr(pipeline, "montecarlo_json", montecarlo_json)
+    monkeypatch.setattr(pipeline, "write_recording", write_recording)
+    monkeypatch.setattr(pipeline, "phase_plane", lambda X, C: (None, None))
+    return calls
+
+
+def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, capsys):
+    write_atlas(tree, paper_like_entry())
+    pipeline.main(["--case", "paper_like"])
+    data = tree / "data" / "paper_like"
+    assert [p for p, _ in fake_stages["design"]] == [data / "design.json"]
+    assert fake_stages["montecarlo"] == [atlas.configure(atlas.BASELINE)]
+    assert fake_stages["recording"] == []  # the recording is the baseline's only
+    assert (data / "montecarlo.json").exists() and (data / "trajectories.npz").exists()
+    assert (tree / "paper_like").is_dir()  # where the notebooks save the figures
+    assert not (tree / "data" / "montecarlo.json").exists()
+    case = json.loads((data / "case.json").read_text())
+    # designed/fast flips 0.4, 0.1, 0.2, 0.3: lower median 0.2 -> trial 2.
+    assert case["fig3_trial"] == ["designed", "fast", 2]
+    assert case["atlas_id"] == "baseline" and case["values"] == atlas.BASELINE
+    assert case["trials"] == CaseStudy().trials
+    stored = pipeline.load_trajectories(data / "trajectories.npz")
+    assert len(stored[("designed", "fast")]) == 4
+    assert "case paper_like (atlas row baseline)" in capsys.readouterr().out
+
+
+def test_pipeline_case_from_the_environment(tree, fake_stages, monkeypatch):
+    write_atlas(tree, paper_like_entry())
+    monkeypatch.setenv(cases.ENV_VAR, "paper_like")
+    pipeline.main([])
+    assert fake_stages["design"][0][0] == tree / "data" / "paper_like" / "design.json"
+
+
+def test_pipeline_baseline_is_unchanged(tree, fake_stages):
+    pipeline.main([])
+    assert [p for p, _ in fake_stages["design"]] == [tree / "data" / "design.json"]
+    assert fake_stages["montecarlo"] == [CaseStudy()]
+    assert fake_stages["recording"] == [(tree / "closed_loop.rrd", CaseStudy().fig3_trial)]
+    assert (tree / "data" / "montecarlo.json").exists()
+    assert not (tree / "data" / "case.json").exists()
+    assert not (tree / "data" / "paper_like").exists()
+
+
+def test_pipeline_paper_like_without_atlas_fails_before_computing(tree, fake_stages, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        pipeline.main(["--case", "paper_like"])
+    assert exit_.value.code == 2
+    assert "atlas.json, which does not exist" in capsys.readouterr().err
+    assert fake_stages["design"] == []
+
+
+def test_pipeline_sweep_is_the_baselines(tree, fake_stages):
+    write_atlas(tree, paper_like_entry())
+    with pytest.raises(SystemExit):
+        pipeline.main(["--case", "paper_like", "--sweep"])
+    assert fake_stages["design"] == []
+
+
+# -- the notebooks read the case --------------------------------------------------------
+
+@pytest.mark.parametrize("name", FIGURE_NOTEBOOKS)
+def test_figure_notebooks_use_the_selected_case(name):
+    text = (ROOT / "notebooks" / name).read_text()
+    assert "chosen = cases.selected()" in text
+    assert "case, paths = chosen.study, chosen.paths" in text
+    # Never the module's paths nor the bare ledger: those are the baseline's.
+    assert "from softland.study import cases, claims" in text
+    assert "CaseStudy()" not in text and "import paths" not in text
+    if name != "fig1_rounding.py":
+        assert "design_for(case, tol, paths.DESIGN)" in text
+
+
+def test_fig3_notebook_uses_the_cases_rule():
+    text = (ROOT / "notebooks" / "fig3_inputs.py").read_text()
+    assert "chosen.fig3_trial(stored_runs)" in text and "case.fig3_trial" not in text
