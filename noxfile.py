@@ -25,12 +25,18 @@ LOCK = "requirements/figures.lock"
 # Multi-threaded OpenBLAS on this 2-core machine gave tail latencies 10-300x the median.
 # SOURCE_DATE_EPOCH: matplotlib then writes a fixed creation date into the PDFs, so a rerun
 # reproduces them byte for byte.
+# SOFTLAND_CASE: the baseline, whatever the caller's shell exports (the paper-like case is
+# its own step of the figures session).
 ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
-       "SOURCE_DATE_EPOCH": "0"}
+       "SOURCE_DATE_EPOCH": "0", "SOFTLAND_CASE": "baseline"}
 # Executed in this order: the tutorial, then Fig. 1 (computes the design through the cache),
 # Fig. 2 (loads it, adds Algorithm 2 and the Monte Carlo), Fig. 3.
 NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
-             "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py", "notebooks/atlas.py"]
+             "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py", "notebooks/atlas.py",
+             "notebooks/baselines.py"]
+#: The notebooks that draw a case study's Fig. 1-3 (run again for the paper-like case).
+CASE_NOTEBOOKS = NOTEBOOKS[1:4]
+ATLAS_JSON = Path("figures/data/atlas.json")
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 NOTEBOOK_HTML = Path("figures/notebooks")
 # In the kernel, figures are shown inline (into the HTML); savefig writes the same files as
@@ -53,7 +59,8 @@ def _install(session: nox.Session, *extra_locks: str) -> float:
     return time.perf_counter() - t0
 
 
-def _run_notebooks(session: nox.Session) -> None:
+def _run_notebooks(session: nox.Session, notebooks=NOTEBOOKS, html: Path = NOTEBOOK_HTML,
+                   env: dict | None = None) -> None:
     """Execute every notebook with a kernel into figures/notebooks/*.ipynb, then HTML.
 
     The notebooks call the library on live objects; their expensive calls go through
@@ -61,15 +68,28 @@ def _run_notebooks(session: nox.Session) -> None:
     figure (figures/fig*.png/.pdf) and fails on an assert if its live numbers disagree
     with figures/data/*.json, which the pipeline wrote just before.
     """
-    NOTEBOOK_HTML.mkdir(parents=True, exist_ok=True)
+    env = NOTEBOOK_ENV if env is None else env
+    html.mkdir(parents=True, exist_ok=True)
     executed = []
-    for nb in NOTEBOOKS:
-        out = str(NOTEBOOK_HTML / f"{Path(nb).stem}.ipynb")
+    for nb in notebooks:
+        out = str(html / f"{Path(nb).stem}.ipynb")
         # --run-path .: the kernel runs in the repository root, as the scripts did.
         session.run("jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
-                    "--output", out, nb, env=NOTEBOOK_ENV)
+                    "--output", out, nb, env=env)
         executed.append(out)
-    session.run("jupyter", "nbconvert", "--to", "html", *executed, env=NOTEBOOK_ENV)
+    session.run("jupyter", "nbconvert", "--to", "html", *executed, env=env)
+
+
+def _paper_like(session: nox.Session) -> None:
+    """The atlas's paper-like case: its pipeline and Fig. 1-3 notebooks (once atlas.json
+    exists; the atlas itself is ``nox -s atlas``, hours, not part of this session)."""
+    if not ATLAS_JSON.exists():
+        session.log("figures/data/atlas.json not written yet: no paper-like case")
+        return
+    session.run("python", "-m", "softland.study", "pipeline", "--case", "paper_like",
+                env={**ENV, "SOFTLAND_CASE": "paper_like"})
+    _run_notebooks(session, CASE_NOTEBOOKS, NOTEBOOK_HTML / "paper_like",
+                   {**NOTEBOOK_ENV, "SOFTLAND_CASE": "paper_like"})
 
 
 def _record(session: nox.Session, install_s: float, t0: float) -> None:
@@ -109,7 +129,9 @@ def figures(session: nox.Session) -> None:
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
     session.run("python", "-m", "softland.study.pipeline", "--sweep", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
+    _paper_like(session)
     _record(session, install_s, t0)
     _merge_timings()
     # Last: the report and the README's timing table read everything written above.
@@ -122,6 +144,7 @@ def notebooks(session: nox.Session) -> None:
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
     session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
     _record(session, install_s, t0)
 

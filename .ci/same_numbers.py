@@ -1,6 +1,7 @@
 """CI: the figures session reproduced the committed numbers (all but the timings).
 
-Compares figures/data/{design,montecarlo,sweep}.json as regenerated on this machine with
+Compares figures/data/{design,montecarlo,sweep,baselines}.json and the paper-like case's
+design.json and montecarlo.json as regenerated on this machine with
 the committed versions (git HEAD); keys that hold wall times are skipped, floats are
 compared to REL. Every difference is listed. The run fails if a difference touches a
 number the report's claims rest on (CLAIMS: W*, alpha*, Algorithm 1's choice, the
@@ -17,7 +18,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-FILES = ["figures/data/design.json", "figures/data/montecarlo.json", "figures/data/sweep.json"]
+FILES = ["figures/data/design.json", "figures/data/montecarlo.json", "figures/data/sweep.json",
+         "figures/data/baselines.json", "figures/data/paper_like/design.json",
+         "figures/data/paper_like/montecarlo.json"]
 REL, ABS = 1e-6, 1e-9
 CLAIMS = ("W_star", "alpha", "max_wWw", "algorithm1_chosen_k", "contained", "min_slack_sign",
           "violated_X", "left_C", "reached_target", "fallback_steps", "corrected_steps",
@@ -25,7 +28,8 @@ CLAIMS = ("W_star", "alpha", "max_wWw", "algorithm1_chosen_k", "contained", "min
 
 
 def is_timing(key: str) -> bool:
-    return key in ("seconds", "solve_time", "setup_time") or key.endswith("_s")
+    return (key in ("seconds", "solve_time", "setup_time", "solve_times")
+            or key.endswith("_s") or key.startswith("solve_us"))
 
 
 def diff(old, new, path: str, key: str, out: list[tuple[str, str]]) -> None:
@@ -62,8 +66,11 @@ def with_signs(d):
 def main() -> int:
     problems: list[tuple[str, str]] = []
     for name in FILES:
-        committed = subprocess.run(["git", "show", f"HEAD:{name}"], check=True,
-                                   capture_output=True, text=True).stdout
+        shown = subprocess.run(["git", "show", f"HEAD:{name}"], capture_output=True, text=True)
+        if shown.returncode != 0:  # not committed (yet): nothing to compare with
+            print(f"skipped {name}: not in HEAD")
+            continue
+        committed = shown.stdout
         diff(with_signs(json.loads(committed)), with_signs(json.loads(Path(name).read_text())),
              name, "", problems)
     claims = [line for key, line in problems if key in CLAIMS]

@@ -174,3 +174,35 @@ def _check_relaxed_set(U: Polytope, Q: np.ndarray, tol: Tolerances = DEFAULT) ->
         raise ValueError("U must be a bounded polytope")
     if not np.all(U.contains(Q, tol.geometry)):
         raise ValueError("U must contain conv(Q) (Sec. 3.2): some point of Q lies outside U")
+
+
+def hessian_weight(H, m: int, kind: str = "schur") -> np.ndarray:
+    """The weight of finite-control-set MPC: the metric of the QP's Hessian on u_0.
+
+    For the condensed QP of (11), cost 1/2 z'Hz + ... in z = [u_0; u_1; ...], the cost
+    of moving u_0 by d while the later inputs re-optimize (unconstrained) is
+    1/2 d'S d with S = H_00 - H_0r H_rr^-1 H_r0, the Schur complement ("schur"); the
+    sphere-decoding rounding of power-electronics FCS-MPC rounds in this metric. "block"
+    is H_00 alone (the later inputs held). Either is returned scaled to trace m: the rule
+    (7) does not depend on W's scale.
+
+    Raises
+    ------
+    ValueError
+        If H is not a finite symmetric positive definite (k m, k m) matrix, or ``kind``
+        is unknown.
+    """
+    H = np.asarray(H, dtype=float)
+    if H.ndim != 2 or H.shape[0] != H.shape[1] or H.shape[0] % m or not np.isfinite(H).all():
+        raise ValueError(f"H must be a finite square matrix of size a multiple of m = {m}, "
+                         f"got shape {H.shape}")
+    if kind == "block" or H.shape[0] == m:
+        S = H[:m, :m]
+    elif kind == "schur":
+        S = H[:m, :m] - H[:m, m:] @ np.linalg.solve(H[m:, m:], H[m:, :m])
+    else:
+        raise ValueError(f"unknown kind {kind!r}; use 'schur' or 'block'")
+    S = 0.5 * (S + S.T)
+    if np.linalg.eigvalsh(S)[0] <= 0.0:
+        raise ValueError("H must be positive definite (its u_0 metric is not)")
+    return validate_weight(S * (m / np.trace(S)), m)

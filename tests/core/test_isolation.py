@@ -23,8 +23,9 @@ def _loaded_after(imports: list[str]) -> set[str]:
 
 def test_core_modules_are_the_expected_objects():
     # One module per mathematical object (issue 9); a new module must be placed on purpose.
-    assert set(CORE) == {"invariance", "mpc", "plotting", "polyhedra", "relaxed_input",
-                         "rounding", "simulation", "synthesis", "systems", "tolerances"}
+    assert set(CORE) == {"exact", "invariance", "miqp", "mpc", "plotting", "polyhedra",
+                         "relaxed_input", "rounding", "simulation", "synthesis", "systems",
+                         "tolerances"}
 
 
 def test_no_core_module_loads_the_study():

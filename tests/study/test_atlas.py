@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import re
 
 import pytest
 
@@ -48,14 +49,17 @@ NAMED_CHANGES = {  # the case-study fields each named row may change
     "sweep: intervals x 0.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
                                "k_e_min", "k_e_max"},
     "sweep: dt = 0.25 s": {"dt", "max_steps"}, "sweep: dt = 1 s": {"dt", "max_steps"},
-    "gamma_max = 0.2": {"gamma_max"}, "|x_q| <= 1.0": set(),
+    "gamma_max = 0.2": {"gamma_max"}, "|x_q| <= 1.0": {"rci_xq_max"},
 }
 
 
 @pytest.mark.parametrize("row_id, over, why", atlas.named_rows(), ids=lambda x: str(x)[:20])
 def test_named_rows_change_only_what_their_label_says(row_id, over, why):
     assert why
-    case = atlas.configure({k: v for k, v in over.items() if not k.startswith("_")})
+    if row_id.startswith(("sweep: gamma", "gamma_max")):  # the cone its label names
+        assert atlas.configure(over).gamma_max == float(re.search(
+            r"gamma_max (?:= |stays )?([0-9.]+)", row_id + " " + why).group(1))
+    case = atlas.configure(over)
     changed = {f.name for f in dataclasses.fields(CaseStudy)
                if getattr(case, f.name) != getattr(CaseStudy(), f.name)}
     expected = NAMED_CHANGES.get(row_id, changed)
@@ -98,7 +102,7 @@ def test_without_a_qualifying_configuration_the_closest_and_its_misses_are_named
 
 
 def test_an_invalid_configuration_is_a_recorded_failure():
-    row = atlas.evaluate("bad", {**atlas.BASELINE, "gamma_min": 0.3, "gamma_max": 0.2}, 2)
+    row = atlas.evaluate("bad", {**atlas.BASELINE, "gamma_ratio": 0.5}, 2)
     assert row["design"] == "failed" and "gamma_min" in row["reason"]
 
 
@@ -109,7 +113,7 @@ def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch
     named = dict((r, v) for r, v in atlas.tasks_for(1, 1))
     tasks = [("sweep: U = conv(Q)", named["sweep: U = conv(Q)"]),
              ("conv_q_dt1", {**named["sweep: U = conv(Q)"], "dt": 1.0}),
-             ("bad", {**atlas.BASELINE, "gamma_min": 0.3, "gamma_max": 0.2}),
+             ("bad", {**atlas.BASELINE, "gamma_ratio": 0.5}),
              ("conv_q_hold", {**named["sweep: U = conv(Q)"], "after_exit": "hold",
                               "time_varying": True})]
     out = io.StringIO()

@@ -102,7 +102,7 @@ def test_paper_like_from_the_atlas(tree, monkeypatch):
 
 def test_paper_like_is_the_case_the_atlas_evaluated(tree):
     """Values away from the baseline, and the named rows' private _rci_xq_max override."""
-    values = {**atlas.BASELINE, "gamma_max": 0.2, "dt": 0.25, "N": 12,
+    values = {**atlas.BASELINE, "gamma_ratio": 0.2 / 0.15, "dt": 0.25, "N": 12,
               "start_speed": "upper_boundary", "_rci_xq_max": 1.0}
     write_atlas(tree, paper_like_entry(values, id="|x_q| <= 1.0"))
     chosen = cases.selected("paper_like")

@@ -34,7 +34,8 @@ def cells(path: Path) -> list[tuple[str, str]]:
 
 
 def test_there_are_the_expected_notebooks():
-    assert [nb.name for nb in NOTEBOOKS] == ["00_your_plant.py", "atlas.py", "fig1_rounding.py",
+    assert [nb.name for nb in NOTEBOOKS] == ["00_your_plant.py", "atlas.py", "baselines.py",
+                                             "fig1_rounding.py",
                                              "fig2_closed_loop.py", "fig3_inputs.py"]
 
 

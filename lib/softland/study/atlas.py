@@ -99,9 +99,13 @@ DIMENSIONS: tuple[Dimension, ...] = (
     Dimension("gamma_min", "linear", "slowest allowed approach (4): 0.08-0.2 1/s brackets "
               "the ledger's 0.15; below 0.08 a 50 m landing takes over 10 min", 0.15,
               0.08, 0.2),
-    Dimension("gamma_max", "log", "fastest allowed approach (4): the ledger's 0.6 1/s allows "
-              "31 m/s at 50 m, which 1 m/s^2 of braking cannot use, so X's upper edge binds "
-              "only near the target; 0.12-0.3 is the physical range", 0.6, 0.12, 0.6),
+    Dimension("gamma_ratio", "log", "fastest over slowest allowed approach, "
+              "gamma_max / gamma_min (4): sampled as a ratio so that every point has "
+              "gamma_max > gamma_min (sampling gamma_max on its own gave 8 of 256 invalid "
+              "cones); 1.25-4.5 spans gamma_max = 0.1-0.9 1/s. The ledger's 0.6 / 0.15 = 4 "
+              "allows 31 m/s at 50 m, which 1 m/s^2 of braking cannot use, so X's upper edge "
+              "binds only near the target; gamma_max 0.12-0.3 is the physical range",
+              0.6 / 0.15, 1.25, 4.5),
     Dimension("relaxed_input", "factor", "which U_k Algorithm 1 returns (the ledger's "
               "relaxed_input): the paper's literal reading, U_0, or ours", "last_passing",
               levels=("last_passing", "conv_q", "first_failing")),
@@ -150,7 +154,11 @@ BASELINE = {d.name: d.baseline for d in DIMENSIONS}
 
 
 def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseStudy:
-    """The case study at an atlas point (every dimension in ``values``, others as ``base``)."""
+    """The case study at an atlas point (every dimension in ``values``, others as ``base``).
+
+    gamma_max is gamma_min times ``gamma_ratio``; the key ``_rci_xq_max`` (a named row's)
+    sets X_rci's filter bound.
+    """
     base = CaseStudy() if base is None else base
     v = {**BASELINE, **values}
     nom = base.nominal
@@ -168,8 +176,9 @@ def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseS
     re = math.sqrt(v["R_e_over_R_a"])
     R = (v["R"] * re, v["R"] / re)
     d = v["start_distance"]
-    return dataclasses.replace(
-        base, gamma_min=v["gamma_min"], gamma_max=v["gamma_max"],
+    case = dataclasses.replace(
+        # Rounded to 1e-12: the named rows' ratios then give the ledger's values exactly.
+        base, gamma_min=v["gamma_min"], gamma_max=round(v["gamma_min"] * v["gamma_ratio"], 12),
         relaxed_input=v["relaxed_input"], m_min=m_lo, m_max=m_hi, b_min=b_lo, b_max=b_hi,
         k_a_min=ka_lo, k_a_max=ka_hi, k_e_min=ke_lo, k_e_max=ke_hi, tau_a=v["tau_a"],
         dt=v["dt"], horizon=v["N"],
@@ -179,6 +188,10 @@ def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseS
         start_speed=v["start_speed"], parameter_sampling=v["parameter_sampling"],
         after_exit=v["after_exit"],
         max_steps=math.ceil(HORIZON_S / v["dt"]))
+    # A named row's private override of a ledger value that is not a dimension.
+    if "_rci_xq_max" in v:
+        case = dataclasses.replace(case, rci_xq_max=v["_rci_xq_max"])
+    return case
 
 
 def sobol_points(count: int, seed: int) -> list[dict[str, object]]:
@@ -197,16 +210,19 @@ def named_rows(base: CaseStudy | None = None) -> list[tuple[str, dict[str, objec
     return [
         ("baseline", {}, "the ledger's values"),
         ("sweep: U = conv(Q)", {"relaxed_input": "conv_q"}, "the old sweep's U_0 row"),
-        ("sweep: gamma_max = 0.4", {"gamma_max": 0.4}, "the old sweep's narrower cone"),
-        ("sweep: gamma_min = 0.25", {"gamma_min": 0.25}, "the old sweep's narrower cone "
-         "from below (outside the atlas's gamma_min range)"),
+        ("sweep: gamma_max = 0.4", {"gamma_ratio": 0.4 / 0.15},
+         "the old sweep's narrower cone"),
+        ("sweep: gamma_min = 0.25", {"gamma_min": 0.25, "gamma_ratio": 0.6 / 0.25},
+         "the old sweep's narrower cone from below (outside the atlas's gamma_min range; "
+         "gamma_max stays 0.6)"),
         ("sweep: intervals x 0.5", {"m_width": 0.05, "b_width": 0.1, "gain_width": 0.05},
          "half of every interval's own half-width (the old sweep quartered b's)"),
         ("sweep: intervals x 1.5", {"m_width": 0.15, "b_width": 0.3, "gain_width": 0.15},
          "1.5 times every interval's own half-width (the old sweep shrank b's)"),
         ("sweep: dt = 0.25 s", {"dt": 0.25}, "the old sweep's shorter sample period"),
         ("sweep: dt = 1 s", {"dt": 1.0}, "the old sweep's longer sample period"),
-        ("gamma_max = 0.2", {"gamma_max": 0.2}, "a physical upper edge: 10 m/s at 50 m"),
+        ("gamma_max = 0.2", {"gamma_ratio": 0.2 / 0.15},
+         "a physical upper edge: 10 m/s at 50 m"),
         ("|x_q| <= 1.0", {"_rci_xq_max": 1.0}, "X_rci's filter bound at 1.0, where implemented "
          "commands in [-1, 1] keep the filter (the ledger's 1.5 inflates C)"),
     ]
@@ -286,10 +302,7 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, o
                               "reason": None, "certificate_min_slack": None,
                               "algorithm1_k": None, "runs": [], "claims": {}}
     try:
-        overrides = {k: v for k, v in values.items() if not k.startswith("_")}
-        case = configure(overrides)
-        if "_rci_xq_max" in values:
-            case = dataclasses.replace(case, rci_xq_max=values["_rci_xq_max"])
+        case = configure(values)
         design = compute_design(case, DEFAULT)
         raw = design.raw
         row.update(design="ok", certificate_min_slack=raw["algorithm2"]["certificate"][
@@ -530,12 +543,26 @@ def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
                                                                              seed))]
 
 
+#: The run of ``nox -s atlas`` (the defaults of :func:`main`).
+CONFIGURATIONS, TRIALS, SEED = 256, 50, 20261216
+
+
+def stored(cache_dir: Path | None = None, configurations: int = CONFIGURATIONS,
+           trials: int = TRIALS, seed: int = SEED) -> tuple[int, int]:
+    """(rows stored for the current code version, rows of the full run): the run's progress."""
+    version = code_version()
+    cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
+    tasks = tasks_for(configurations, seed)
+    return sum((cache_dir / f"{row_key(v, trials, version)}.json").exists()
+               for _, v in tasks), len(tasks)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
-    parser.add_argument("--configurations", type=int, default=256,
+    parser.add_argument("--configurations", type=int, default=CONFIGURATIONS,
                         help="Sobol points (a power of two keeps the design balanced)")
-    parser.add_argument("--trials", type=int, default=50, help="trials per rule x tuning")
-    parser.add_argument("--seed", type=int, default=20261216)
+    parser.add_argument("--trials", type=int, default=TRIALS, help="trials per rule x tuning")
+    parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--scheduler", default=None, help="address of a running dask scheduler")
     parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
     parser.add_argument("--no-named", action="store_true", help="only the Sobol points")

@@ -11,7 +11,10 @@
 - ``cvxpy_baseline`` / ``cvxpy_baseline_random``: the same QP re-solved through cvxpy with
   x0 as a Parameter (Clarabel) on the first 200 of the same states, in the same run;
   ``speedup``: the baseline's median over the default backend's;
-- ``montecarlo``: the 4 x 100 trials of the Monte Carlo.
+- ``montecarlo``: the 4 x 100 trials of the Monte Carlo;
+- ``baselines``: one step (solve plus rounding) of each controller of
+  :mod:`softland.study.baselines` per tuning on the same closed-loop states: median, 90th
+  percentile and worst; written also into ``baselines.json``'s ``solve_us_*`` fields.
 
 Timings are measurements, not tests; targets are printed beside them.
 """
@@ -100,6 +103,43 @@ def cvxpy_baseline(mpc: QuantizedMPC, states: np.ndarray) -> list[float]:
     return out
 
 
+def time_baselines(design, case: CaseStudy, states: np.ndarray | None = None
+                   ) -> dict[str, dict[str, float]]:
+    """Step plus rounding of every (controller, tuning) of the baselines on closed-loop states
+    (one fresh controller per pass, as :func:`time_step`; the MIQP in one pass)."""
+    from softland.study.baselines import controllers
+
+    ctrls = controllers(design, case)
+    A, B = nominal_model(case)
+    tuned = tunings(case)
+    if states is None:
+        states = closed_loop_states(ctrls[("designed", "slow")][0], design, case)
+    out = {}
+    for (name, tname), (ctrl, rule, _) in ctrls.items():
+        # A fresh MPC per pass (its working set starts empty); the MIQP keeps no state.
+        make = (lambda c=ctrl: c) if name == "miqp" else (
+            lambda t=tuned[tname]: QuantizedMPC(A, B, case.X, design.U, design.C_xu, t))
+        s = time_step(make, rule, states, 1 if name == "miqp" else 3)
+        us = 1e6 * np.asarray(s)
+        out[f"{name}/{tname}"] = {**_percentiles(s), "max_us": float(us.max()),
+                                  "states": len(states)}
+    return out
+
+
+def write_baseline_times(times: dict[str, dict[str, float]], path: Path = paths.BASELINES) -> None:
+    """Put the bench's step times into baselines.json's rows (if the file exists)."""
+    if not path.exists():
+        return
+    data = json.loads(path.read_text())
+    for r in data["rows"]:
+        t = times[f"{r['controller']}/{r['tuning']}"]
+        r.update(solve_us_median=t["median_us"], solve_us_p90=t["p90_us"],
+                 solve_us_max=t["max_us"])
+    data["solve_times"] = (f"nox -s bench: step plus rounding on {t['states']} closed-loop "
+                           "states (20 designed-rule landings), us")
+    path.write_text(json.dumps(data, indent=1) + "\n")
+
+
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
     """The step timings of bench.json: both backends, closed loop and random order, cvxpy."""
     A, B = nominal_model(case)
@@ -138,8 +178,22 @@ def time_steps(design, case: CaseStudy) -> dict[str, object]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=paths.BENCH)
+    parser.add_argument("--baselines-only", action="store_true",
+                        help="only the baselines' step times (into bench.json and "
+                             "baselines.json), on the committed design")
     args = parser.parse_args(argv)
     case = CaseStudy()
+    if args.baselines_only:
+        from softland.study.design import load_design
+
+        times = time_baselines(load_design(), case)
+        write_baseline_times(times)
+        bench = json.loads(args.out.read_text()) if args.out.exists() else {}
+        args.out.write_text(json.dumps({**bench, "baselines": times}, indent=1) + "\n")
+        for k, v in times.items():
+            print(f"baseline {k}: median/p90/max {v['median_us']:.0f}/{v['p90_us']:.0f}/"
+                  f"{v['max_us']:.0f} us")
+        return
     t0 = time.perf_counter()
     design = compute_design(case)
     wall = time.perf_counter() - t0
@@ -149,6 +203,8 @@ def main(argv: list[str] | None = None) -> None:
     t1 = time.perf_counter()
     runs = run(design, case, backend=default)
     mc_s = time.perf_counter() - t1
+    baseline_times = time_baselines(design, case)
+    write_baseline_times(baseline_times)
     out = {
         "softland_version": __version__, "machine": platform.platform(),
         "python": platform.python_version(), "targets": TARGETS, **steps,
@@ -159,6 +215,7 @@ def main(argv: list[str] | None = None) -> None:
         "montecarlo": {"trials": sum(len(v) for v in runs.values()),
                        "steps": sum(t.steps for v in runs.values() for t in v),
                        "seconds": mc_s},
+        "baselines": baseline_times,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
@@ -179,6 +236,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'speedup over cvxpy (closed loop / random)':<44}"
           f"{steps['speedup']['closed_loop']:>7.0f}/{steps['speedup']['random_order']:<6.0f}")
     print(f"{'Monte Carlo 4 x 100 trials [s]':<44}{mc_s:>14.1f}{TARGETS['montecarlo_s']:>10.0f}")
+    for k, v in baseline_times.items():
+        print(f"{'baseline ' + k + ', median/p90/max [us]':<44}"
+              f"{v['median_us']:>7.0f}/{v['p90_us']:.0f}/{v['max_us']:.0f}")
     print(f"default backend: {default}")
 
 

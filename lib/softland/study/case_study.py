@@ -276,8 +276,8 @@ READINGS: tuple[dict[str, str], ...] = (
     {
         "kind": "gap",
         "passage": "eq. (6): vertex systems (A_i, B_i) whose hull covers every realization",
-        "reading": "a constructed cover (vehicle.polytopic_cover) that provably contains the ZOH of "
-                   "every parameter in the box, not the ZOH models of the box vertices",
+        "reading": "a constructed cover (vehicle.polytopic_cover) that provably contains the "
+                   "ZOH of every parameter in the box, not the ZOH models of the box vertices",
         "reason": "the ZOH is nonlinear in b/m; the hull of the ZOH models of the 16 "
                   "parameter-box vertices misses most realizations (92 % of samples, by up "
                   "to 1.2e-6 in an entry of size 0.01-1)",

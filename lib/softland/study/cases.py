@@ -27,7 +27,6 @@ the paper-like case, but writes the executed notebooks over the baseline's HTML 
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import os
@@ -116,14 +115,11 @@ def case_name(name: str | None = None) -> str:
 
 def study_at(values: dict[str, object], base: CaseStudy | None = None) -> CaseStudy:
     """The :class:`CaseStudy` of an atlas configuration, exactly as
-    :func:`softland.study.atlas.evaluate` builds it (``configure``, then the named rows'
-    private ``_rci_xq_max`` override)."""
+    :func:`softland.study.atlas.evaluate` builds it (:func:`~softland.study.atlas.configure`,
+    which also applies the named rows' private ``_rci_xq_max``)."""
     from softland.study import atlas
 
-    study = atlas.configure({k: v for k, v in values.items() if not k.startswith("_")}, base)
-    if "_rci_xq_max" in values:
-        study = dataclasses.replace(study, rci_xq_max=values["_rci_xq_max"])
-    return study
+    return atlas.configure(values, base)
 
 
 def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import matplotlib
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
@@ -31,11 +33,14 @@ TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
                 "slow": ("tab:blue", "minimizes approach velocity")}
 
 
-def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0)):
+def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
+            ylim=(-1.2, 9.0)):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
-    with arrays ``x`` and ``margin_X``); samples outside X are marked with crosses.
+    with arrays ``x`` and ``margin_X``); samples outside X are marked with crosses. The
+    default axes are the baseline's; ``softland.study.cases.Case.fig2_limits`` gives a
+    case's.
     """
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
     for ax, rule in zip(axes, ("designed", "naive")):
@@ -50,7 +55,7 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
                     ax.plot(x[bad, 0], x[bad, 1], "kx", ms=4,
                             label="outside X" if i == 0 else None)
         ax.set_xlim(*xlim)
-        ax.set_ylim(-1.2, 9.0)
+        ax.set_ylim(*ylim)
         ax.set_title(RULE_TITLES[rule], fontsize=10)
         ax.legend(loc="upper right", fontsize=7)
     return fig
@@ -136,5 +141,52 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
         ax.grid(True, linewidth=0.3)
         ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
         if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    return fig
+
+
+CONTROLLER_STYLE = {"designed": ("tab:green", "o", r"MPC + rule (7), $W^*$"),
+                    "naive": ("tab:red", "s", r"MPC + naive, $W = I$"),
+                    "hessian": ("tab:purple", "^", "MPC + Hessian rounding"),
+                    "miqp": ("tab:blue", "D", r"mixed-integer MPC, $q_0 \in \mathcal{Q}$")}
+
+
+def figure_baselines(data: dict):
+    """The baselines: closed-loop cost relative to the designed rule (paired trials: the mean
+    of the per-trial ratio, vertical bar +- one standard error) against the median time of
+    one step (horizontal whisker to its 90th percentile), per tuning (panels) and
+    realization (filled: fixed per trial, open: redrawn every step); a red ring marks a
+    controller whose trials left C or X."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=False, constrained_layout=True)
+    for ax, tuning in zip(axes, ("fast", "slow")):
+        for r in (r for r in data["rows"] if r["tuning"] == tuning):
+            color, marker, label = CONTROLLER_STYLE[r["controller"]]
+            y, se = 100.0 * r["cost_vs_designed"], 100.0 * r["cost_vs_designed_se"]
+            x = r["solve_us_median"]
+            ax.plot([x, r["solve_us_p90"]], [y, y], color=color, linewidth=0.8)
+            ax.plot([x, x], [y - se, y + se], color=color, linewidth=0.8)
+            ax.scatter([x], [y], s=60, marker=marker, edgecolors=color,
+                       facecolors=color if not r["time_varying"] else "none",
+                       label=label if not r["time_varying"] else None, zorder=3)
+            if r["left_C"] or r["violated_X"]:
+                ax.scatter([x], [y], s=260, facecolors="none", edgecolors="red",
+                           linewidths=1.2, zorder=2,
+                           label=None)
+                ax.annotate(f"left C {r['left_C']}/{r['trials']}" + (
+                    f", X {r['violated_X']}" if r["violated_X"] else ""), (x, y),
+                    textcoords="offset points", xytext=(8, -12), fontsize=7, color="red")
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.axhline(0.0, color="0.5", linewidth=0.5)
+        ax.set_xlabel("one step, solve + rounding: median (whisker to p90) [µs]")
+        ax.set_ylabel("closed-loop cost (11a) vs designed rule, paired [%]")
+        ax.set_title(f"({'ab'[tuning == 'slow']}) {tuning} tuning "
+                     f"({data['trials']} paired trials)", fontsize=10)
+        ax.grid(True, which="both", linewidth=0.3)
+        if tuning == "fast":
+            ax.scatter([], [], s=60, marker="o", edgecolors="k", facecolors="none",
+                       label="open: xi redrawn every step")
+            ax.scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
             ax.legend(fontsize=7, loc="best")
     return fig

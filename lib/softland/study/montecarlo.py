@@ -40,22 +40,25 @@ def rule_weight(design: Design, rule: str) -> np.ndarray:
     raise ValueError(f"unknown rounding rule {rule!r}; use 'designed' or 'naive'")
 
 
-def rule_error_sets(design: Design) -> dict[str, dict[str, float]]:
-    """How far each rule's rounding errors reach, measured against the design's guarantee.
+def coverage(design: Design, W: np.ndarray) -> dict[str, float | bool]:
+    """The error set (9) of the rule (7) with weight W on U, against the design's guarantee.
 
-    For each rule, the error set (9) of its Voronoi cells on U: the largest w'W*w over
-    its vertices (at most 1 means inside E(W*), Corollary 2) and the largest violation
-    of the rows of the designed error set W, for which C and C_xu (13) were computed
-    (at most 0 means the invariance guarantee covers the rule's errors).
+    ``max_wWw`` is the largest w'W*w over its vertices (at most 1 means inside E(W*),
+    Corollary 2), ``outside_error_set`` the largest violation of the rows of the designed
+    error set W, for which C and C_xu (13) were computed; ``covered`` (that violation at
+    most ``tolerances.geometry``) means the invariance guarantee covers the rule's errors.
     """
-    out = {}
-    for rule in RULES:
-        V = RoundingRule(design.Q, rule_weight(design, rule)).error_set(design.U).vertices
-        out[rule] = {
-            "max_wWw": float(np.max(np.einsum("ij,jk,ik->i", V, design.W_star, V))),
-            "outside_error_set": float(np.max(V @ design.error_set.A.T - design.error_set.b)),
-        }
-    return out
+    V = RoundingRule(design.Q, W).error_set(design.U).vertices
+    out = float(np.max(V @ design.error_set.A.T - design.error_set.b))
+    return {"max_wWw": float(np.max(np.einsum("ij,jk,ik->i", V, design.W_star, V))),
+            "outside_error_set": out, "covered": bool(out <= DEFAULT.geometry)}
+
+
+def rule_error_sets(design: Design) -> dict[str, dict[str, float]]:
+    """:func:`coverage` of each rule of :data:`RULES` (its ``max_wWw`` and
+    ``outside_error_set``)."""
+    return {rule: {k: v for k, v in coverage(design, rule_weight(design, rule)).items()
+                   if k != "covered"} for rule in RULES}
 
 
 def run(design: Design, case: CaseStudy, trials: int | None = None,

@@ -39,13 +39,18 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "sweep", "bench", "sessions", "atlas")
+FILES = ("design", "montecarlo", "sweep", "bench", "sessions", "atlas", "baselines")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
     """Every data file the report reads, by stem (None for a file not written yet)."""
     paths = {name: Path(data) / f"{name}.json" for name in FILES}
-    return {name: json.loads(p.read_text()) if p.exists() else None for name, p in paths.items()}
+    out = {name: json.loads(p.read_text()) if p.exists() else None for name, p in paths.items()}
+    # The atlas's progress before atlas.json is written: rows stored at this code version.
+    from softland.study import atlas
+
+    out["atlas_progress"] = list(atlas.stored(Path(data) / "atlas_rows"))
+    return out
 
 
 def _frac(row: dict, key: str) -> str:
@@ -100,7 +105,34 @@ def _invariant_set(d: dict) -> str:
         "𝒲, with the largest slack. Its smallest slack is "
         f"{a2['certificate']['min_slack']:.2e} (positive: C is robust control invariant, "
         "since the vertices' inputs combine convexly for every state of C); "
-        f"C_xu (13) has {len(d['C_xu']['b'])} rows.")
+        f"C_xu (13) has {len(d['C_xu']['b'])} rows." + _exact(d.get("exact_certificate")))
+
+
+def _exact(e: dict | None) -> str:
+    """The exact rational recheck of the certificate (``softland.exact``), plainly."""
+    if not e:
+        return " (The exact recheck has not been run on this design.)"
+    strict = ("passes every check" if e["holds"] else
+              f"**fails as a check of the float certificate**: {e['reason']}")
+    return (
+        f"\n\n**Exact recheck** (`softland.exact`, rational arithmetic, {e['seconds']:.0f} s): "
+        f"C's rows, the {e['systems']} vertex systems, D, U, the {e['error_vertices']} "
+        "vertices of the error set and the certificate's inputs were converted exactly to "
+        "rationals and the vertex set of C enumerated exactly by adjacency pivots. The "
+        f"recheck {strict}. C itself is "
+        + ("robust control invariant in exact arithmetic" if e["invariant"] else
+           "**not** shown invariant in exact arithmetic")
+        + f": all {e['vertices']} exact vertices"
+        + (f" ({e['listed_vertices']} in the float certificate's list, from Qhull; "
+           f"{e['missing_vertices']} more that Qhull's floating-point enumeration does not "
+           "list, so the float certificate never checked them: for each the vertex LP was "
+           "solved here and its input checked exactly)" if e["missing_vertices"] else "")
+        + " have an input in U whose successors, for every vertex system and error vertex, "
+        f"satisfy every row of C exactly (least slack {e['min_slack']:.3e})"
+        + (f"; {e['inputs_pulled_into_U']} of the LP's inputs lay outside U by HiGHS's "
+           "feasibility tolerance and were moved exactly into U first" if
+           e["inputs_pulled_into_U"] else "")
+        + (f". C lies in X exactly: {e['in_X']}." if e.get("in_X") is not None else "."))
 
 
 def _mc_table(runs: list[dict]) -> str:
@@ -302,12 +334,17 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
     return "\n".join(out)
 
 
-def _atlas(atlas: dict | None) -> str:
+def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
     """The claim atlas: the fraction of the space in which each claim holds, the dimensions
-    that move each claim most, and the paper-like configuration."""
+    that move each claim most, and the paper-like configuration; before the run has
+    completed, its progress (rows stored at the current code version, of the full run)."""
     if not atlas:
+        done, total = progress or (0, 0)
         return ("The atlas (`python -m softland.study atlas`, `nox -s atlas`) has not been run "
-                "to completion yet; `figures/data/atlas.json` is missing.")
+                "to completion yet; `figures/data/atlas.json` is missing, and no claim "
+                f"fraction is reported. {done} of its {total} configurations are stored in "
+                "`figures/data/atlas_rows/` for the current code version (the run resumes "
+                "from them).")
     rows = atlas["rows"]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     out = [f"{len(rows)} configurations ({sum(str(r['id']).startswith('sobol_') for r in rows)} "
@@ -336,6 +373,38 @@ def _atlas(atlas: dict | None) -> str:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
                    + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
+    return "\n".join(out)
+
+
+def _baselines(bl: dict | None) -> str:
+    """The four controllers side by side: guarantee, violations, cost, time to target, step
+    time; then where the paper's rule wins and loses (``baselines.verdicts``)."""
+    if not bl:
+        return "(`python -m softland.study baselines` has not been run.)"
+    from softland.study.baselines import relative_cost, verdicts
+
+    rows = []
+    for r in bl["rows"]:
+        rc, se = relative_cost(bl, r["controller"], r["tuning"], r["time_varying"])
+        t = r["mean_time_to_target"]
+        rows.append([r["controller"], r["tuning"], "per step" if r["time_varying"] else "per trial",
+                     "yes" if r["covered_by_guarantee"] else "**no**", _frac(r, "violated_X"),
+                     _frac(r, "left_C"), f"{r['cost_mean']:.1f} ({rc:+.2%} ± {se:.2%})",
+                     f"{t:.1f}" if t is not None else "-",
+                     f"{r['solve_us_median']:.0f} / {r['solve_us_p90']:.0f} / "
+                     f"{r.get('solve_us_max', float('nan')):.0f}"])
+    cov = bl["coverage"]
+    out = [_table(["controller", "tuning", "xi drawn", "covered by C's guarantee", "left X",
+                   "left C", "cost (paired, vs designed ± s.e.)", "time to target [s]",
+                   "step median / p90 / worst [µs]"], rows), "",
+           f"Step times: {bl['solve_times']}. Coverage: the Hessian rule's error set reaches "
+           f"{cov['hessian/fast']['outside_error_set']:.3f} (fast) and "
+           f"{cov['hessian/slow']['outside_error_set']:.3f} (slow) beyond the designed error "
+           f"set (the naive rule's: {cov['naive/fast']['outside_error_set']:.3f}), so C's "
+           "invariance does not cover it; the MIQP is covered by construction and C_xq has "
+           f"{bl['C_xq_rows']} rows.", "", "Where the paper's rule wins and where it loses "
+           "(each line read from the table by `baselines.verdicts`):", ""]
+    out += [f"- {v}" for v in verdicts(bl)]
     return "\n".join(out)
 
 
@@ -375,7 +444,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, sw, bench, sessions, atlas = (files.get(name) for name in FILES)
+    d, mc, sw, bench, sessions, atlas, bl = (files.get(name) for name in FILES)
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
@@ -396,7 +465,8 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "sweep_table": sweep_table,
         "sweep_ledger": sweep_ledger,
         "timings": _timings(bench, sessions),
-        "atlas": _atlas(atlas),
+        "atlas": _atlas(atlas, files.get("atlas_progress")),
+        "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),
         "readings_tables": _readings(d),

@@ -1,0 +1,278 @@
+"""What a practitioner would use instead: four controllers on the same paired Monte Carlo.
+
+- ``designed``: the MPC (11), then the rule (7) with W* (the paper's method);
+- ``naive``: the MPC (11), then nearest-neighbour rounding (W = I);
+- ``hessian``: the MPC (11), then rounding in the metric of the QP's Hessian on u_0 (the
+  Schur complement, :func:`softland.rounding.hessian_weight`: finite-control-set MPC's
+  sphere-decoding choice), one weight per tuning;
+- ``miqp``: the mixed-integer MPC (M) of :mod:`softland.miqp` (u_0 in Q by DAQP's branch
+  and bound, (x_0, q_0) in C_xq), whose q_0 the loop applies as is.
+
+All four see the trials of :func:`softland.study.montecarlo.run`: the same initial states
+and the same true parameters per trial index, fixed per trial or redrawn every step.
+``covered_by_guarantee`` says whether C's invariance covers the controller: for the three
+rounding rules, whether their error set (9) on U lies in the designed error set W for
+which C and C_xu (13) were computed (as :func:`montecarlo.rule_error_sets` measures);
+for the MIQP by construction (its q_0 satisfies C_xq, no rounding error enters).
+
+``python -m softland.study baselines`` writes ``figures/data/baselines.json``. The solve
+times in it are those of the Monte Carlo's own steps (one run, all controllers on the same
+machine state); ``nox -s bench`` measures them again on closed-loop states, quietly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+
+import numpy as np
+
+from softland.invariance import admissible_set
+from softland.miqp import MixedIntegerMPC
+from softland.mpc import QuantizedMPC, Tuning
+from softland.polyhedra import Polytope
+from softland.rounding import RoundingRule, hessian_weight
+from softland.simulation import Trajectory
+from softland.study import paths
+from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.design import Design
+from softland.study.montecarlo import coverage, tunings
+from softland.study.vehicle import nominal_model
+
+CONTROLLERS = ("designed", "naive", "hessian", "miqp")
+
+
+def exact_input_set(design: Design) -> Polytope:
+    """C_xq: the admissible set (13) of C with no rounding error (the MIQP's constraint)."""
+    return admissible_set(design.C, design.reduced, design.U, None)
+
+
+def controllers(design: Design, case: CaseStudy, C_xq: Polytope | None = None
+                ) -> dict[tuple[str, str], tuple[object, RoundingRule, dict]]:
+    """(controller name, tuning) -> (controller, rule of the loop, coverage record)."""
+    A, B = nominal_model(case)
+    C_xq = exact_input_set(design) if C_xq is None else C_xq
+    naive = RoundingRule(design.Q, np.eye(design.Q.shape[1]))
+    out = {}
+    for tname, tuning in tunings(case).items():
+        mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning)
+        W_H = hessian_weight(mpc.H, mpc.m)
+        out[("designed", tname)] = (mpc, design.rule, coverage(design, design.W_star))
+        out[("naive", tname)] = (mpc, naive, coverage(design, naive.W))
+        out[("hessian", tname)] = (mpc, RoundingRule(design.Q, W_H),
+                                   {**coverage(design, W_H), "W": W_H.tolist()})
+        # The MIQP applies q_0 in Q: the naive rule maps every point of Q to itself.
+        out[("miqp", tname)] = (MixedIntegerMPC(A, B, case.X, design.U, C_xq, design.Q,
+                                                tuning), naive,
+                                {"covered": True, "why": "q_0 in Q with (x_0, q_0) in C_xq: "
+                                 "no rounding error, C's invariance applies directly"})
+    return out
+
+
+def closed_loop_cost(traj: Trajectory, tuning: Tuning) -> float:
+    """The stage cost of (11a) summed over a trial on the true plant: sum x'Qx + q'Rq."""
+    Qx, R = np.asarray(tuning.Q), np.asarray(tuning.R)
+    x, q = traj.x[:-1], traj.q
+    return float(np.sum(x * x * Qx) + np.sum(q * q * R))
+
+
+def coverage_text(ctrls: dict) -> str:
+    """One line per (controller, tuning) of :func:`controllers`: its coverage record."""
+    lines = [f"{'controller':>10} {'tuning':>6} {'outside W':>10} {'max wW*w':>9}  covered"]
+    lines += [f"{n:>10} {t:>6} {c.get('outside_error_set', 0.0):>10.3f} "
+              f"{c.get('max_wWw', float('nan')):>9.3f}  {c['covered']}"
+              for (n, t), (_, _, c) in ctrls.items()]
+    return "\n".join(lines)
+
+
+def counts(data: dict) -> list[tuple]:
+    """The integer outcome of every row (what a rerun must reproduce exactly)."""
+    return [(r["controller"], r["tuning"], r["time_varying"], r["trials"], r["violated_X"],
+             r["left_C"], r["reached_target"]) for r in data["rows"]]
+
+
+def text_table(data: dict) -> str:
+    """The rows of ``baselines.json`` as plain text (the notebook prints it)."""
+    lines = [f"{'controller':>10} {'tuning':>6} {'xi':>7} {'X':>4} {'C':>4} {'cost':>9} "
+             f"{'t [s]':>6} {'median us':>9}"]
+    lines += [f"{r['controller']:>10} {r['tuning']:>6} "
+              f"{'varying' if r['time_varying'] else 'fixed':>7} {r['violated_X']:>4} "
+              f"{r['left_C']:>4} {r['cost_mean']:>9.1f} "
+              f"{r['mean_time_to_target'] or float('nan'):>6.1f} {r['solve_us_median']:>9.0f}"
+              for r in data["rows"]]
+    return "\n".join(lines)
+
+
+def run(design: Design, case: CaseStudy, trials: int | None = None,
+        time_varying: bool = False, names=CONTROLLERS, C_xq: Polytope | None = None
+        ) -> dict[tuple[str, str], list[Trajectory]]:
+    """The paired trials of every (controller, tuning): :func:`montecarlo.run`'s seeds."""
+    trials = case.trials if trials is None else trials
+    x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
+    out = {}
+    for (name, tname), (ctrl, rule, _) in controllers(design, case, C_xq).items():
+        if name not in names:
+            continue
+        out[(name, tname)] = [
+            simulate_vehicle(ctrl, rule, case, case.X, design.C, x0,
+                             np.random.default_rng([case.seed, i]), case.max_steps,
+                             time_varying)
+            for i, x0 in enumerate(x0s)]
+    return out
+
+
+def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[dict]:
+    """One row per (controller, tuning) in the ``baselines.json`` schema.
+
+    ``cost_vs_designed`` is the mean over trials of cost / (the designed rule's cost on the
+    same trial) - 1, with its standard error ``cost_vs_designed_se``: paired, so the spread
+    of the initial states and plants cancels.
+    """
+    tun = tunings(case)
+    costs = {k: np.array([closed_loop_cost(t, tun[k[1]]) for t in trajs])
+             for k, trajs in runs.items()}
+    rows = []
+    for (name, tname), trajs in runs.items():
+        reached = [t for t in trajs if t.reached_target]
+        us = 1e6 * np.concatenate([t.solve_s for t in trajs])
+        rel = costs[(name, tname)] / costs[("designed", tname)] - 1.0
+        rows.append({
+            "controller": name, "tuning": tname, "time_varying": time_varying,
+            "trials": len(trajs),
+            "violated_X": sum(t.violated_X for t in trajs),
+            "left_C": sum(t.left_C for t in trajs),
+            "fallback_steps": sum(t.fallback_steps for t in trajs),
+            "reached_target": len(reached),
+            "cost_mean": float(np.mean(costs[(name, tname)])),
+            "cost_vs_designed": float(np.mean(rel)),
+            "cost_vs_designed_se": float(np.std(rel, ddof=1) / np.sqrt(len(rel))
+                                         if len(rel) > 1 else 0.0),
+            "mean_time_to_target": (float(np.mean([t.steps * t.dt for t in reached]))
+                                    if reached else None),
+            "solve_us_median": float(np.median(us)), "solve_us_p90": float(np.percentile(us, 90)),
+            "solve_us_max": float(np.max(us)),
+            "covered_by_guarantee": bool(cover[(name, tname)]["covered"]),
+        })
+    return rows
+
+
+def baselines_json(design: Design, case: CaseStudy, trials: int | None = None) -> dict:
+    """The comparison as ``figures/data/baselines.json``."""
+    t0 = time.perf_counter()
+    C_xq = exact_input_set(design)
+    ctrls = controllers(design, case, C_xq)
+    cover = {k: v[2] for k, v in ctrls.items()}
+    rows, seconds = [], {}
+    for tv in (False, True):
+        t1 = time.perf_counter()
+        runs = run(design, case, trials, tv, C_xq=C_xq)
+        rows += summarize(runs, case, tv, cover)
+        seconds["time_varying" if tv else "fixed"] = time.perf_counter() - t1
+    return {
+        "seed": case.seed, "trials": case.trials if trials is None else trials,
+        "controllers": {
+            "designed": "MPC (11) + rule (7) with W*",
+            "naive": "MPC (11) + nearest neighbour (W = I)",
+            "hessian": "MPC (11) + nearest neighbour in the Schur complement of the QP "
+                       "Hessian on u_0 (FCS-MPC), per tuning",
+            "miqp": "mixed-integer MPC (M): u_0 in Q (DAQP branch and bound), "
+                    "(x_0, q_0) in C_xq, later inputs relaxed in U"},
+        "coverage": {f"{n}/{t}": c for (n, t), c in cover.items()},
+        "C_xq_rows": len(C_xq.b),
+        "solve_times": "per step of these Monte Carlo runs (QP or MIQP plus rounding), us",
+        "rows": rows,
+        "seconds": {**seconds, "total": time.perf_counter() - t0},
+    }
+
+
+def _row(data: dict, name: str, tuning: str, tv: bool) -> dict:
+    return next(r for r in data["rows"] if (r["controller"], r["tuning"], r["time_varying"])
+                == (name, tuning, tv))
+
+
+def relative_cost(data: dict, name: str, tuning: str, tv: bool) -> tuple[float, float]:
+    """Paired mean of cost / designed cost - 1 over the trials, and its standard error."""
+    r = _row(data, name, tuning, tv)
+    return r["cost_vs_designed"], r["cost_vs_designed_se"]
+
+
+#: A paired cost difference is a tie when it is within two standard errors of 0 or below
+#: this fraction (0.1 %: a difference no user of the vehicle would notice).
+COST_TIE = 1e-3
+#: A mean-time-to-target ratio within this fraction of 1 is a tie (5 %: one sample of 0.5 s
+#: in a 10 s landing).
+TIME_TIE = 0.05
+#: A step-time ratio within this factor is a tie (timings on a shared 2-core host vary so).
+SPEED_TIE = 1.25
+
+
+def verdicts(data: dict) -> list[str]:
+    """Where the paper's rule wins and where it loses against each alternative, per tuning,
+    from the numbers of ``baselines.json`` (used by the notebook and the report).
+
+    Safety: the guarantee (covered or not) and the exits from C over both realizations;
+    cost: the paired relative cost over both realizations, a tie within two standard
+    errors or :data:`COST_TIE`; time to target: the mean over the landed trials, a tie
+    within :data:`TIME_TIE`; speed: the median step time, a tie within a factor
+    :data:`SPEED_TIE`.
+    """
+    out = []
+    for name in ("naive", "hessian", "miqp"):
+        for tuning in ("fast", "slow"):
+            rows = [_row(data, name, tuning, tv) for tv in (False, True)]
+            des = [_row(data, "designed", tuning, tv) for tv in (False, True)]
+            left = sum(r["left_C"] for r in rows)
+            trials = sum(r["trials"] for r in rows)
+            wins, loses, ties = [], [], []
+            if not rows[0]["covered_by_guarantee"]:
+                wins.append("guarantee (C's invariance does not cover this one)")
+            if left > sum(d["left_C"] for d in des):
+                wins.append(f"safety ({name} left C in {left}/{trials} trials)")
+            pairs = [relative_cost(data, name, tuning, tv) for tv in (False, True)]
+            rc = float(np.mean([p[0] for p in pairs]))
+            se = float(np.sqrt(sum(p[1] ** 2 for p in pairs)) / len(pairs))
+            (ties if abs(rc) < max(COST_TIE, 2.0 * se) else wins if rc > 0 else loses).append(
+                f"cost ({name} {rc:+.2%} +- {se:.2%})")
+            t_o = [r["mean_time_to_target"] for r in rows]
+            t_d = [d["mean_time_to_target"] for d in des]
+            if None not in t_o + t_d:
+                tr = float(np.mean(t_o) / np.mean(t_d))
+                (ties if abs(tr - 1.0) < TIME_TIE else wins if tr > 1 else loses).append(
+                    f"time to target ({name} {np.mean(t_o):.1f} s vs {np.mean(t_d):.1f} s)")
+            ratio = (np.median([r["solve_us_median"] for r in rows])
+                     / np.median([d["solve_us_median"] for d in des]))
+            (ties if 1 / SPEED_TIE < ratio < SPEED_TIE else wins if ratio > 1 else loses
+             ).append(f"step time ({name} x{ratio:.1f})")
+            out.append(f"vs {name}, {tuning} tuning: the paper's rule wins on "
+                       + (", ".join(wins) or "nothing") + "; loses on "
+                       + (", ".join(loses) or "nothing") + "; ties on "
+                       + (", ".join(ties) or "nothing") + ".")
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    from softland.study.cache import cached
+    from softland.study.design import design_for
+
+    parser = argparse.ArgumentParser(description="figures/data/baselines.json")
+    parser.add_argument("--trials", type=int, default=None)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    case = CaseStudy()
+    # Through the cache with the notebook's arguments: computed once for both.
+    design = design_for(case)
+    data = (cached(baselines_json, design, case) if args.trials is None
+            else baselines_json(design, case, args.trials))
+    paths.BASELINES.write_text(json.dumps(data, indent=1) + "\n")
+    for r in data["rows"]:
+        print(f"{r['controller']:>9} {r['tuning']:>5} tv={r['time_varying']!s:5}: X "
+              f"{r['violated_X']}/{r['trials']}, left C {r['left_C']}, cost "
+              f"{r['cost_mean']:.4g}, t {r['mean_time_to_target']}, "
+              f"{r['solve_us_median']:.0f} us, covered {r['covered_by_guarantee']}")
+
+
+if __name__ == "__main__":
+    main()
