@@ -57,21 +57,23 @@ def test_branch_and_bound_equals_enumeration(p, v):
 
 
 def test_enumeration_agrees_with_clarabel():
-    """Each candidate's fixed-u_0 QP value from DAQP equals Clarabel's (to 1e-6, relative)."""
+    """The MIQP's optimum equals Clarabel's best fixed-u_0 QP over every q in Q, built from
+    the full QP of (11) (all rows of X, U and C_xq, none of the MIQP's own row selection or
+    candidate filter): to 1e-6, relative."""
     M = mpc()
-    H, F = M.qp.H, M.qp.F
+    H, F, G, g, S = M.qp.H, M.qp.F, M.qp.G, M.qp.g, M.qp.S
     for x in (np.array([-6.0, 1.5]), np.array([3.0, -1.0]), np.array([0.5, 0.2])):
-        _, val = M.enumerate(x)
+        res = M.step(x)
         z = cp.Variable(H.shape[0])
-        rows = M._G @ z <= M._g + M._S @ x
         vals = []
-        for j in M.candidates(x):
+        for q in Q:
             prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(z, cp.psd_wrap(H)) + (F @ x) @ z),
-                              [rows, z[:2] == Q[j]])
+                              [G @ z <= g + S @ x, z[:2] == q])
             prob.solve(solver=cp.CLARABEL)
             if prob.status == cp.OPTIMAL:
                 vals.append(prob.value)
-        assert min(vals) == pytest.approx(val, rel=1e-6, abs=1e-6)
+        assert vals, "some q in Q is admissible at these states"
+        assert M.cost(x, res.z) == pytest.approx(min(vals), rel=1e-6, abs=1e-6)
 
 
 def test_outside_every_candidate_raises():

@@ -113,16 +113,17 @@ def test_committed_baselines_match_the_coverage(setup):
         data["coverage"]["hessian/slow"]["outside_error_set"], abs=1e-12)
 
 
-def _synthetic(naive_cost: float, naive_left: int, naive_us: float) -> dict:
+def _synthetic(naive_cost: float, naive_left: int, naive_us: float,
+               designed_left: int = 0) -> dict:
     def row(name, tuning, tv, rel, left, us, t):
         return {"controller": name, "tuning": tuning, "time_varying": tv, "trials": 100,
-                "violated_X": 0, "left_C": left, "cost_vs_designed": rel,
+                "violated_X": 0, "left_C": left, "cost_vs_designed": rel, "reached_target": 100,
                 "cost_vs_designed_se": 1e-4, "mean_time_to_target": t,
                 "solve_us_median": us, "covered_by_guarantee": name in ("designed", "miqp")}
     rows = []
     for tuning in ("fast", "slow"):
         for tv in (False, True):
-            rows += [row("designed", tuning, tv, 0.0, 0, 100.0, 10.0),
+            rows += [row("designed", tuning, tv, 0.0, designed_left, 100.0, 10.0),
                      row("naive", tuning, tv, naive_cost, naive_left, naive_us, 10.0),
                      row("hessian", tuning, tv, 0.0, 0, 100.0, 10.0),
                      row("miqp", tuning, tv, -0.01, 0, 1000.0, 12.0)]
@@ -133,10 +134,13 @@ def test_verdicts_follow_the_numbers():
     """Each verdict follows its rule: exits and no guarantee win, cost and speed by tie bands."""
     v = baselines.verdicts(_synthetic(naive_cost=-0.01, naive_left=5, naive_us=50.0))
     naive = v[0]
-    assert "wins on guarantee" in naive and "safety (naive left C in 10/200" in naive
+    assert "wins on guarantee" in naive and "safety (exits from C or X: naive 10, designed 0" \
+        in naive
     assert "loses on cost (naive -1.00%" in naive and "step time (naive x0.5)" in naive
     miqp = v[4]
     assert "wins on time to target" in miqp and "step time (miqp x10.0)" in miqp
     assert "loses on cost (miqp -1.00%" in miqp
     tie = baselines.verdicts(_synthetic(naive_cost=0.0005, naive_left=0, naive_us=110.0))[0]
     assert "ties on cost" in tie and "step time (naive x1.1)" in tie.split("ties on")[1]
+    worse = baselines.verdicts(_synthetic(0.0, 0, 100.0, designed_left=3))[2]  # vs hessian
+    assert "loses on safety (exits from C or X: hessian 0, designed 6" in worse

@@ -15,9 +15,12 @@ rounding rules, whether their error set (9) on U lies in the designed error set 
 which C and C_xu (13) were computed (as :func:`montecarlo.rule_error_sets` measures);
 for the MIQP by construction (its q_0 satisfies C_xq, no rounding error enters).
 
-``python -m softland.study baselines`` writes ``figures/data/baselines.json``. The solve
-times in it are those of the Monte Carlo's own steps (one run, all controllers on the same
-machine state); ``nox -s bench`` measures them again on closed-loop states, quietly.
+``python -m softland.study baselines`` writes ``figures/data/baselines.json``. Its step
+times (``solve_us_*``) are those ``nox -s bench`` measured (``bench.json``'s
+``baselines``: solve plus rounding on the same closed-loop states for every controller,
+one per (controller, tuning), so the fixed and time-varying rows carry the same times);
+until the bench has run they are the Monte Carlo's own solve times (rounding not
+included), and ``solve_times`` says which.
 """
 
 from __future__ import annotations
@@ -182,7 +185,8 @@ def baselines_json(design: Design, case: CaseStudy, trials: int | None = None) -
                     "(x_0, q_0) in C_xq, later inputs relaxed in U"},
         "coverage": {f"{n}/{t}": c for (n, t), c in cover.items()},
         "C_xq_rows": len(C_xq.b),
-        "solve_times": "per step of these Monte Carlo runs (QP or MIQP plus rounding), us",
+        "solve_times": "the solve of every step of these Monte Carlo runs (QP or MIQP, "
+                       "rounding not included), us",
         "rows": rows,
         "seconds": {**seconds, "total": time.perf_counter() - t0},
     }
@@ -213,27 +217,40 @@ def verdicts(data: dict) -> list[str]:
     """Where the paper's rule wins and where it loses against each alternative, per tuning,
     from the numbers of ``baselines.json`` (used by the notebook and the report).
 
-    Safety: the guarantee (covered or not) and the exits from C over both realizations;
-    cost: the paired relative cost over both realizations, a tie within two standard
-    errors or :data:`COST_TIE`; time to target: the mean over the landed trials, a tie
-    within :data:`TIME_TIE`; speed: the median step time, a tie within a factor
-    :data:`SPEED_TIE`.
+    Guarantee: whether this C (computed for W*'s error set) covers the controller, a
+    sufficient test; safety: the trials leaving C or X over both realizations, either
+    way; landing: the trials that did not reach the target; cost: the paired relative cost
+    (11a) until the target, the mean over both realizations, a tie within two standard
+    errors ((se1 + se2) / 2: the realizations share initial states) or :data:`COST_TIE`;
+    time to target: the mean over each controller's landed trials, a tie within
+    :data:`TIME_TIE`; speed: the median step time, a tie within a factor :data:`SPEED_TIE`.
     """
     out = []
     for name in ("naive", "hessian", "miqp"):
         for tuning in ("fast", "slow"):
             rows = [_row(data, name, tuning, tv) for tv in (False, True)]
             des = [_row(data, "designed", tuning, tv) for tv in (False, True)]
-            left = sum(r["left_C"] for r in rows)
             trials = sum(r["trials"] for r in rows)
             wins, loses, ties = [], [], []
             if not rows[0]["covered_by_guarantee"]:
-                wins.append("guarantee (C's invariance does not cover this one)")
-            if left > sum(d["left_C"] for d in des):
-                wins.append(f"safety ({name} left C in {left}/{trials} trials)")
+                wins.append("guarantee (not covered by this C, computed for W*'s error "
+                            "set; no invariant set was computed for it)")
+            exits = sum(r["left_C"] + r["violated_X"] for r in rows)
+            exits_d = sum(d["left_C"] + d["violated_X"] for d in des)
+            if exits != exits_d:
+                (wins if exits > exits_d else loses).append(
+                    f"safety (exits from C or X: {name} {exits}, designed {exits_d}, in "
+                    f"{trials} trials each)")
+            unlanded = sum(r["trials"] - r["reached_target"] for r in rows)
+            unlanded_d = sum(d["trials"] - d["reached_target"] for d in des)
+            if unlanded != unlanded_d:
+                (wins if unlanded > unlanded_d else loses).append(
+                    f"landing (trials not reaching the target: {name} {unlanded}, designed "
+                    f"{unlanded_d})")
             pairs = [relative_cost(data, name, tuning, tv) for tv in (False, True)]
             rc = float(np.mean([p[0] for p in pairs]))
-            se = float(np.sqrt(sum(p[1] ** 2 for p in pairs)) / len(pairs))
+            # The two realizations share initial states: the conservative (se1 + se2) / 2.
+            se = float(np.mean([p[1] for p in pairs]))
             (ties if abs(rc) < max(COST_TIE, 2.0 * se) else wins if rc > 0 else loses).append(
                 f"cost ({name} {rc:+.2%} +- {se:.2%})")
             t_o = [r["mean_time_to_target"] for r in rows]
@@ -253,6 +270,25 @@ def verdicts(data: dict) -> list[str]:
     return out
 
 
+def with_bench_times(data: dict, bench_path=None) -> dict:
+    """``data`` with the step times ``nox -s bench`` measured (``bench.json``'s
+    ``baselines``), if it has: the timings the figure and the report show."""
+    bench_path = paths.BENCH if bench_path is None else bench_path
+    bench = json.loads(bench_path.read_text()).get("baselines") if bench_path.exists() else None
+    if not bench or any(f"{r['controller']}/{r['tuning']}" not in bench for r in data["rows"]):
+        return data
+    rows = []
+    for r in data["rows"]:
+        t = bench[f"{r['controller']}/{r['tuning']}"]
+        rows.append({**r, "solve_us_median": t["median_us"], "solve_us_p90": t["p90_us"],
+                     "solve_us_max": t["max_us"]})
+    states = next(iter(bench.values()))["states"]
+    return {**data, "rows": rows,
+            "solve_times": f"nox -s bench: solve plus rounding on {states} closed-loop states "
+                           "(20 designed-rule landings), one measurement per controller and "
+                           "tuning, us"}
+
+
 def main(argv: list[str] | None = None) -> None:
     from softland.study.cache import cached
     from softland.study.design import design_for
@@ -266,6 +302,7 @@ def main(argv: list[str] | None = None) -> None:
     design = design_for(case)
     data = (cached(baselines_json, design, case) if args.trials is None
             else baselines_json(design, case, args.trials))
+    data = with_bench_times(data)
     paths.BASELINES.write_text(json.dumps(data, indent=1) + "\n")
     for r in data["rows"]:
         print(f"{r['controller']:>9} {r['tuning']:>5} tv={r['time_varying']!s:5}: X "

@@ -126,18 +126,14 @@ def time_baselines(design, case: CaseStudy, states: np.ndarray | None = None
     return out
 
 
-def write_baseline_times(times: dict[str, dict[str, float]], path: Path = paths.BASELINES) -> None:
-    """Put the bench's step times into baselines.json's rows (if the file exists)."""
-    if not path.exists():
-        return
-    data = json.loads(path.read_text())
-    for r in data["rows"]:
-        t = times[f"{r['controller']}/{r['tuning']}"]
-        r.update(solve_us_median=t["median_us"], solve_us_p90=t["p90_us"],
-                 solve_us_max=t["max_us"])
-    data["solve_times"] = (f"nox -s bench: step plus rounding on {t['states']} closed-loop "
-                           "states (20 designed-rule landings), us")
-    path.write_text(json.dumps(data, indent=1) + "\n")
+def write_baseline_times(bench_path: Path = paths.BENCH, path: Path = paths.BASELINES) -> None:
+    """Put the bench's step times (``bench.json``'s ``baselines``) into baselines.json's rows
+    (if that file exists): :func:`softland.study.baselines.with_bench_times`."""
+    from softland.study.baselines import with_bench_times
+
+    if path.exists():
+        data = with_bench_times(json.loads(path.read_text()), bench_path)
+        path.write_text(json.dumps(data, indent=1) + "\n")
 
 
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
@@ -187,9 +183,9 @@ def main(argv: list[str] | None = None) -> None:
         from softland.study.design import load_design
 
         times = time_baselines(load_design(), case)
-        write_baseline_times(times)
         bench = json.loads(args.out.read_text()) if args.out.exists() else {}
         args.out.write_text(json.dumps({**bench, "baselines": times}, indent=1) + "\n")
+        write_baseline_times(args.out)
         for k, v in times.items():
             print(f"baseline {k}: median/p90/max {v['median_us']:.0f}/{v['p90_us']:.0f}/"
                   f"{v['max_us']:.0f} us")
@@ -204,7 +200,6 @@ def main(argv: list[str] | None = None) -> None:
     runs = run(design, case, backend=default)
     mc_s = time.perf_counter() - t1
     baseline_times = time_baselines(design, case)
-    write_baseline_times(baseline_times)
     out = {
         "softland_version": __version__, "machine": platform.platform(),
         "python": platform.python_version(), "targets": TARGETS, **steps,
@@ -219,6 +214,7 @@ def main(argv: list[str] | None = None) -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
+    write_baseline_times(args.out)
     print(f"{'measure':<44}{'value':>14}{'target':>10}")
     print(f"{'offline total [s]':<44}{s['total_s']:>14.1f}{TARGETS['offline_total_s']:>10.0f}")
     for k in ("algorithm1_s", "algorithm2_s", "certificate_s", "admissible_set_s"):

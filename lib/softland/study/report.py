@@ -112,27 +112,31 @@ def _exact(e: dict | None) -> str:
     """The exact rational recheck of the certificate (``softland.exact``), plainly."""
     if not e:
         return " (The exact recheck has not been run on this design.)"
-    strict = ("passes every check" if e["holds"] else
-              f"**fails as a check of the float certificate**: {e['reason']}")
-    return (
-        f"\n\n**Exact recheck** (`softland.exact`, rational arithmetic, {e['seconds']:.0f} s): "
-        f"C's rows, the {e['systems']} vertex systems, D, U, the {e['error_vertices']} "
-        "vertices of the error set and the certificate's inputs were converted exactly to "
-        "rationals and the vertex set of C enumerated exactly by adjacency pivots. The "
-        f"recheck {strict}. C itself is "
-        + ("robust control invariant in exact arithmetic" if e["invariant"] else
-           "**not** shown invariant in exact arithmetic")
-        + f": all {e['vertices']} exact vertices"
-        + (f" ({e['listed_vertices']} in the float certificate's list, from Qhull; "
-           f"{e['missing_vertices']} more that Qhull's floating-point enumeration does not "
-           "list, so the float certificate never checked them: for each the vertex LP was "
-           "solved here and its input checked exactly)" if e["missing_vertices"] else "")
-        + " have an input in U whose successors, for every vertex system and error vertex, "
-        f"satisfy every row of C exactly (least slack {e['min_slack']:.3e})"
-        + (f"; {e['inputs_pulled_into_U']} of the LP's inputs lay outside U by HiGHS's "
-           "feasibility tolerance and were moved exactly into U first" if
-           e["inputs_pulled_into_U"] else "")
-        + (f". C lies in X exactly: {e['in_X']}." if e.get("in_X") is not None else "."))
+    head = (f"\n\n**Exact recheck** (`softland.exact`, rational arithmetic, "
+            f"{e['seconds']:.0f} s): C's rows, the {e['systems']} kept vertex systems, D, U, "
+            f"the {e['error_vertices']} vertices of the error set and the certificate's inputs "
+            "were converted exactly to rationals and the vertex set of C enumerated exactly by "
+            "adjacency pivots. ")
+    strict = ("The recheck passes every check of the float certificate. " if e["holds"] else
+              f"**As a check of the float certificate it fails**: {e['reason']}. ")
+    if not e["invariant"]:
+        return head + strict + ("**C is not shown robust control invariant in exact "
+                                f"arithmetic**: {e['reason']}.")
+    scope = (f"for the {e['systems']} kept vertex systems plus the box D (D itself comes from "
+             "floating-point LPs in `reduce_cover`; that the cover (6) contains the plant and "
+             "that 𝒲 contains the rounding errors are not rechecked)")
+    return (head + strict + f"What it does prove: C is robust control invariant in exact "
+            f"arithmetic {scope}: all {e['vertices']} exact vertices"
+            + (f" ({e['listed_vertices']} in the float certificate's list, from Qhull; "
+               f"{e['missing_vertices']} more that Qhull's floating-point enumeration does not "
+               "list, so the float certificate never checked them: for each the vertex LP was "
+               "solved here and its input checked exactly)" if e["missing_vertices"] else "")
+            + " have an input in U whose successors, for every kept vertex system and error "
+            f"vertex, satisfy every row of C exactly (least slack {e['min_slack']:.3e})"
+            + (f"; {e['inputs_pulled_into_U']} of the LP's inputs lay outside U by HiGHS's "
+               "feasibility tolerance and were moved exactly into U first" if
+               e["inputs_pulled_into_U"] else "")
+            + (f". C lies in X exactly: {e['in_X']}." if e.get("in_X") is not None else "."))
 
 
 def _mc_table(runs: list[dict]) -> str:
@@ -381,7 +385,7 @@ def _baselines(bl: dict | None) -> str:
     time; then where the paper's rule wins and loses (``baselines.verdicts``)."""
     if not bl:
         return "(`python -m softland.study baselines` has not been run.)"
-    from softland.study.baselines import relative_cost, verdicts
+    from softland.study.baselines import COST_TIE, SPEED_TIE, TIME_TIE, relative_cost, verdicts
 
     rows = []
     for r in bl["rows"]:
@@ -389,20 +393,25 @@ def _baselines(bl: dict | None) -> str:
         t = r["mean_time_to_target"]
         rows.append([r["controller"], r["tuning"], "per step" if r["time_varying"] else "per trial",
                      "yes" if r["covered_by_guarantee"] else "**no**", _frac(r, "violated_X"),
-                     _frac(r, "left_C"), f"{r['cost_mean']:.1f} ({rc:+.2%} ± {se:.2%})",
+                     _frac(r, "left_C"), _frac(r, "reached_target"),
+                     f"{r['cost_mean']:.1f} ({rc:+.2%} ± {se:.2%})",
                      f"{t:.1f}" if t is not None else "-",
                      f"{r['solve_us_median']:.0f} / {r['solve_us_p90']:.0f} / "
                      f"{r.get('solve_us_max', float('nan')):.0f}"])
     cov = bl["coverage"]
     out = [_table(["controller", "tuning", "xi drawn", "covered by C's guarantee", "left X",
-                   "left C", "cost (paired, vs designed ± s.e.)", "time to target [s]",
+                   "left C", "landed", "cost (paired, vs designed ± s.e.)", "time to target [s]",
                    "step median / p90 / worst [µs]"], rows), "",
-           f"Step times: {bl['solve_times']}. Coverage: the Hessian rule's error set reaches "
-           f"{cov['hessian/fast']['outside_error_set']:.3f} (fast) and "
-           f"{cov['hessian/slow']['outside_error_set']:.3f} (slow) beyond the designed error "
-           f"set (the naive rule's: {cov['naive/fast']['outside_error_set']:.3f}), so C's "
-           "invariance does not cover it; the MIQP is covered by construction and C_xq has "
-           f"{bl['C_xq_rows']} rows.", "", "Where the paper's rule wins and where it loses "
+           f"Step times: {bl['solve_times']}. Coverage (a sufficient test: does the "
+           "rule's error set lie in the designed error set, for which C was computed?): the "
+           + "; ".join(f"{k} rule's reaches {cov[k]['outside_error_set']:.3f} beyond it "
+                       f"({'covered' if cov[k]['covered'] else 'not covered'})"
+                       for k in ("naive/fast", "hessian/fast", "hessian/slow"))
+           + f"; the MIQP is covered by construction (C_xq has {bl['C_xq_rows']} rows). A rule "
+           "that is not covered may still stay in C; no invariant set was computed for it.",
+           "", "Verdict rules: a cost difference is a tie within two standard errors or "
+           f"{COST_TIE:.1%}, a time to target within {TIME_TIE:.0%}, a step time within a "
+           f"factor {SPEED_TIE:g}. Where the paper's rule wins and where it loses "
            "(each line read from the table by `baselines.verdicts`):", ""]
     out += [f"- {v}" for v in verdicts(bl)]
     return "\n".join(out)
