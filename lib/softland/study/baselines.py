@@ -85,8 +85,9 @@ def closed_loop_cost(traj: Trajectory, tuning: Tuning) -> float:
 def coverage_text(ctrls: dict) -> str:
     """One line per (controller, tuning) of :func:`controllers`: its coverage record."""
     lines = [f"{'controller':>10} {'tuning':>6} {'outside W':>10} {'max wW*w':>9}  covered"]
-    lines += [f"{n:>10} {t:>6} {c.get('outside_error_set', 0.0):>10.3f} "
-              f"{c.get('max_wWw', float('nan')):>9.3f}  {c['covered']}"
+    lines += [(f"{n:>10} {t:>6} {c['outside_error_set']:>10.3f} {c['max_wWw']:>9.3f}  "
+               f"{c['covered']}") if "outside_error_set" in c else
+              f"{n:>10} {t:>6} {'-':>10} {'-':>9}  {c['covered']} (no rounding error)"
               for (n, t), (_, _, c) in ctrls.items()]
     return "\n".join(lines)
 
