@@ -52,6 +52,7 @@ from softland import (
     QuantizedMPC,
     admissible_set,
     algorithm2,
+    exact_certificate,
     margin,
     reduce_cover,
 )
@@ -135,6 +136,21 @@ draw_histogram(axes[1], cert.slack, "slack of the vertex LP", 0.0,
 plt.show()
 
 # %% [markdown]
+# The certificate's LPs and its vertex list (Qhull's) are floating point.
+# `softland.exact.exact_certificate` redoes the check in exact rational arithmetic: every
+# number converted exactly, the vertex set of $\mathcal{C}$ enumerated exactly (adjacency
+# pivots), each vertex's input checked in $\mathcal{U}$ and for every successor. `holds`
+# says whether the float certificate's own list and inputs pass unchanged; `invariant`
+# whether $\mathcal{C}$ is proven robust control invariant (for the kept systems and $D$).
+
+# %%
+exact = cached(exact_certificate, rci.C, reduced, alg1.U, alg1.error_set, cert.inputs,
+               case.X_rci)
+print({k: v for k, v in exact.to_json().items() if k in (
+    "invariant", "holds", "min_slack", "vertices", "listed_vertices", "missing_vertices",
+    "inputs_pulled_into_U", "in_X", "reason")})
+
+# %% [markdown]
 # ## 4. The admissible set (13)
 #
 # $\mathcal{C}_{x,u}$: the pairs $(x, u)$ whose successor is in $\mathcal{C}$ for every
@@ -207,6 +223,8 @@ assert np.allclose(design.C.b, rci.C.b, rtol=0, atol=1e-8) and np.allclose(
     design.C.A, rci.C.A, rtol=0, atol=1e-8), "C differs from design.json"
 assert abs(cert.min_slack - d["algorithm2"]["certificate"]["min_slack"]) <= 1e-8
 assert len(rci.iterations) == d["algorithm2"]["iterations"]
+assert {k: exact.to_json()[k] for k in ("invariant", "holds", "vertices")} == {
+    k: d["exact_certificate"][k] for k in ("invariant", "holds", "vertices")}
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
 first = runs[("designed", "slow")][0]
 assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \
