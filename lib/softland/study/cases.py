@@ -113,15 +113,6 @@ def case_name(name: str | None = None) -> str:
     return name
 
 
-def study_at(values: dict[str, object], base: CaseStudy | None = None) -> CaseStudy:
-    """The :class:`CaseStudy` of an atlas configuration, exactly as
-    :func:`softland.study.atlas.evaluate` builds it (:func:`~softland.study.atlas.configure`,
-    which also applies the named rows' private ``_rci_xq_max``)."""
-    from softland.study import atlas
-
-    return atlas.configure(values, base)
-
-
 def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:
     """The ``paper_like`` entry of ``atlas.json``; :class:`CaseNotAvailableError` if the file is
     missing or the entry has no configuration."""
@@ -150,7 +141,10 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     if name == "baseline":
         return Case(name, CaseStudy(), paths.for_case(name))
     entry = paper_like_entry(atlas_path)
-    case = Case(name, study_at(entry["values"]), paths.for_case(name),
+    from softland.study import atlas
+
+    # Exactly as atlas.evaluate builds it (configure applies the named rows' _rci_xq_max).
+    case = Case(name, atlas.configure(entry["values"]), paths.for_case(name),
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
                 qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
