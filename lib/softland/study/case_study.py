@@ -426,4 +426,20 @@ READINGS: tuple[dict[str, str], ...] = (
         "reason": "written before the atlas ran, so the selection cannot follow the results; "
                   "nearest to the baseline keeps every other choice of the ledger",
     },
+    {
+        "kind": "gap",
+        "passage": "Sec. 1, 4: the rule (7) is compared with naive rounding only",
+        "reading": "softland.study.baselines adds Hessian rounding (nearest neighbour in the "
+                   "Schur complement of the condensed QP Hessian on u_0, per tuning) and a "
+                   "mixed-integer MPC with only u_0 in Q (DAQP branch and bound, (x_0, q_0) "
+                   "in C_xq); cost is (11a)'s stage cost summed until the target is reached; "
+                   "a comparison is a tie within two paired standard errors or 0.1 % of cost, "
+                   "5 % of time to target, a factor 1.25 of step time (baselines.COST_TIE, "
+                   "TIME_TIE, SPEED_TIE)",
+        "reason": "the Schur complement is the cost of moving u_0 while the later inputs "
+                  "re-optimize (FCS-MPC's sphere-decoding metric); later inputs are re-planned "
+                  "every step, so making them integer multiplies the MIQP by 15^(N-1) for no "
+                  "applied input; the tie bands are differences no user of the vehicle would "
+                  "notice, and timing noise on a shared 2-core host",
+    },
 )
