@@ -92,7 +92,7 @@ print("S, slow:\n", np.round(ctrls[("hessian", "slow")][1].W, 3))
 miqp = ctrls[("miqp", "fast")][0]
 x0 = design.C.vertices[np.argmin(design.C.vertices[:, 0])]
 res = miqp.step(x0)
-best, value = miqp.enumerate(x0)
+best, value = miqp.by_enumeration(x0)
 print(f"x0 = {np.round(x0, 3).tolist()}: {len(miqp.candidates(x0))} of {len(design.Q)} "
       f"candidates admissible; branch and bound q0 = {res.u0.tolist()} (cost "
       f"{miqp.cost(x0, res.z):.6g}), enumeration q0 = {best.tolist()} (cost {value:.6g})")

@@ -348,11 +348,26 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     Returns
     -------
     ExactCertificate
+
+    Raises
+    ------
+    ValueError
+        If ``inputs`` is not a finite (len(C.vertices), m) array.
     """
     t0 = time.perf_counter()
     P = _ExactPolytope(C)
     listed = np.asarray(C.vertices, dtype=float)
-    inputs = np.asarray(inputs, dtype=float)
+    m = U.dim
+    try:
+        inputs = np.asarray(inputs, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"inputs must be an array of numbers, got {inputs!r}") from err
+    if inputs.shape != (len(listed), m):
+        raise ValueError(f"inputs must have shape ({len(listed)}, {m}) (one input per "
+                         f"listed vertex of C), got {inputs.shape}")
+    if not np.isfinite(inputs).all():
+        raise ValueError("inputs must be finite (a vertex without an input has no "
+                         "certificate to recheck)")
     reasons = []
     # 1. listed -> exact vertex.
     match = [P.vertex_near(x, active) for x in listed]

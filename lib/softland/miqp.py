@@ -10,7 +10,7 @@ The practitioner's alternative to relax-then-round. With the same cost (11a), mo
 where C_xq is the admissible set (13) of C *without* a rounding error (W = {0}: the
 applied input is q_0 itself), i.e. A_i x_0 + B_i q_0 + D in C for every vertex system i.
 Only u_0 is integer: it is the input the plant receives; later inputs are re-planned at
-every step, and restricting them to Q too would make the problem 15^N-fold larger for a
+every step, and restricting them to Q too would multiply the number of integer choices by 15^(N-1) for a
 prediction that is never applied as such. Guarantee: if x_0 is in C, the designed rule
 rounds the relaxed optimum of (11) to a q in Q with (x_0, q) in C_xq (its error is in the
 designed error set), so (M) is feasible, and every successor under the cover is in C
@@ -116,7 +116,11 @@ class MixedIntegerMPC:
         ValueError
             If x0 is not a finite vector of length n.
         InfeasibleStateError
-            If no q in Q puts (x0, q) in C_xq (x0 outside C), or (M) has no solution.
+            If no q in Q puts (x0, q) in C_xq (x0 outside C), or DAQP finds (M)
+            infeasible (exit flag -1).
+        RuntimeError
+            If DAQP fails otherwise (any other exit flag than 1) or returns a selection
+            that is not binary or violates a row: a solver failure, not the state's.
         """
         t0 = time.perf_counter()
         x0 = self.qp._state(x0)
@@ -126,9 +130,10 @@ class MixedIntegerMPC:
         H, f, A, bu, bl, sense = self._data(x0, J)
         v, _, flag, info = daqp.solve(H, f, A, bu, bl, sense, primal_tol=self.tol.qp_primal)
         v = np.asarray(v, dtype=float)
+        if flag == -1:  # DAQP_INFEASIBLE
+            raise InfeasibleStateError(f"the MIQP (M) has no solution at x0 = {x0}")
         if flag != 1 or not np.isfinite(v).all():
-            raise InfeasibleStateError(f"the MIQP (M) has no solution at x0 = {x0} "
-                                       f"(DAQP exit flag {flag})")
+            raise RuntimeError(f"DAQP failed on the MIQP (M) at x0 = {x0} (exit flag {flag})")
         p = len(J)
         lam = v[:p]
         j = int(np.argmax(lam))
@@ -149,7 +154,7 @@ class MixedIntegerMPC:
         z = np.asarray(z, dtype=float)
         return float(0.5 * z @ self.qp.H @ z + (self.qp.F @ self.qp._state(x0)) @ z)
 
-    def enumerate(self, x0) -> tuple[np.ndarray, float]:
+    def by_enumeration(self, x0) -> tuple[np.ndarray, float]:
         """(M) by enumeration: the relaxed QP with u_0 fixed to each candidate (a check).
 
         Returns the best q_0 and its objective; an independent computation of what

@@ -14,8 +14,8 @@ with the rows of G ordered X (x_1..x_N), U (u_0..u_{N-1}), C_xu (on u_0). Everyt
 but x_0 is built once.
 
 The DAQP step is exact constraint generation. It solves the QP restricted to a working
-set of rows (those active within the last ``tol.qp_memory`` steps, the last active ones
-warm-started as active), checks the solution against every row (one mat-vec over the X
+set of rows (those active within the last ``tol.qp_memory`` steps), checks the solution
+against every row (one mat-vec over the X
 and U rows, one over the C_xu rows: Cu u_0 against the right side at x_0), adds the
 violated rows (at most m + 1 of C_xu per round: they all act on u_0) and solves again. A
 solution that violates no row by more than ``tol.qp_check`` and meets the KKT conditions
@@ -24,8 +24,12 @@ of its restricted QP (``tol.qp_kkt``) is the unique (R > 0) optimum of the full 
 scratch and checked. An infeasible restricted QP implies an infeasible full QP, but its
 exit flag is not taken on trust: a single row of (11d) that no u in U meets is an exact
 certificate, and otherwise :meth:`QuantizedMPC.certify_infeasible` checks a Farkas
-multiplier of an LP. Solves are fresh ``daqp.solve`` calls, so no solver state survives a
-step; a failed or infeasible step also discards the working set.
+multiplier of an LP. The restricted QP lives in one persistent ``daqp.Model``, set up again
+only when the working set changes; between steps only f and the right sides change, and
+DAQP starts from the last active set (in closed loop most steps take one iteration). Its
+answer is never taken on trust: every row and the KKT conditions are checked, and a
+failed or infeasible step discards the working set and the model's state, then solves
+from scratch with ``daqp.solve``.
 
 A row of (11d) whose right side at x_0 is at least the support of U in its direction
 (scaled for ``qp_check``, see ``_implied``) holds for every u_0 in U: it is implied (most
@@ -39,6 +43,7 @@ import math
 import numbers
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import daqp
 import numpy as np
@@ -51,7 +56,7 @@ from softland.polyhedra import Polytope
 from softland.tolerances import DEFAULT, Tolerances
 
 INF = 1e30  # DAQP's infinite bound
-_max, _min = np.maximum.reduce, np.minimum.reduce
+_max, _min, _dot = np.maximum.reduce, np.minimum.reduce, np.dot  # no ndarray-method layer
 _OSQP_USABLE = {int(osqp.SolverStatus.OSQP_SOLVED), int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE),
                 int(osqp.SolverStatus.OSQP_MAX_ITER_REACHED)}
 
@@ -121,15 +126,15 @@ class Tuning:
         return np.diag(self.Q), np.diag(self.R)
 
 
-@dataclass(frozen=True)
-class StepResult:
-    """One MPC step: the requested input u0 and how it was obtained.
+class StepResult(NamedTuple):
+    """One MPC step: the requested input u0 and how it was obtained (immutable).
 
     ``status`` is "optimal" (u0 is the verified optimum of (11)), "corrected" (the solver
     gave no verified optimum at a feasible state; u0 is admissible but not optimal) or
     "fallback" (the soft QP of :meth:`QuantizedMPC.fallback`). ``iterations`` are DAQP's
     (summed over the rounds of constraint generation) or OSQP's, ``rounds`` the number of
-    restricted QPs solved.
+    restricted QPs solved. A named tuple: built in every online step, where a frozen
+    dataclass's construction was measured at a few microseconds.
     """
 
     u0: np.ndarray
@@ -266,7 +271,6 @@ class QuantizedMPC:
         # matrix of few columns was measured 3-5x slower than the vector-matrix one.
         self._MxuT = np.ascontiguousarray(np.hstack([-self._B[:nxu], self.G[:nxu]]).T)
         self._McT = np.ascontiguousarray(np.hstack([-C_xu.b[:, None], Cx, Cu]).T)
-        self._FH = np.hstack([self.F, self.H])
         self._Fnorm = float(np.linalg.norm(self.F, 2))  # |F x0| <= |F| |x0| scales qp_kkt
         self._one = np.ones(1)
         self._lU_tol = self._lU - tol.qp_check
@@ -279,25 +283,32 @@ class QuantizedMPC:
         """Discard the warm start (after a failed or infeasible step, and at construction)."""
         self._ws = np.zeros(0, dtype=np.intp)  # the working set: rows active lately
         self._Gw, self._Bw = self.G[self._ws], self._B[self._ws]
-        self._sense = self._zeros[:0]  # 1 on the rows active at the last optimum
-        self._last = np.full(self._L, -1, dtype=np.int64)  # step at which a row was active
+        self._lam = np.zeros(0)  # multipliers at the last optimum, on the working set
+        self._seen = np.zeros(0, dtype=bool)  # working-set rows active since the last pruning
         self._t = 0  # verified steps since the reset
+        self._daqp = daqp.Model()  # a fresh workspace: no state of an earlier solve
+        self._daqp.settings = {"primal_tol": self.tol.qp_primal}
+        self._ready = False  # whether self._daqp holds the QP on the working set
 
     def _remember(self, rows, Gw, Bw, lam) -> None:
-        """Keep the working set for the next step, its last active rows warm-started.
+        """Keep the working set for the next step (the model stays set up on it).
 
         A row stays while it was active within the last ``qp_memory`` steps (pruned every
-        ``qp_memory`` steps, so the cost per step is a few small vector operations).
+        ``qp_memory`` steps, so the cost per step is a few small vector operations; the
+        model is then set up again, its last active rows warm-started).
         """
-        active = lam != 0.0
         self._t += 1
-        self._last[rows[active]] = self._t
-        sense = active.astype(np.intc)
-        memory = self.tol.qp_memory
-        if self._t % memory == 0:
-            keep = self._last[rows] > self._t - memory
-            rows, Gw, Bw, sense = rows[keep], Gw[keep], Bw[keep], sense[keep]
-        self._ws, self._Gw, self._Bw, self._sense = rows, Gw, Bw, sense
+        # Pruning every qp_memory steps keeps the rows active since the last pruning.
+        if len(rows) != len(self._seen):
+            self._seen = np.r_[self._seen, np.zeros(len(rows) - len(self._seen), dtype=bool)]
+        np.logical_or(self._seen, lam, out=self._seen)
+        if self._t % self.tol.qp_memory == 0:
+            keep = self._seen
+            if not keep.all():
+                rows, Gw, Bw, lam = rows[keep], Gw[keep], Bw[keep], lam[keep]
+                self._ready = False
+            self._seen = np.zeros(len(rows), dtype=bool)
+        self._ws, self._Gw, self._Bw, self._lam = rows, Gw, Bw, lam
 
     # -- input checks -----------------------------------------------------------------
     def _state(self, x0, name: str = "x0") -> np.ndarray:
@@ -336,20 +347,20 @@ class QuantizedMPC:
         upper[self.rows_c] = c
         return self.H, self.F @ x0, self.G, upper
 
-    def _kkt(self, w, lam, Gw, bw, eps: float) -> bool:
+    def _kkt(self, z, f, lam, Gw, bw, eps: float) -> bool:
         """True if (z, lam) certify the optimum of the QP restricted to the rows (Gw, bw).
 
-        w = [1; x0; z]. Given that z meets every row (the caller's check), the KKT
-        conditions are stationarity H z + F x0 + Gw' lam = 0, lam >= 0 and a zero duality
-        gap lam' (bw - Gw z); each is checked to ``eps``. A non-finite z fails.
+        Given that z meets every row (the caller's check), the KKT conditions are
+        stationarity H z + f + Gw' lam = 0, lam >= 0 and a zero duality gap
+        lam' (bw - Gw z); each is checked to ``eps``. A non-finite z fails.
         """
-        res = self._FH @ w[1:]
+        res = _dot(self.H, z) + f
         if lam.size:
-            gl = lam @ Gw
+            gl = _dot(lam, Gw)
             res += gl
-            if not (_min(lam) >= -eps and lam @ bw - gl @ w[self.n + 1:] <= eps):
+            if not (_min(lam) >= -eps and _dot(lam, bw) - _dot(gl, z) <= eps):
                 return False
-        return bool(res @ res <= eps * eps)
+        return bool(_dot(res, res) <= eps * eps)
 
     def _new_rows(self, v_xu, v_c) -> np.ndarray:
         """The rows violated by more than ``qp_check``, at most m + 1 of them from C_xu.
@@ -367,7 +378,7 @@ class QuantizedMPC:
         """Solve (11) at x0; the returned u0 is the verified optimum, admissible in C_xu and U.
 
         Exact constraint generation (DAQP backend): solve the QP on the working set (the
-        rows active at the last step, warm-started as active), add the rows its solution
+        rows active lately, DAQP starting from the last active set), add the rows its solution
         violates, solve again; a solution that meets every row to ``qp_check`` and the KKT
         conditions of its restricted QP to ``qp_kkt`` is the optimum of the full QP. After
         ``qp_rounds`` rounds the full QP is solved from scratch; an infeasible restricted
@@ -402,27 +413,37 @@ class QuantizedMPC:
         if not all(map(math.isfinite, xl)):
             raise ValueError(f"x0 must be finite, got {x0}")
         w0 = np.concatenate((self._one, x0))
-        f = self.F @ x0
+        f = _dot(self.F, x0)
         if self.backend == "osqp":
             return self._step_osqp(x0, f, self._B @ w0, t0)
         tol = self.tol
-        qc, nw = tol.qp_check, self._nw
-        eps = tol.qp_kkt * (1.0 + self._Fnorm * math.sqrt(sum(v * v for v in xl)))
-        rows, Gw, Bw, sense = self._ws, self._Gw, self._Bw, self._sense
+        qc, nw, model = tol.qp_check, self._nw, self._daqp
+        eps = tol.qp_kkt * (1.0 + self._Fnorm * math.hypot(*xl))
+        rows, Gw, Bw, lam = self._ws, self._Gw, self._Bw, self._lam
         its = 0
         for k in range(1, tol.qp_rounds + 1):
-            bw = Bw @ w0
-            z, _, flag, info = daqp.solve(self.H, f, Gw, bw, self._neg[: len(rows)], sense,
-                                          primal_tol=tol.qp_primal)
+            bw = _dot(Bw, w0)
+            if self._ready:
+                # DAQP starts from its last active set (no bounds to pass for no rows).
+                model.update(f=f, bupper=bw) if len(bw) else model.update(f=f)
+            else:
+                # Warm start: the rows active at the last optimum (new rows inactive).
+                sense = np.zeros(len(rows), dtype=np.intc)
+                sense[: len(lam)] = lam != 0.0
+                self._ready = model.setup(self.H, f, Gw, bw, self._neg[: len(rows)],
+                                          sense)[0] >= 0
+                if not self._ready:
+                    break
+            z, _, flag, info = model.solve()
             its += info["iterations"]
             if flag != 1:
                 break  # infeasible or failed restricted QP: resolved below
             w = np.concatenate((w0, z))
-            v_xu, v_c = w @ self._MxuT, w[:nw] @ self._McT
+            v_xu, v_c = _dot(w, self._MxuT), _dot(w[:nw], self._McT)
             lam = info["lam"]
             # Every row met (False for a NaN); ufunc.reduce skips ndarray.max's Python layer.
             if _max(v_xu) <= qc and _max(v_c) <= qc:
-                if not self._kkt(w, lam, Gw, bw, eps):
+                if not self._kkt(z, f, lam, Gw, bw, eps):
                     break
                 self._remember(rows, Gw, Bw, lam)
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
@@ -432,7 +453,7 @@ class QuantizedMPC:
                 break  # a non-finite z
             rows = np.concatenate((rows, new))
             Gw, Bw = np.vstack((Gw, self.G[new])), np.vstack((Bw, self._B[new]))
-            sense = np.concatenate(((lam != 0.0).astype(np.intc), self._zeros[: len(new)]))
+            self._ready = False
         return self._resolve(x0, f, self._B @ w0, t0, its, eps)
 
     def _resolve(self, x0, f, upper, t0, its, eps) -> StepResult:
@@ -459,7 +480,7 @@ class QuantizedMPC:
             lam = info["lam"]
             if (np.max(w @ self._MxuT) <= tol.qp_check
                     and np.max(w[: self._nw] @ self._McT) <= tol.qp_check
-                    and self._kkt(w, lam, Gw, bw, eps)):
+                    and self._kkt(z, f, lam, Gw, bw, eps)):
                 active = lam != 0.0
                 self._remember(rows[active], Gw[active], self._B[rows[active]], lam[active])
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,

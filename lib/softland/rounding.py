@@ -90,13 +90,15 @@ class RoundingRule:
     W: np.ndarray
 
     def __post_init__(self) -> None:
-        Q = validate_input_set(self.Q)
+        Q = np.array(validate_input_set(self.Q))
+        Q.flags.writeable = False  # q(u) of one u is a row of Q, returned without a copy
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "W", validate_weight(self.W, Q.shape[1]))
         # ||u - q||_W^2 = u'Wu - 2 u'W q + q'W q; the first term is common to all q.
         object.__setattr__(self, "_WQ", self.W @ Q.T)
         object.__setattr__(self, "_WQ2", 2.0 * self._WQ)
         object.__setattr__(self, "_qWq", np.einsum("ij,jk,ik->i", Q, self.W, Q))
+        object.__setattr__(self, "_shape1", (Q.shape[1],))
 
     @property
     def m(self) -> int:
@@ -112,6 +114,11 @@ class RoundingRule:
             If u is not numeric, has no last axis of length m, or has a non-finite entry
             (a NaN would otherwise be rounded silently to the first point of Q).
         """
+        if type(u) is np.ndarray and u.shape == self._shape1 and u.dtype.kind == "f":
+            # One input of the closed loop: checked in Python, faster than numpy.
+            if not all(map(math.isfinite, u.tolist())):
+                raise ValueError("u must be finite (a non-finite relaxed input has no rounding)")
+            return (self._qWq - np.dot(u, self._WQ2)).argmin()
         try:
             u = np.asarray(u, dtype=float)
         except (TypeError, ValueError) as err:

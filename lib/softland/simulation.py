@@ -149,7 +149,7 @@ def simulate(controller, rule: RoundingRule, x0, plant: Plant, steps: int, *,
             res = controller.step(x)
         except InfeasibleStateError:
             res = controller.fallback(x)
-        q = rule(res.u0[None])[0]
+        q = rule(res.u0)  # one input: RoundingRule's fast path
         A, B = plant(k)
         if record is not None:
             ps.append(np.atleast_1d(record(k)))

@@ -91,3 +91,16 @@ def test_degenerate_apex_and_containment_in_X():
     assert cert.vertices == 5 and cert.missing_vertices == 1
     cert = exact_certificate(C, model, U, None, np.zeros((5, 1)), X=box(1.0, 1.0, 0.5))
     assert cert.in_X is False and not cert.holds
+
+
+@pytest.mark.parametrize("bad, match", [
+    (np.zeros((7, 3)), r"shape \(8, 3\)"),  # one row short
+    (np.zeros((8, 2)), r"shape \(8, 3\)"),  # wrong input dimension
+    (np.full((8, 3), np.nan), "finite"),
+    ("inputs", "numbers"),
+])
+def test_bad_inputs_are_refused(plant, bad, match):
+    """A wrong-length or non-finite ``inputs`` is refused by name, not rechecked silently."""
+    model, U, W = plant
+    with pytest.raises(ValueError, match=rf"^inputs must .*{match}"):
+        exact_certificate(box(*C_STAR), model, U, W, bad)

@@ -45,7 +45,7 @@ def test_branch_and_bound_equals_enumeration(p, v):
     """DAQP's branch and bound returns the enumeration's optimal q_0 (objective to 1e-7)."""
     M, x = mpc(), np.array([p, v])
     try:
-        _, val = M.enumerate(x)
+        _, val = M.by_enumeration(x)
     except InfeasibleStateError:
         with pytest.raises(InfeasibleStateError):
             M.step(x)
@@ -82,6 +82,28 @@ def test_outside_every_candidate_raises():
         mpc().step([9.0, 0.0])
     with pytest.raises(ValueError, match="finite"):
         mpc().step([np.nan, 0.0])
+
+
+@pytest.mark.parametrize("flag, error", [(-1, InfeasibleStateError), (-4, RuntimeError),
+                                         (-2, RuntimeError)])
+def test_solver_failure_is_not_called_infeasible(monkeypatch, flag, error):
+    """DAQP's infeasible flag (-1) means the state has no (M); any other failure (iteration
+    limit -4, cycling -2) is the solver's, raised as RuntimeError, not InfeasibleStateError
+    (which the closed loop answers with its fallback)."""
+    import softland.miqp
+
+    M, x = mpc(), np.array([1.0, 0.5])
+    M.step(x)  # feasible here
+
+    class Failing:
+        @staticmethod
+        def solve(H, f, *args, **kw):
+            return np.zeros(len(f)), 0.0, flag, {"iterations": 0, "lam": np.zeros(0)}
+
+    monkeypatch.setattr(softland.miqp, "daqp", Failing)
+    with pytest.raises(error) as info:
+        M.step(x)
+    assert type(info.value) is error
 
 
 def test_q_of_wrong_dimension_is_refused():

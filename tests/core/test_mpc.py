@@ -320,19 +320,33 @@ def test_constraint_generation_equals_the_full_qp(design, vehicle, agreement_sta
 
 
 class Liar:
-    """A daqp module whose solve lies (claims optimal with a wrong z, or infeasible)."""
+    """A daqp module whose solves lie (claim optimal with a wrong z, or infeasible): both
+    ``daqp.solve`` and the persistent ``daqp.Model``, sharing one count of lies."""
 
     def __init__(self, lie: str, times: int):
         self.lie, self.times = lie, times
+        liar = self
+
+        class Model(daqp.Model):
+            def setup(self, H, f, A, bu, *args, **kw):
+                self.sizes = len(f), len(bu)
+                return super().setup(H, f, A, bu, *args, **kw)
+
+            def solve(self):
+                return liar.tell(*self.sizes) or super().solve()
+
+        self.Model = Model
+
+    def tell(self, n: int, m: int):
+        """A lie about a QP with n variables and m rows, while lies are left (else None)."""
+        if self.times <= 0:
+            return None
+        self.times -= 1
+        info = {"iterations": 0, "lam": np.zeros(m)}
+        return np.zeros(n), 0.0, 1 if self.lie == "optimal" else -1, info
 
     def solve(self, H, f, A, bu, *args, **kw):
-        if self.times > 0:
-            self.times -= 1
-            lam = np.zeros(len(bu))
-            if self.lie == "optimal":
-                return np.zeros(len(f)), 0.0, 1, {"iterations": 0, "lam": lam}
-            return np.zeros(len(f)), 0.0, -1, {"iterations": 0, "lam": lam}
-        return daqp.solve(H, f, A, bu, *args, **kw)
+        return self.tell(len(f), len(bu)) or daqp.solve(H, f, A, bu, *args, **kw)
 
 
 @pytest.mark.parametrize("lie", ["optimal", "infeasible"])
@@ -344,10 +358,10 @@ def test_exit_flags_are_never_trusted(design, vehicle, monkeypatch, lie, times):
 
     One lie is absorbed by the cold full-QP solve; three reach the projection of the
     feasibility LP's point, which is only checked for admissibility."""
-    mpc = build(design, vehicle, "slow")
+    monkeypatch.setattr(softland.mpc, "daqp", Liar(lie, times))
+    mpc = build(design, vehicle, "slow")  # its persistent model lies too
     x = initial_states(CaseStudy(), design.C, np.random.default_rng(2), 1)[0]
     z = full_qp(mpc, x)
-    monkeypatch.setattr(softland.mpc, "daqp", Liar(lie, times))
     res = mpc.step(x)
     assert np.isfinite(res.u0).all() and mpc.violation(x, res.u0) <= QP_CHECK
     expected = {1: {"optimal"}, 3: {"optimal", "corrected"}, 10**6: {"corrected"}}[times]

@@ -123,6 +123,19 @@ def test_rule_is_brute_force_argmin(uname, W, data):
     _brute_force_check(rule, u)
     # Vectorization over leading axes: a (2, 20, 2) batch gives the same answer.
     assert np.array_equal(rule(u.reshape(2, 20, 2)).reshape(40, 2), rule(u))
+    # One input at a time (the closed loop's fast path): the same points of Q.
+    assert np.array_equal(np.array([rule(v) for v in u]), rule(u))
+    assert [int(rule.index(v)) for v in u] == rule.index(u).tolist()
+
+
+def test_returned_points_cannot_change_q():
+    """q(u) of a single u is a row of Q itself (no copy): Q is read-only, so a caller that
+    writes into it gets an error instead of changing the rule."""
+    rule = RoundingRule(CASE_Q, np.eye(2))
+    q = rule(np.array([0.3, -0.2]))
+    with pytest.raises(ValueError, match="read-only"):
+        q[0] = 5.0
+    assert np.array_equal(rule.Q, CASE_Q)
 
 
 @settings(max_examples=HEAVY)

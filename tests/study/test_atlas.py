@@ -159,3 +159,18 @@ def test_dimension_effects_find_the_dimension_a_claim_depends_on():
     eff = atlas.dimension_effects(rows, "naive_violates_X")
     assert eff[0]["dimension"] == "dt" and eff[0]["effect"] >= 0.9
     assert all(e["effect"] <= 0.8 for e in eff[1:])
+
+
+def test_code_version_hashes_what_a_row_runs():
+    """The rows' code hash covers the design, closed loop, Monte Carlo and claims with every
+    softland module they import (the MPC, the invariance code, the exact recheck the design
+    runs), and not the baselines, plotting, report or this analysis: editing those keeps
+    the stored rows."""
+    names = {str(f.relative_to(f.parents[1] if f.parent.name == "study" else f.parent))
+             for f in atlas.task_files()}
+    assert {"mpc.py", "rounding.py", "invariance.py", "synthesis.py", "relaxed_input.py",
+            "simulation.py", "exact.py", "polyhedra.py", "tolerances.py", "study/design.py",
+            "study/closed_loop.py", "study/montecarlo.py", "study/claims.py",
+            "study/vehicle.py", "study/case_study.py"} <= names
+    assert not names & {"miqp.py", "plotting.py", "__init__.py", "study/baselines.py",
+                        "study/report.py", "study/atlas.py", "study/figures.py"}

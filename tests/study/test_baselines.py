@@ -66,7 +66,7 @@ def test_miqp_branch_and_bound_equals_enumeration(setup, seed):
     x = _state_of_C(design, seed)
     M = miqp["fast"]
     res = M.step(x)
-    _, val = M.enumerate(x)
+    _, val = M.by_enumeration(x)
     assert M.cost(x, res.z) == pytest.approx(val, rel=COST, abs=COST)
 
 

@@ -53,6 +53,19 @@ def test_invariant_set_flips_at_zero_slack(data):
     assert claims.invariant_set_certified(d).verdict == "not reproduced"
 
 
+def test_exact_recheck_counts_in_the_verdict(data):
+    """The float certificate and the exact recheck must both pass; the measurement names both."""
+    d, _ = data
+    d = copy.deepcopy(d)
+    d["algorithm2"]["certificate"]["min_slack"] = 1e-3
+    d["exact_certificate"] = {"invariant": True, "vertices": 12, "min_slack": 2e-4}
+    claim = claims.invariant_set_certified(d)
+    assert claim.reproduced and "exact recheck: invariant at all 12" in claim.measurement
+    d["exact_certificate"] = {"invariant": False, "vertices": 12, "min_slack": -1e-6}
+    claim = claims.invariant_set_certified(d)
+    assert claim.verdict == "not reproduced" and "NOT invariant" in claim.measurement
+
+
 def test_designed_rule_one_violation_is_partly(data):
     _, mc = data
     clean = _set(mc, "designed", "violated_X", lambda r: 0)

@@ -26,6 +26,7 @@ configuration is a row, never a crash.
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
 import hashlib
 import json
@@ -228,18 +229,47 @@ def named_rows(base: CaseStudy | None = None) -> list[tuple[str, dict[str, objec
     ]
 
 
+#: The modules an atlas row runs: the offline design, the closed loop, the Monte Carlo and
+#: the claims' rules. With every softland module they import (:func:`task_files`), they
+#: are what :func:`code_version` hashes.
+TASK_MODULES = ("softland.study.design", "softland.study.closed_loop",
+                "softland.study.montecarlo", "softland.study.claims")
+
+
+def task_files() -> list[Path]:
+    """Source files of ``TASK_MODULES`` and of every softland module they import, directly
+    or not (imports anywhere in a file, from its AST). The package ``__init__`` files only
+    re-export, so they are not followed: a change to the MIQP baseline or the plotting
+    does not reset the atlas's rows."""
+    root = Path(softland.__file__).parent
+
+    def source(module: str) -> Path:
+        return root.joinpath(*module.split(".")[1:]).with_suffix(".py")
+
+    todo, seen = list(TASK_MODULES), set()
+    while todo:
+        module = todo.pop()
+        if module in seen or not source(module).is_file():
+            continue
+        seen.add(module)
+        for node in ast.walk(ast.parse(source(module).read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                todo += [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                todo += [a.name for a in node.names]
+    return sorted(source(m) for m in seen)
+
+
 def code_version() -> str:
-    """Hash of the code an atlas row depends on: the core, the study's design, model,
-    closed loop, Monte Carlo and claims, this module's task (its dimensions, mapping and
-    evaluation, not its analysis), the ledger's defaults, and the package version."""
+    """Hash of the code an atlas row depends on: :func:`task_files`, this module's task
+    (its dimensions, mapping and evaluation, not its analysis), the ledger's defaults, and
+    the package version."""
     import inspect
 
     root = Path(softland.__file__).parent
-    files = sorted(root.glob("*.py")) + [root / "study" / f for f in (
-        "claims.py", "closed_loop.py", "design.py", "montecarlo.py", "vehicle.py")]
     h = hashlib.sha256(softland.__version__.encode())
-    for f in files:
-        h.update(f.name.encode())
+    for f in task_files():
+        h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
     for obj in (configure, evaluate, _run_summary, _verdicts):
         h.update(inspect.getsource(obj).encode())

@@ -77,13 +77,13 @@ def time_step(make, rule: RoundingRule, states: np.ndarray, repeats: int = 3) ->
     controller per pass (after one warm-up pass on another controller)."""
     warm = make()
     for x in states[:50]:
-        rule(warm.step(x).u0[None])
+        rule(warm.step(x).u0)
     out = []
     for _ in range(repeats):
         mpc = make()
         for x in states:
             t0 = time.perf_counter()
-            rule(mpc.step(x).u0[None])
+            rule(mpc.step(x).u0)
             out.append(time.perf_counter() - t0)
     return out
 

@@ -88,9 +88,15 @@ def invariant_set_certified(design: dict) -> Claim:
     """Prop. 4: Algorithm 2's C is robust control invariant (its certificate's slack >= 0)."""
     a2 = design["algorithm2"]
     slack = a2["certificate"]["min_slack"]
+    measurement = f"certificate smallest slack {slack:.2e} over {a2['vertices']} vertices"
+    exact = design.get("exact_certificate")
+    if exact:  # the rational recheck of softland.exact, over C's exact vertex set
+        measurement += (f"; exact recheck: {'invariant' if exact['invariant'] else 'NOT invariant'}"
+                     f" at all {exact['vertices']} exact vertices (least slack "
+                     f"{exact['min_slack']:.2e})")
+        slack = min(slack, exact["min_slack"])
     return Claim("C is a robust control invariant set (Prop. 4)", "Fig. 2 (a plot)",
-                 f"certificate smallest slack {slack:.2e} over {a2['vertices']} vertices",
-                 REPRODUCED if slack >= 0 else NOT_REPRODUCED)
+                 measurement, REPRODUCED if slack >= 0 else NOT_REPRODUCED)
 
 
 def designed_rule_keeps_constraints(mc: dict) -> Claim:
