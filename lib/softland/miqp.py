@@ -10,8 +10,8 @@ The practitioner's alternative to relax-then-round. With the same cost (11a), mo
 where C_xq is the admissible set (13) of C *without* a rounding error (W = {0}: the
 applied input is q_0 itself), i.e. A_i x_0 + B_i q_0 + D in C for every vertex system i.
 Only u_0 is integer: it is the input the plant receives; later inputs are re-planned at
-every step, and restricting them to Q too would multiply the number of integer choices by 15^(N-1) for a
-prediction that is never applied as such. Guarantee: if x_0 is in C, the designed rule
+every step, and restricting them to Q too would multiply the integer choices by 15^(N-1)
+for a prediction that is never applied as such. Guarantee: if x_0 is in C, the designed rule
 rounds the relaxed optimum of (11) to a q in Q with (x_0, q) in C_xq (its error is in the
 designed error set), so (M) is feasible, and every successor under the cover is in C
 again: the MIQP inherits C's invariance without any rounding error to cover.
