@@ -384,10 +384,11 @@ def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | 
 
     H_C A_i x + H_C B_i u <= K_C - max_w(-H_C B_i w) - h_D(H_C) for every vertex system i
     (the rounding-error term of (13), which the paper's last display drops); x in C and
-    u in U are required by (11c) anyway and make the set bounded.
+    u in U are required by (11c) anyway and make the set bounded (so the 2 (n + m)
+    recession LPs of :func:`intersect_halfspaces` are skipped).
     """
     Al, bl = predecessor_lifted(C, model, U, W, margin=0.0)
-    V, rows = intersect_halfspaces(Al, bl, tol)
+    V, rows = intersect_halfspaces(Al, bl, tol, check_bounded=False)
     return Polytope(Al[rows], bl[rows], V)
 
 
