@@ -261,6 +261,7 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")  # a few dozen rows: presolve costs more than it saves
+    h.setOptionValue("threads", 1)  # likewise its thread pool: 0.13 vs 0.45 ms per solve
     slack, inputs = np.empty(len(C.vertices)), np.empty((len(C.vertices), m))
     u, first = np.zeros(m), min(_CERTIFY_ROWS, len(G) - 1)
     for j, v in enumerate(C.vertices):
