@@ -155,7 +155,7 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
     V, _ = intersect_halfspaces(Al, bl, tol, rows=False, check_bounded=False)
     A, b = hull_of_points(V[:, :n], merge=tol.rci_merge, tol=tol)
     A, b = np.vstack([A, X.A]), np.r_[b, X.b]
-    # A bounded X (X_rci in Algorithm 2) bounds the result: skip the 2 n recession LPs.
+    # A bounded X (X_rci in Algorithm 2) bounds the result: skip the recession test.
     V, rows = intersect_halfspaces(A, b, tol, check_bounded=X.vertices is None)
     # Keep the rows of X even where Qhull's dual hull calls one redundant because a
     # merged facet nearly coincides with it: then C lies in X exactly.
@@ -385,8 +385,8 @@ def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | 
 
     H_C A_i x + H_C B_i u <= K_C - max_w(-H_C B_i w) - h_D(H_C) for every vertex system i
     (the rounding-error term of (13), which the paper's last display drops); x in C and
-    u in U are required by (11c) anyway and make the set bounded (so the 2 (n + m)
-    recession LPs of :func:`intersect_halfspaces` are skipped).
+    u in U are required by (11c) anyway and make the set bounded (so
+    :func:`intersect_halfspaces` skips its recession test).
     """
     Al, bl = predecessor_lifted(C, model, U, W, margin=0.0)
     V, rows = intersect_halfspaces(Al, bl, tol, check_bounded=False)

@@ -101,8 +101,9 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
 
     Qhull's halfspace intersection around the Chebyshev centre; the irredundant rows
     (a second hull, of the dual points) only when ``rows`` is true. ``check_bounded``
-    (2 d LPs) may be switched off by callers whose rows include a bounded set's. Raises
-    :class:`GeometryError` if the set is empty, flat or unbounded.
+    (a hull of the normals, :func:`_bounded`) may be switched off by callers whose rows
+    include a bounded set's. Raises :class:`GeometryError` if the set is empty, flat or
+    unbounded.
     """
     center, radius = chebyshev_center(A, b)
     if not np.isfinite(radius):
@@ -140,14 +141,18 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
 
 
 def _bounded(A: np.ndarray, tol: Tolerances = DEFAULT) -> bool:
-    """True if {d : A d <= 0} = {0}: no coordinate of such a d can be made nonzero (LPs)."""
-    d = A.shape[1]
-    for c in np.vstack([np.eye(d), -np.eye(d)]):
-        res = linprog(-c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1.0, 1.0)] * d,
-                      method="highs")
-        if res.status != 0 or -res.fun > tol.geometry:
-            return False
-    return True
+    """True if {d : A d <= 0} = {0}, i.e. the origin is interior to conv of A's unit rows.
+
+    A d <= 0 with d != 0 says exactly that d separates the origin from the normals, so
+    the test is one small Qhull hull of the normals (flat normals: a line is recessive);
+    the origin must lie ``tol.geometry`` inside every facet. (2 d LPs give the same
+    answer at ~50x the cost, ~1.5 s over Algorithm 1's Voronoi cells.)
+    """
+    try:
+        hull = ConvexHull(A / np.linalg.norm(A, axis=1)[:, None])
+    except QhullError:
+        return False
+    return bool(np.all(hull.equations[:, -1] < -tol.geometry))
 
 
 def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
