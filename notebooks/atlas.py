@@ -72,7 +72,7 @@ print(atlas.claims_table(data["rows"]) if data else "(no atlas yet)")
 # %% [markdown]
 # ## The paper-like configuration
 #
-# The criterion was written in the readings (`case_study.READINGS`) before the atlas ran:
+# The criterion was written in the readings (`readings.READINGS`) before the atlas ran:
 # every claim reproduced, then the nearest to the baseline in normalized distance; if
 # none qualifies, the one with the fewest claims missed, and what it misses.
 

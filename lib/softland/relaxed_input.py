@@ -9,7 +9,7 @@
 
 As printed the algorithm returns the U of the failing iteration; we return the last
 U_k that passes ``W_k in E(W_k*)`` (Corollary 2 holds for it), and stop also at a
-fixed point or after ``tol.max_algorithm1_iterations`` (see ``case_study.READINGS``).
+fixed point or after ``tol.max_algorithm1_iterations`` (see ``readings.READINGS``).
 """
 
 from __future__ import annotations

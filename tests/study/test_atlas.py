@@ -7,6 +7,7 @@ import dataclasses
 import io
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -173,4 +174,13 @@ def test_code_version_hashes_what_a_row_runs():
             "study/closed_loop.py", "study/montecarlo.py", "study/claims.py",
             "study/vehicle.py", "study/case_study.py"} <= names
     assert not names & {"miqp.py", "plotting.py", "__init__.py", "study/baselines.py",
-                        "study/report.py", "study/atlas.py", "study/figures.py"}
+                        "study/report.py", "study/atlas.py", "study/figures.py",
+                        "study/readings.py"}
+    # What is left out as documentation holds data only: no function or class to run.
+    import ast
+    import importlib
+
+    for name in atlas.DOCUMENTATION:
+        tree = ast.parse(Path(importlib.import_module(name).__file__).read_text())
+        assert all(isinstance(node, (ast.Expr, ast.Assign, ast.AnnAssign, ast.ImportFrom))
+                   for node in tree.body)

@@ -10,8 +10,9 @@ import pytest
 
 from softland import tolerances
 from softland.study import design as design_mod
-from softland.study.case_study import READING_KINDS, READINGS, CaseStudy, ledger
+from softland.study.case_study import CaseStudy, ledger
 from softland.study.design import input_hash, load_design, write_design
+from softland.study.readings import READING_KINDS, READINGS
 from softland.tolerances import DEFAULT, Tolerances
 
 KEYS = {"parameters", "units", "dt", "Q", "nominal_system", "vertex_systems", "X", "U",

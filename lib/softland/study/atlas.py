@@ -234,13 +234,15 @@ def named_rows(base: CaseStudy | None = None) -> list[tuple[str, dict[str, objec
 #: are what :func:`code_version` hashes.
 TASK_MODULES = ("softland.study.design", "softland.study.closed_loop",
                 "softland.study.montecarlo", "softland.study.claims")
+#: Imported by the task for the files' metadata only, never for a computation: not hashed.
+DOCUMENTATION = ("softland.study.readings",)
 
 
 def task_files() -> list[Path]:
     """Source files of ``TASK_MODULES`` and of every softland module they import, directly
     or not (imports anywhere in a file, from its AST). The package ``__init__`` files only
     re-export, so they are not followed: a change to the MIQP baseline or the plotting
-    does not reset the atlas's rows."""
+    does not reset the atlas's rows; nor does a new reading (``DOCUMENTATION``)."""
     root = Path(softland.__file__).parent
 
     def source(module: str) -> Path:
@@ -249,7 +251,7 @@ def task_files() -> list[Path]:
     todo, seen = list(TASK_MODULES), set()
     while todo:
         module = todo.pop()
-        if module in seen or not source(module).is_file():
+        if module in seen or module in DOCUMENTATION or not source(module).is_file():
             continue
         seen.add(module)
         for node in ast.walk(ast.parse(source(module).read_text())):
@@ -443,7 +445,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
 
 def distance(values: dict[str, object]) -> float:
     """Normalized distance of a configuration to the ledger baseline (the paper-like rule
-    of ``case_study.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
+    of ``readings.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
     when its level differs."""
     s = 0.0
     for d in DIMENSIONS:

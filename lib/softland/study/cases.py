@@ -5,7 +5,7 @@ Two cases have their own data and figures:
 - ``baseline``: the ledger's values (``CaseStudy()``), data in ``figures/data/``, figures
   ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the ledger's ``fig3_trial``;
 - ``paper_like``: the claim atlas's paper-like configuration (the criterion is written in
-  ``case_study.READINGS``; :func:`softland.study.atlas.paper_like` applies it), read from
+  ``readings.READINGS``; :func:`softland.study.atlas.paper_like` applies it), read from
   ``figures/data/atlas.json`` key ``paper_like`` and mapped to a :class:`CaseStudy` by
   :func:`softland.study.atlas.configure`, as the atlas evaluated it; data in
   ``figures/data/paper_like/``, figures in ``figures/paper_like/``; Fig. 3 shows the trial

@@ -31,7 +31,8 @@ from softland.polyhedra import Polytope
 from softland.relaxed_input import RelaxedInputSet, algorithm1
 from softland.rounding import RoundingRule
 from softland.study import paths
-from softland.study.case_study import READINGS, CaseStudy, ledger
+from softland.study.case_study import CaseStudy, ledger
+from softland.study.readings import READINGS
 from softland.study.vehicle import RATIO_BOX_CORNERS, nominal_model, polytopic_cover, ratio_box
 from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances

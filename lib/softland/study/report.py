@@ -16,7 +16,7 @@ import re
 from pathlib import Path
 
 from softland.study import claims, paths
-from softland.study.case_study import READING_KINDS
+from softland.study.readings import READING_KINDS
 
 DATA = paths.DATA
 TEMPLATE = paths.REPORT_TEMPLATE
@@ -244,9 +244,10 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
             "state raises, whatever was solved before (`QuantizedMPC.step`). Steps whose u0 "
             f"had to be projected back into C_xu ('corrected'): {corrected} in all "
             f"{sum(r['steps'] for r in (*mc['runs'], *mc['runs_time_varying']))} steps of "
-            "both Monte Carlos. (Version 0.1.0's persistent DAQP model reported 'optimal' on "
-            "QPs that are infeasible, and such steps were counted as corrected; they are now "
-            "fallbacks.)"]
+            "both Monte Carlos. The restricted QP is kept in one persistent DAQP model (set "
+            "up again only when the working set changes), but its exit flag is never taken on "
+            "trust: version 0.1.0 trusted it, the model reported 'optimal' on QPs that are "
+            "infeasible, and such steps were counted as corrected; they are now fallbacks."]
     if bench:
         be = bench["default_backend"]
         step, target = bench["mpc_step"][be]["median_us"], bench["targets"]["mpc_step_median_us"]

@@ -2,7 +2,7 @@
 
 State ``x = [y, y', x_q]`` (position, velocity, pneumatic filter state), input
 ``q = [q_e, q_a]`` (electric, pneumatic). With the input columns of (14) read as
-the text describes them (see ``case_study.READINGS``), the continuous dynamics
+the text describes them (see ``readings.READINGS``), the continuous dynamics
 (1)+(14) are
 
     y''   = -(b/m) y' + (k_a/m) x_q + (k_e/m) q_e

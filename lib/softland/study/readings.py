@@ -1,0 +1,211 @@
+"""The readings of the paper's text: every typo fixed, gap filled and ambiguity resolved,
+with its reason (the ledger's one place for them, beside the values in
+:class:`softland.study.case_study.CaseStudy`).
+
+Documentation only: no computation reads it, so the atlas's code version
+(:func:`softland.study.atlas.code_version`) does not hash this file, and a new reading
+does not reset the atlas's stored rows.
+"""
+
+from __future__ import annotations
+
+#: Readings of the paper's text, with the reason. ``kind`` is 'typo' (the text as printed
+#: is wrong and we say what it should read), 'gap' (the paper leaves a choice open and we
+#: make it) or 'ambiguity' (the text admits several readings and we pick one).
+READING_KINDS = ("typo", "gap", "ambiguity")
+
+#: The readings themselves (see :data:`READING_KINDS`).
+READINGS: tuple[dict[str, str], ...] = (
+    {
+        "kind": "typo",
+        "passage": "eq. (14a)/(14b): input columns [1/tau_a, 0] and [0, k_e]",
+        "reading": "B_q = [0, 1/tau_a], D_q = [k_e, 0]: the pneumatic command q_a is filtered, "
+                   "the electric command q_e acts directly",
+        "reason": "the text calls the pneumatic actuator slow and the electric one fast, and "
+                  "Fig. 3 shows q_a tracking u_a; as printed the fast actuator would be filtered",
+    },
+    {
+        "kind": "typo",
+        "passage": "Sec. 4: 'full-braking q_e = -1' in the list of pneumatic settings",
+        "reading": "q_a = -1",
+        "reason": "the sentence lists the five pneumatic settings; Q is {-1,0,1} x {-1,...,1}",
+    },
+    {
+        "kind": "gap",
+        "passage": "eq. (3): A = [[A_m, B_m C_q], [0, A_q]], B = [B_m D_q; B_q] from separately "
+                   "discretized subsystems",
+        "reading": "exact zero-order hold of the continuous cascade (1)+(2)",
+        "reason": "composing separately discretized blocks ignores that the filter state moves "
+                  "within a sample; the exact ZOH is what a held command produces and what the "
+                  "simulated plant does",
+    },
+    {
+        "kind": "gap",
+        "passage": "eq. (6): vertex systems (A_i, B_i) whose hull covers every realization",
+        "reading": "a constructed cover (vehicle.polytopic_cover) that provably contains the "
+                   "ZOH of every parameter in the box, not the ZOH models of the box vertices",
+        "reason": "the ZOH is nonlinear in b/m; the hull of the ZOH models of the 16 "
+                  "parameter-box vertices misses most realizations (92 % of samples, by up "
+                  "to 1.2e-6 in an entry of size 0.01-1)",
+    },
+    {
+        "kind": "typo",
+        "passage": "problem (10b)-(10d) as printed (garbled blocks, K* in (10c)/(10d))",
+        "reading": "S-procedure LMI [[(1-a)X, 0, (AX+BZ)'], [0, aY, (BY)'], [AX+BZ, BY, X]] >= 0 "
+                   "per vertex; h'Xh <= k^2 per state half-space; [[k^2, h'Z], [Z'h, X]] >= 0 per "
+                   "input half-space; K* = K^2",
+        "reason": "this is the standard ellipsoidal invariance condition for x+ = (A+BF)x + Bw, "
+                  "x'Px <= 1, w'Ww <= 1, written in X = P^-1, Y = W^-1, Z = F X (Theorem 1)",
+    },
+    {
+        "kind": "typo",
+        "passage": "Minkowski function Phi(w) = ||w||_{W*}^2",
+        "reading": "the gauge is ||w||_{W*} (no square); the rounding rule is unchanged because "
+                   "argmin of a norm and of its square coincide",
+        "reason": "a gauge is positively homogeneous of degree one",
+    },
+    {
+        "kind": "typo",
+        "passage": "Algorithm 1: 'until W_k not in E(W_k*); U = U_k'",
+        "reading": "return the last U_k that passes W_k in E(W_k*); also stop at a fixed point "
+                   "or an iteration cap; raise if U_0 already fails",
+        "reason": "as printed it returns the U of the failing iteration, for which Corollary 2 "
+                  "gives no guarantee",
+    },
+    {
+        "kind": "ambiguity",
+        "passage": "Theorem 1: input constraint F* E(P*) in conv(U)",
+        "reading": "U is a polytope (convex), so conv(U) = U",
+        "reason": "Algorithm 1 only produces convex U_k",
+    },
+    {
+        "kind": "gap",
+        "passage": "rounding rule (7) on a tie between two points of Q",
+        "reading": "the point listed first in Q wins",
+        "reason": "deterministic; ties have measure zero and both choices lie in the error set",
+    },
+    {
+        "kind": "gap",
+        "passage": "Algorithm 2: Omega_0 = X, with X unbounded (a wedge times a free filter state)",
+        "reading": "Omega_0 = X_rci, X cut at y >= rci_y_min and |x_q| <= rci_xq_max",
+        "reason": "the predecessor iteration needs bounded polytopes; an RCI set of a subset of "
+                  "X is RCI for X",
+    },
+    {
+        "kind": "gap",
+        "passage": "Pre (12) over all vertex systems i in I",
+        "reading": "Pre over the 8 systems at the corners of the ratio box, with the other cover "
+                   "systems bounded by an additive box D (invariance.reduce_cover); the "
+                   "certificate is also checked against all 44 systems in the tests",
+        "reason": "the 36 curvature systems differ by ~1e-6 and made Qhull's facets explode; "
+                  "the residual box (~7e-5 m, m/s) keeps the guarantee exact",
+    },
+    {
+        "kind": "gap",
+        "passage": "Algorithm 2: 'until Omega_{k+1} = Omega_k'",
+        "reading": "every Pre row tightened by tolerances.rci_margin, facets merged at "
+                   "rci_merge, stop when Omega_k lies within rci_stop of Omega_{k+1}; the "
+                   "result is returned only if the vertex-LP certificate holds",
+        "reason": "exact equality is never met in floating point; the margin makes the "
+                  "approximate fixed point exactly invariant, and the certificate proves it",
+    },
+    {
+        "kind": "typo",
+        "passage": "C_xu, last display of Sec. 3.3 (H_C A_i x + H_C B_i u <= K_C)",
+        "reading": "definition (13): the rounding-error margin max_w(-H_C B_i w) (and h_D) is "
+                   "subtracted; the set is intersected with C x U",
+        "reason": "the display drops the error term that (13) has; x0 in C and u0 in U are "
+                  "required by (11c) anyway and make the set bounded",
+    },
+    {
+        "kind": "typo",
+        "passage": "Fig. 2: 'the projected maximal robust control invariant set C'",
+        "reading": "the (non-maximal) RCI set of Algorithm 2, projected onto (y, y')",
+        "reason": "Remark 1 says C is not maximal; it is also computed with a margin",
+    },
+    {
+        "kind": "ambiguity",
+        "passage": "(11a): terminal weight P",
+        "reading": "P is the DARE solution of the nominal model for the tuning's Q and R, not "
+                   "the P* of problem (10)",
+        "reason": "P* shapes an invariant ellipsoid (x'P*x <= 1), it is not a cost-to-go",
+    },
+    {
+        "kind": "ambiguity",
+        "passage": "(11c): x_k in X",
+        "reading": "for k = 1..N (x_0 is the measured state)",
+        "reason": "x_0 is data, its membership is decided by (11d)",
+    },
+    {
+        "kind": "gap",
+        "passage": "Sec. 4: true parameters 'randomly generated from the set of possible "
+                   "parameters'",
+        "reading": "uniform in the intervals, fixed per trial; a second Monte Carlo redraws "
+                   "them every step (time-varying xi)",
+        "reason": "the paper names no distribution; uniform is the least informative, and "
+                  "the time-varying mode exercises the LPV model (6)",
+    },
+    {
+        "kind": "gap",
+        "passage": "model uncertainty in (m, b, k_a, k_e), Sec. 4",
+        "reading": "the cover is built on the box of the ratios b/m, k_a/m, k_e/m, which "
+                   "contains every (m, b, k_a, k_e) of the intervals",
+        "reason": "the continuous dynamics depend only on these ratios; the box forgets that "
+                  "all three share m (conservative, and simple to cover exactly)",
+    },
+    {
+        "kind": "gap",
+        "passage": "Fig. 3: 'the input trajectories versus time for one simulation trial'",
+        "reading": "the trial of the ledger value fig3_trial",
+        "reason": "the paper names no trial or tuning (the ledger gives the reason for ours)",
+    },
+    {
+        "kind": "ambiguity",
+        "passage": "Sec. 4 on Fig. 3: q_e 'often has a different sign' than u_e",
+        "reading": "'often' means in at least the ledger's often_fraction of the steps with "
+                   "u_e != 0 (reproduced), 'partly' from sometimes_fraction; counted over all "
+                   "trials of the designed rule, per tuning",
+        "reason": "the paper gives no number (the ledger gives the reason for ours)",
+    },
+    {
+        "kind": "typo",
+        "passage": "prose: 'ensuring the the velocity' (Sec. 1), 'will chose', 'two difference "
+                   "tunings', 'the implement input' (Sec. 4)",
+        "reading": "'the velocity', 'will choose', 'two different tunings', 'the implemented "
+                   "input'",
+        "reason": "spelling only; no effect on the method",
+    },
+    {
+        "kind": "gap",
+        "passage": "Sec. 4 prints no parameter of its case study; Fig. 2(b) and Fig. 3 hold "
+                   "for the paper's (unknown) ones",
+        "reading": "a 'paper-like' configuration of the claim atlas (softland.study.atlas) is "
+                   "one in which every claim of the paper is reproduced by the rules of "
+                   "softland.study.claims: W in E(W*), C certified, no trajectory of the "
+                   "designed rule leaves X, every trajectory of the naive rule leaves X (at "
+                   "all: the primary metric), and q_e has the opposite sign of u_e in at "
+                   "least often_fraction of the steps; among those, the one nearest to the "
+                   "ledger baseline in normalized distance (each continuous dimension mapped "
+                   "to [0, 1] on its atlas scale, log or linear; a factor counts 1 when its "
+                   "level differs). If none qualifies, the report shows the configuration "
+                   "with the fewest claims missed (then nearest) and names what it misses",
+        "reason": "written before the atlas ran, so the selection cannot follow the results; "
+                  "nearest to the baseline keeps every other choice of the ledger",
+    },
+    {
+        "kind": "gap",
+        "passage": "Sec. 1, 4: the rule (7) is compared with naive rounding only",
+        "reading": "softland.study.baselines adds Hessian rounding (nearest neighbour in the "
+                   "Schur complement of the condensed QP Hessian on u_0, per tuning) and a "
+                   "mixed-integer MPC with only u_0 in Q (DAQP branch and bound, (x_0, q_0) "
+                   "in C_xq); cost is (11a)'s stage cost summed until the target is reached; "
+                   "a comparison is a tie within two paired standard errors or 0.1 % of cost, "
+                   "5 % of time to target, a factor 1.25 of step time (baselines.COST_TIE, "
+                   "TIME_TIE, SPEED_TIE)",
+        "reason": "the Schur complement is the cost of moving u_0 while the later inputs "
+                  "re-optimize (FCS-MPC's sphere-decoding metric); later inputs are re-planned "
+                  "every step, so making them integer multiplies the MIQP by 15^(N-1) for no "
+                  "applied input; the tie bands are differences no user of the vehicle would "
+                  "notice, and timing noise on a shared 2-core host",
+    },
+)
