@@ -91,7 +91,7 @@ class Case:
         (at least the baseline's 9 m/s)."""
         if self.name == "baseline":
             return BASELINE_FIG2_LIMITS
-        x = [np.asarray(_field(t, "x")) for trials in trajectories.values() for t in trials]
+        x = [np.asarray(trial_field(t, "x")) for trials in trajectories.values() for t in trials]
         far = min([self.study.start_positions[0], *(float(a[:, 0].min()) for a in x)])
         fast = max([0.0, *(float(a[:, 1].max()) for a in x)])
         return (1.1 * far, 4.0), (-1.2, max(BASELINE_FIG2_LIMITS[1][1], 1.1 * fast))
@@ -154,8 +154,9 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     return case
 
 
-def _field(trial, name: str) -> np.ndarray:
-    """An array of a trial: a Trajectory or a dict of arrays (``load_trajectories``)."""
+def trial_field(trial, name: str) -> np.ndarray:
+    """An array of a trial: a :class:`softland.simulation.Trajectory` or a dict of arrays
+    (``load_trajectories``); the figures and the trial rules read trials through it."""
     return trial[name] if isinstance(trial, dict) else getattr(trial, name)
 
 
@@ -164,7 +165,7 @@ def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:
     steps with u_e != 0 whose q_e has the opposite sign), the measure the report uses."""
     from softland.study.montecarlo import sign_flips
 
-    return [sign_flips(_field(t, "u"), _field(t, "q"), tol=tol) for t in trials]
+    return [sign_flips(trial_field(t, "u"), trial_field(t, "q"), tol=tol) for t in trials]
 
 
 def median_flip_trial(trials, tol: Tolerances = DEFAULT) -> int:

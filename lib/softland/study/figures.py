@@ -10,6 +10,7 @@ import numpy as np
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
+from softland.study.cases import trial_field as _field
 
 
 def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
@@ -21,11 +22,6 @@ def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
     draw_error_sets(axes[2], designed, U, W_star,
                     r"(c) $\mathcal{V}(q,\mathcal{Q}) - q$, $\mathcal{W}$ and $\mathcal{E}(W^*)$")
     return fig
-
-
-def _field(trial, name: str) -> np.ndarray:
-    """An array of a trial: a :class:`softland.simulation.Trajectory` or a dict of arrays."""
-    return trial[name] if isinstance(trial, dict) else getattr(trial, name)
 
 
 RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
