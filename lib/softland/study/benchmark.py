@@ -11,6 +11,8 @@
 - ``cvxpy_baseline`` / ``cvxpy_baseline_random``: the same QP re-solved through cvxpy with
   x0 as a Parameter (Clarabel) on the first 200 of the same states, in the same run;
   ``speedup``: the baseline's median over the default backend's;
+- ``machine_floor``: the cost of one small ``np.dot`` and one tiny ``daqp.solve`` in the
+  same run (:func:`machine_floor`), to read the step times against;
 - ``montecarlo``: the 4 x 100 trials of the Monte Carlo;
 - ``baselines``: one step (solve plus rounding) of each controller of
   :mod:`softland.study.baselines` per tuning on the same closed-loop states: median, 90th
@@ -103,10 +105,15 @@ def cvxpy_baseline(mpc: QuantizedMPC, states: np.ndarray) -> list[float]:
     return out
 
 
-def time_baselines(design, case: CaseStudy, states: np.ndarray | None = None
-                   ) -> dict[str, dict[str, float]]:
-    """Step plus rounding of every (controller, tuning) of the baselines on closed-loop states
-    (one fresh controller per pass, as :func:`time_step`; the MIQP in one pass)."""
+def time_baselines(design, case: CaseStudy, states: np.ndarray | None = None,
+                   passes: int = 3) -> dict[str, dict[str, float]]:
+    """Step plus rounding of every (controller, tuning) of the baselines on closed-loop states.
+
+    The controllers take turns: each pass times every controller once (a fresh MPC, its
+    working set empty; the MIQP, which keeps no state, in the first pass only), so that
+    a drift of the machine's speed over the minutes of a run, measured at up to 2x on this
+    VM, falls on all of them alike and the ratios the verdicts read stay comparable.
+    """
     from softland.study.baselines import controllers
 
     ctrls = controllers(design, case)
@@ -114,16 +121,16 @@ def time_baselines(design, case: CaseStudy, states: np.ndarray | None = None
     tuned = tunings(case)
     if states is None:
         states = closed_loop_states(ctrls[("designed", "slow")][0], design, case)
-    out = {}
-    for (name, tname), (ctrl, rule, _) in ctrls.items():
-        # A fresh MPC per pass (its working set starts empty); the MIQP keeps no state.
-        make = (lambda c=ctrl: c) if name == "miqp" else (
-            lambda t=tuned[tname]: QuantizedMPC(A, B, case.X, design.U, design.C_xu, t))
-        s = time_step(make, rule, states, 1 if name == "miqp" else 3)
-        us = 1e6 * np.asarray(s)
-        out[f"{name}/{tname}"] = {**_percentiles(s), "max_us": float(us.max()),
-                                  "states": len(states)}
-    return out
+    seconds: dict[str, list[float]] = {f"{n}/{t}": [] for n, t in ctrls}
+    for k in range(passes):
+        for (name, tname), (ctrl, rule, _) in ctrls.items():
+            if name == "miqp" and k:
+                continue
+            make = (lambda c=ctrl: c) if name == "miqp" else (
+                lambda t=tuned[tname]: QuantizedMPC(A, B, case.X, design.U, design.C_xu, t))
+            seconds[f"{name}/{tname}"] += time_step(make, rule, states, 1)
+    return {key: {**_percentiles(s), "max_us": float(1e6 * max(s)), "states": len(states)}
+            for key, s in seconds.items()}
 
 
 def write_baseline_times(bench_path: Path = paths.BENCH, path: Path = paths.BASELINES) -> None:
@@ -134,6 +141,27 @@ def write_baseline_times(bench_path: Path = paths.BENCH, path: Path = paths.BASE
     if path.exists():
         data = with_bench_times(json.loads(path.read_text()), bench_path)
         path.write_text(json.dumps(data, indent=1) + "\n")
+
+
+def machine_floor(number: int = 20000) -> dict[str, float]:
+    """This machine's speed at the time of the run: one ``np.dot`` of a 20 x 20 matrix and a
+    vector, and one ``daqp.solve`` of a 2-variable QP (best of 5 batches, microseconds).
+    The online step costs a few dozen such calls, and on this VM both were seen to drift
+    by 2-3x between runs minutes apart, so the step times are to be read against them."""
+    import timeit
+
+    import daqp
+
+    M, v = np.eye(20), np.ones(20)
+    H, f, A, b = np.eye(2), np.zeros(2), np.eye(2), np.ones(2)
+    lo, sense = -np.ones(2), np.zeros(2, dtype=np.intc)
+    best = {
+        "numpy_dot_us": lambda: np.dot(M, v),
+        "daqp_solve_us": lambda: daqp.solve(H, f, A, b, lo, sense),
+    }
+    return {k: 1e6 * min(timeit.repeat(fn, number=number // 10 if "daqp" in k else number,
+                                       repeat=5)) / (number // 10 if "daqp" in k else number)
+            for k, fn in best.items()}
 
 
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
@@ -148,7 +176,8 @@ def time_steps(design, case: CaseStudy) -> dict[str, object]:
 
     loop = closed_loop_states(make()(), design, case)
     shuffled = uniform_in(design.C, np.random.default_rng(1), 2000)
-    out: dict[str, object] = {"mpc_step": {}, "mpc_step_random": {}}
+    out: dict[str, object] = {"machine_floor": machine_floor(), "mpc_step": {},
+                              "mpc_step_random": {}}
     for backend in BACKENDS:
         # OSQP needs thousands of iterations on these QPs (~0.1 s a step): fewer states.
         thin = 1 if backend == "daqp" else max(1, len(loop) // 100)
@@ -235,6 +264,9 @@ def main(argv: list[str] | None = None) -> None:
     for k, v in baseline_times.items():
         print(f"{'baseline ' + k + ', median/p90/max [us]':<44}"
               f"{v['median_us']:>7.0f}/{v['p90_us']:.0f}/{v['max_us']:.0f}")
+    floor = steps["machine_floor"]
+    print(f"machine floor: np.dot (20 x 20) {floor['numpy_dot_us']:.2f} us, daqp.solve (2 x 2) "
+          f"{floor['daqp_solve_us']:.1f} us")
     print(f"default backend: {default}")
 
 

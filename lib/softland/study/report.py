@@ -261,10 +261,17 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
                     + f"; the cvxpy + Clarabel reference takes "
                     f"{bench['cvxpy_baseline']['median_us'] / 1000:.1f} ms on the same states. "
                     "Constraint generation hands DAQP a few dozen of the "
-                    f"{len(d['C_xu']['b'])} rows of C_xu; what remains is the fixed cost of a "
-                    "DAQP call and of the numpy calls that check the answer against every "
-                    "row, each a few microseconds in CPython. The target is missed; a "
-                    "compiled step (or an explicit, cached active-set law) is the next step."]
+                    f"{len(d['C_xu']['b'])} rows of C_xu, and one persistent DAQP model keeps "
+                    "its factorization between steps; what remains is the DAQP call and the "
+                    "two dozen numpy calls that check the answer against every row and the "
+                    "KKT conditions, each a few microseconds in CPython"
+                    + (f" (in the same run one np.dot of a 20 x 20 matrix took "
+                       f"{bench['machine_floor']['numpy_dot_us']:.1f} µs and a 2-variable "
+                       f"daqp.solve {bench['machine_floor']['daqp_solve_us']:.0f} µs; both "
+                       "drift by 2-3x between runs on this VM)" if "machine_floor" in bench
+                       else "")
+                    + ". The target is missed; a compiled step (or an explicit, cached "
+                    "active-set law) is the next step."]
     return "\n".join(out)
 
 
