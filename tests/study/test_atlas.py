@@ -184,3 +184,15 @@ def test_code_version_hashes_what_a_row_runs():
         tree = ast.parse(Path(importlib.import_module(name).__file__).read_text())
         assert all(isinstance(node, (ast.Expr, ast.Assign, ast.AnnAssign, ast.ImportFrom))
                    for node in tree.body)
+
+
+def test_progress_line_says_done_total_and_time_left():
+    """The progress line counts configurations and estimates the time left from the ones
+    computed in this run (cached ones cost nothing); before the first, it says so."""
+    t0 = atlas.time.perf_counter() - 120.0  # two minutes ago
+    line = atlas._progress(10, 50, t0, cached=6)  # 4 computed in 2 min: 40 left, ~20 min
+    assert "10/50 configurations done (6 from cache)" in line
+    left = float(re.search(r"~([0-9.]+) min left", line).group(1))
+    assert abs(left - 20.0) < 0.5
+    assert "after the first computed configuration" in atlas._progress(6, 50, t0, cached=6)
+    assert "nan" not in atlas._progress(6, 50, t0, cached=6)

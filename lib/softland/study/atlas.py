@@ -378,9 +378,11 @@ def _progress(done: int, total: int, t0: float, cached: int) -> str:
     elapsed = time.perf_counter() - t0
     computed = done - cached
     left = total - done
-    eta = elapsed / computed * left if computed else float("nan")
+    # Time left from the configurations computed in this run (none yet: no estimate).
+    eta = (f"~{elapsed / computed * left / 60:.1f} min left" if computed
+           else "time left: after the first computed configuration")
     return (f"atlas: {done}/{total} configurations done ({cached} from cache), "
-            f"{elapsed / 60:.1f} min elapsed, ~{eta / 60:.1f} min left")
+            f"{elapsed / 60:.1f} min elapsed, {eta}")
 
 
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
