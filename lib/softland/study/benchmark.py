@@ -43,7 +43,9 @@ from softland.study.design import compute_design
 from softland.study.montecarlo import run, tunings
 from softland.study.vehicle import nominal_model
 
-TARGETS = {"offline_total_s": 30.0, "mpc_step_median_us": 50.0,
+#: The issues' targets: the offline design <= 10 s (issue 11: the atlas costs it per
+#: configuration), one step <= 50 us in closed loop and <= 150 us in random order (issue 10).
+TARGETS = {"offline_total_s": 10.0, "mpc_step_median_us": 50.0,
            "mpc_step_random_median_us": 150.0, "montecarlo_s": 60.0}
 BACKENDS = ("daqp", "osqp")
 BASELINE_STATES = 200  # cvxpy takes ~11 ms a solve
