@@ -14,9 +14,9 @@ with the rows of G ordered X (x_1..x_N), U (u_0..u_{N-1}), C_xu (on u_0). Everyt
 but x_0 is built once.
 
 The DAQP step is exact constraint generation. It solves the QP restricted to a working
-set of rows (those active within the last ``tol.qp_memory`` steps), checks the solution
-against every row (one mat-vec over the X
-and U rows, one over the C_xu rows: Cu u_0 against the right side at x_0), adds the
+set of rows (those active since the last pruning, which happens every ``tol.qp_memory``
+steps), checks the solution against every row (one mat-vec over the X and U rows, one
+over the C_xu rows: Cu u_0 against the right side at x_0), adds the
 violated rows (at most m + 1 of C_xu per round: they all act on u_0) and solves again. A
 solution that violates no row by more than ``tol.qp_check`` and meets the KKT conditions
 of its restricted QP (``tol.qp_kkt``) is the unique (R > 0) optimum of the full QP. After
@@ -286,16 +286,36 @@ class QuantizedMPC:
         self._lam = np.zeros(0)  # multipliers at the last optimum, on the working set
         self._seen = np.zeros(0, dtype=bool)  # working-set rows active since the last pruning
         self._t = 0  # verified steps since the reset
-        self._daqp = daqp.Model()  # a fresh workspace: no state of an earlier solve
+        self._new_model()
+
+    def _new_model(self) -> None:
+        """A fresh DAQP workspace (no state of an earlier solve), not yet set up."""
+        self._daqp = daqp.Model()
         self._daqp.settings = {"primal_tol": self.tol.qp_primal}
         self._ready = False  # whether self._daqp holds the QP on the working set
 
-    def _remember(self, rows, Gw, Bw, lam) -> None:
-        """Keep the working set for the next step (the model stays set up on it).
+    def __getstate__(self) -> dict:
+        # A daqp.Model cannot be pickled or shared: copies get their own, set up afresh.
+        state = self.__dict__.copy()
+        del state["_daqp"]
+        return state
 
-        A row stays while it was active within the last ``qp_memory`` steps (pruned every
-        ``qp_memory`` steps, so the cost per step is a few small vector operations; the
-        model is then set up again, its last active rows warm-started).
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._new_model()
+
+    def __copy__(self) -> QuantizedMPC:
+        new = object.__new__(type(self))
+        new.__setstate__(self.__getstate__())
+        return new
+
+    def _remember(self, rows, Gw, Bw, lam) -> bool:
+        """Keep the working set for the next step; False if pruning changed it.
+
+        Every ``qp_memory`` steps the rows not active since the last pruning are dropped
+        (so a row stays qp_memory to 2 qp_memory - 1 steps after it was last active, at a
+        cost per step of a few small vector operations); a model set up on ``rows`` is then
+        set up again, its last active rows warm-started.
         """
         self._t += 1
         # Pruning every qp_memory steps keeps the rows active since the last pruning.
@@ -304,11 +324,14 @@ class QuantizedMPC:
         np.logical_or(self._seen, lam, out=self._seen)
         if self._t % self.tol.qp_memory == 0:
             keep = self._seen
-            if not keep.all():
+            pruned = not keep.all()
+            if pruned:
                 rows, Gw, Bw, lam = rows[keep], Gw[keep], Bw[keep], lam[keep]
-                self._ready = False
             self._seen = np.zeros(len(rows), dtype=bool)
+        else:
+            pruned = False
         self._ws, self._Gw, self._Bw, self._lam = rows, Gw, Bw, lam
+        return not pruned
 
     # -- input checks -----------------------------------------------------------------
     def _state(self, x0, name: str = "x0") -> np.ndarray:
@@ -420,33 +443,35 @@ class QuantizedMPC:
         qc, nw, model = tol.qp_check, self._nw, self._daqp
         eps = tol.qp_kkt * (1.0 + self._Fnorm * math.hypot(*xl))
         rows, Gw, Bw, lam = self._ws, self._Gw, self._Bw, self._lam
+        # The model counts as set up on self._ws only once a step has ended well: an
+        # exception in mid-step (rows added, model set up on them) leaves it not ready.
+        ready, self._ready = self._ready, False
         its = 0
         for k in range(1, tol.qp_rounds + 1):
             bw = _dot(Bw, w0)
-            if self._ready:
+            if ready:
                 # DAQP starts from its last active set (no bounds to pass for no rows).
                 model.update(f=f, bupper=bw) if len(bw) else model.update(f=f)
             else:
                 # Warm start: the rows active at the last optimum (new rows inactive).
                 sense = np.zeros(len(rows), dtype=np.intc)
                 sense[: len(lam)] = lam != 0.0
-                self._ready = model.setup(self.H, f, Gw, bw, self._neg[: len(rows)],
-                                          sense)[0] >= 0
-                if not self._ready:
+                ready = model.setup(self.H, f, Gw, bw, self._neg[: len(rows)], sense)[0] >= 0
+                if not ready:
                     break
             z, _, flag, info = model.solve()
             its += info["iterations"]
-            if flag != 1:
-                break  # infeasible or failed restricted QP: resolved below
+            lam = info["lam"]
+            if flag != 1 or len(lam) != len(rows):
+                break  # infeasible or failed restricted QP (or not the rows': a guard)
             w = np.concatenate((w0, z))
             v_xu, v_c = _dot(w, self._MxuT), _dot(w[:nw], self._McT)
-            lam = info["lam"]
             # Every row met (False for a NaN, which argmax picks); v[v.argmax()] was measured
             # 3x faster than ufunc.reduce on these short vectors.
             if v_xu[v_xu.argmax()] <= qc and v_c[v_c.argmax()] <= qc:
                 if not self._kkt(z, f, lam, Gw, bw, eps):
                     break
-                self._remember(rows, Gw, Bw, lam)
+                self._ready = self._remember(rows, Gw, Bw, lam)
                 return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
                                   its, z, k)
             new = self._new_rows(v_xu, v_c)
@@ -454,7 +479,7 @@ class QuantizedMPC:
                 break  # a non-finite z
             rows = np.concatenate((rows, new))
             Gw, Bw = np.vstack((Gw, self.G[new])), np.vstack((Bw, self._B[new]))
-            self._ready = False
+            ready = False
         return self._resolve(x0, f, self._B @ w0, t0, its, eps)
 
     def _resolve(self, x0, f, upper, t0, its, eps) -> StepResult:

@@ -114,7 +114,7 @@ class RoundingRule:
             If u is not numeric, has no last axis of length m, or has a non-finite entry
             (a NaN would otherwise be rounded silently to the first point of Q).
         """
-        if type(u) is np.ndarray and u.shape == self._shape1 and u.dtype.kind == "f":
+        if type(u) is np.ndarray and u.shape == self._shape1 and u.dtype == np.float64:
             # One input of the closed loop: checked in Python, faster than numpy.
             if not all(map(math.isfinite, u.tolist())):
                 raise ValueError("u must be finite (a non-finite relaxed input has no rounding)")
@@ -133,6 +133,9 @@ class RoundingRule:
 
     def __call__(self, u) -> np.ndarray:
         """The quantized input q(u) in Q, eq. (7), vectorized over the leading axes of u.
+
+        For a single input (shape (m,)) the result is the row of the read-only Q itself,
+        not a copy: copy it before writing into it or handing it to a writer.
 
         Raises
         ------

@@ -137,7 +137,8 @@ class Tolerances:
     qp_kkt: float = _online(
         1e-8,
         "Residual of the KKT conditions (stationarity H z + f + G'lam = 0, lam >= 0, "
-        "complementarity) accepted in a DAQP solution, relative to 1 + |f|_inf: DAQP's "
+        "complementarity) accepted in a DAQP solution, relative to 1 + |F| |x0| (a bound on "
+        "|f| = |F x0|, spectral and Euclidean norms): DAQP's "
         "active-set solutions meet them to ~1e-12 relative; a wrong answer misses by O(1).")
     qp_rounds: int = _online(
         12,
@@ -147,11 +148,12 @@ class Tolerances:
         "tunings); the most seen was 8.")
     qp_memory: int = _online(
         50,
-        "Steps a row of the QP stays in the MPC's working set after it was last active "
-        "(measured on the case study, slow tuning, rounds per step / rows kept: 1 step "
-        "1.4 / 12 in closed loop and 4.0 / 18 on states of C in random order; 50 steps "
-        "1.07 / 52 and 1.13 / 74; for ever 1.02 / 105 and 1.01 / 137: a round costs about "
-        "what 60 rows do, and 50 was fastest for both tunings).")
+        "Pruning period of the MPC's working set: every qp_memory steps the rows not active "
+        "since the last pruning leave it, so a row stays qp_memory to 2 qp_memory - 1 steps "
+        "after it was last active (measured on the case study, slow tuning, rounds per "
+        "step / rows kept: 1 step 1.4 / 12 in closed loop and 4.0 / 18 on states of C in "
+        "random order; 50 steps 1.07 / 52 and 1.13 / 74; for ever 1.02 / 105 and 1.01 / "
+        "137: a round costs about what 60 rows do, and 50 was fastest for both tunings).")
     simplex: float = _offline(
         1e-12,
         "Error allowed in sum(xi) = 1 for a point xi of the simplex of (6) (weights are "

@@ -385,3 +385,82 @@ def test_osqp_backend_checks_its_answers(design, vehicle, pool):
         mpc.step(np.array([-1000.0, 500.0, 0.0]))
     res = mpc.step(pool[0])
     assert mpc.violation(pool[0], res.u0) <= QP_CHECK
+
+
+class LyingOnce:
+    """A set-up daqp.Model whose next solve claims 'optimal' with z = 0 (then honest)."""
+
+    def __init__(self, model):
+        self.model, self.lies = model, 1
+
+    def update(self, **kw):
+        return self.model.update(**kw)
+
+    def setup(self, *args):
+        return self.model.setup(*args)
+
+    def solve(self):
+        z, fval, flag, info = self.model.solve()
+        if self.lies:
+            self.lies -= 1
+            return np.zeros_like(z), 0.0, 1, {**info, "lam": np.zeros_like(info["lam"])}
+        return z, fval, flag, info
+
+
+def test_a_lie_of_the_warm_model_is_caught(design, vehicle):
+    """VEHICLE: after honest steps (the persistent model set up and hot), a model whose
+    solve claims 'optimal' with a wrong z is caught by the checks: the step returns the
+    verified optimum (via the cold full QP), and the next step is honest again."""
+    mpc = build(design, vehicle, "slow")
+    xs = initial_states(CaseStudy(), design.C, np.random.default_rng(5), 4)
+    for x in xs[:3]:
+        mpc.step(x)
+    assert mpc._ready  # the hot path: update + solve on the set-up model
+    mpc._daqp = LyingOnce(mpc._daqp)
+    x = xs[3]
+    z = full_qp(mpc, x)
+    res = mpc.step(x)
+    assert res.status == "optimal" and np.allclose(res.u0, z[:2], atol=EXACT)
+    assert res.rounds == DEFAULT.qp_rounds + 1  # the cold full QP answered, not the lie
+    assert np.allclose(mpc.step(x).u0, z[:2], atol=EXACT)
+
+
+def test_an_interrupted_step_leaves_a_usable_controller(design, vehicle, monkeypatch):
+    """VEHICLE: an exception in mid-step (after rows were added and the model set up on them,
+    e.g. Ctrl-C) does not leave the model on other rows than the working set: every later
+    step returns the optimum."""
+    mpc = build(design, vehicle, "slow")
+    xs = initial_states(CaseStudy(), design.C, np.random.default_rng(6), 12)
+    mpc.step(xs[0])
+
+    def interrupt(*args):
+        raise KeyboardInterrupt
+
+    interrupted = 0
+    for x in xs[1:]:
+        with monkeypatch.context() as m:
+            m.setattr(mpc, "_kkt", interrupt)
+            try:
+                mpc.step(x)
+            except KeyboardInterrupt:
+                interrupted += 1
+        res = mpc.step(x)
+        assert res.status == "optimal" and np.allclose(res.u0, full_qp(mpc, x)[:2], atol=EXACT)
+    assert interrupted >= 1
+
+
+def test_copies_and_pickles_are_independent_controllers(design, vehicle):
+    """VEHICLE: copy.copy, copy.deepcopy and pickle give controllers with their own DAQP
+    workspace: stepping two copies in turn gives each the optimum (the model is not shared)."""
+    import copy
+    import pickle
+
+    mpc = build(design, vehicle, "slow")
+    xs = initial_states(CaseStudy(), design.C, np.random.default_rng(7), 16)
+    for x in xs[:4]:
+        mpc.step(x)
+    copies = [copy.copy(mpc), copy.deepcopy(mpc), pickle.loads(pickle.dumps(mpc))]
+    assert len({id(c._daqp) for c in (mpc, *copies)}) == 4
+    for i, x in enumerate(xs[4:]):
+        ctrl = (mpc, *copies)[i % 4]
+        assert np.allclose(ctrl.step(x).u0, full_qp(mpc, x)[:2], atol=EXACT)
