@@ -157,13 +157,12 @@ def machine_floor(number: int = 20000) -> dict[str, float]:
     M, v = np.eye(20), np.ones(20)
     H, f, A, b = np.eye(2), np.zeros(2), np.eye(2), np.ones(2)
     lo, sense = -np.ones(2), np.zeros(2, dtype=np.intc)
-    best = {
-        "numpy_dot_us": lambda: np.dot(M, v),
-        "daqp_solve_us": lambda: daqp.solve(H, f, A, b, lo, sense),
-    }
-    return {k: 1e6 * min(timeit.repeat(fn, number=number // 10 if "daqp" in k else number,
-                                       repeat=5)) / (number // 10 if "daqp" in k else number)
-            for k, fn in best.items()}
+
+    def best(call, n: int) -> float:
+        return 1e6 * min(timeit.repeat(call, number=n, repeat=5)) / n
+
+    return {"numpy_dot_us": best(lambda: np.dot(M, v), number),
+            "daqp_solve_us": best(lambda: daqp.solve(H, f, A, b, lo, sense), number // 10)}
 
 
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
