@@ -7,6 +7,7 @@ import dataclasses
 import io
 import json
 import re
+import signal
 from pathlib import Path
 
 import pytest
@@ -196,3 +197,42 @@ def test_progress_line_says_done_total_and_time_left():
     assert abs(left - 20.0) < 0.5
     assert "after the first computed configuration" in atlas._progress(6, 50, t0, cached=6)
     assert "nan" not in atlas._progress(6, 50, t0, cached=6)
+
+
+class _InterruptAfterFirstRow(io.StringIO):
+    """A progress stream that raises KeyboardInterrupt (a Ctrl-C) when the first computed
+    row is reported, while the other task still runs on the cluster."""
+
+    def write(self, text):
+        if "1/2 configurations done" in text:
+            raise KeyboardInterrupt
+        return super().write(text)
+
+
+def test_an_interrupted_atlas_keeps_its_rows_and_stops_its_cluster(tmp_path):
+    """Ctrl-C during a run: the exception reaches the caller, the row done is cached, the
+    running task is cancelled and every worker process of the LocalCluster has stopped."""
+    import multiprocessing
+
+    named = dict((r, v) for r, v in atlas.tasks_for(1, 1))
+    tasks = [("bad", {**atlas.BASELINE, "gamma_ratio": 0.5}),  # fails in < 1 s
+             ("conv_q", named["sweep: U = conv(Q)"])]
+    with pytest.raises(KeyboardInterrupt):
+        atlas.run_atlas(tasks, 50, workers=1, cache_dir=tmp_path, out=_InterruptAfterFirstRow())
+    assert atlas._stored_of(tasks, 50, tmp_path) == (1, 2)
+    assert (tmp_path / f"{atlas.row_key(tasks[0][1], 50, atlas.code_version())}.json").exists()
+    assert multiprocessing.active_children() == []
+
+
+def test_the_cli_reports_an_interrupt_and_how_to_resume(tmp_path, monkeypatch, capsys):
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atlas, "run_atlas", interrupted)
+    with pytest.raises(SystemExit) as stop:
+        atlas.main(["--configurations", "2", "--cache", str(tmp_path),
+                    "--out", str(tmp_path / "a.json")])
+    total = len(atlas.tasks_for(2, atlas.SEED))
+    assert stop.value.code == 130 and not (tmp_path / "a.json").exists()
+    assert f"0 of {total} configurations are stored" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # main put it back

@@ -33,6 +33,7 @@ import json
 import logging
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -392,7 +393,10 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
 
     Cached rows are read without submitting them. With ``scheduler`` the tasks go to that
     cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
-    (default: one per core) on 127.0.0.1, without a dashboard, closed on return.
+    (default: one per core) on 127.0.0.1, without the dashboard (the scheduler's small
+    HTTP server of health routes stays, also on 127.0.0.1), closed on return or on an
+    exception (a ``KeyboardInterrupt`` included): the rows done stay cached, so a rerun
+    resumes.
     """
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -423,6 +427,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                                    host="127.0.0.1", dashboard_address=None,
                                    memory_limit=None)
             client = Client(cluster)
+        futures = {}
         try:
             futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
                                      version, str(cache_dir), pure=True,
@@ -438,6 +443,10 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                                "runs": [], "claims": {}}
                 print(_progress(len(rows), total, t0, cached), file=out, flush=True)
         finally:
+            # Also on Ctrl-C or SIGTERM (see main): the rows done are on disk, the rest are
+            # cancelled rather than left running, and the cluster's processes stop.
+            if len(rows) < total:
+                client.cancel(list(futures), force=True)
             client.close()
             if cluster is not None:
                 cluster.close()
@@ -584,11 +593,19 @@ CONFIGURATIONS, TRIALS, SEED = 256, 50, 20261216
 def stored(cache_dir: Path | None = None, configurations: int = CONFIGURATIONS,
            trials: int = TRIALS, seed: int = SEED) -> tuple[int, int]:
     """(rows stored for the current code version, rows of the full run): the run's progress."""
+    return _stored_of(tasks_for(configurations, seed), trials, cache_dir)
+
+
+def _stored_of(tasks: list[tuple[str, dict]], trials: int,
+               cache_dir: Path | None = None) -> tuple[int, int]:
     version = code_version()
     cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
-    tasks = tasks_for(configurations, seed)
     return sum((cache_dir / f"{row_key(v, trials, version)}.json").exists()
                for _, v in tasks), len(tasks)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -607,7 +624,19 @@ def main(argv: list[str] | None = None) -> None:
     tasks = tasks_for(args.configurations, args.seed)
     if args.no_named:
         tasks = [t for t in tasks if t[0].startswith("sobol_")]
-    rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers, args.cache)
+    # SIGTERM (kill, a CI timeout) takes the same way out as Ctrl-C: cancel, close, keep
+    # the rows. A job started with `&` from a script ignores SIGINT (POSIX): kill it.
+    before = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers,
+                                 args.cache)
+    except KeyboardInterrupt:
+        done, total = _stored_of(tasks, args.trials, args.cache)
+        print(f"atlas interrupted: {done} of {total} configurations are stored in "
+              f"{args.cache or paths.ATLAS_ROWS}; run it again to resume", file=sys.stderr)
+        raise SystemExit(130) from None
+    finally:
+        signal.signal(signal.SIGTERM, before)
     data = atlas_json(rows, engine, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
