@@ -10,6 +10,7 @@ import re
 import signal
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from softland.study import atlas, claims
@@ -146,21 +147,43 @@ def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch
     assert [r["runs"] for r in resumed] == [r["runs"] for r in rows]  # seeded: identical
 
 
-def test_dimension_effects_find_the_dimension_a_claim_depends_on():
-    """Synthetic rows where the naive rule violates iff dt > 0.5: dt ranks first, with an
-    effect of 1 (every bin above 0.5 reproduces it, none below)."""
+def _naive_rows(violated):
+    """Synthetic designed Sobol rows whose naive rule violates X in ``violated(values)`` of
+    its 10 trials per tuning (verdict by the claims' rule), plus a claim of coin flips."""
     import numpy as np
 
     rng = np.random.default_rng(3)
     rows = []
     for i, p in enumerate(atlas.sobol_points(64, 5)):
-        v = claims.REPRODUCED if p["dt"] > 0.5 else claims.NOT_REPRODUCED
-        rows.append({"id": f"sobol_{i:03d}", "values": p, "design": "ok",
-                     "claims": {"naive_violates_X": v,
+        k = violated(p)
+        runs = [{"rule": rule, "tuning": t, "trials": 10, "sign_flip_fraction": 0.0,
+                 "violated_X": k if rule == "naive" else 0}
+                for rule in ("designed", "naive") for t in ("fast", "slow")]
+        rows.append({"id": f"sobol_{i:03d}", "values": p, "design": "ok", "runs": runs,
+                     "claims": {"naive_violates_X": claims.count_verdict(2 * k, 20),
                                 "noise": claims.REPRODUCED if rng.random() < 0.5 else "x"}})
-    eff = atlas.dimension_effects(rows, "naive_violates_X")
+    return rows
+
+
+def test_dimension_effects_find_the_dimension_a_claim_depends_on():
+    """The naive rule violates in every trial iff dt > 0.5: dt ranks first, with an effect
+    near 1 (the bins above 0.5 measure 1, those below 0)."""
+    eff = atlas.dimension_effects(_naive_rows(lambda p: 10 * (p["dt"] > 0.5)),
+                                  "naive_violates_X")
     assert eff[0]["dimension"] == "dt" and eff[0]["effect"] >= 0.9
     assert all(e["effect"] <= 0.8 for e in eff[1:])
+
+
+def test_dimension_effects_rank_by_the_measurement_where_no_verdict_differs():
+    """'partly' in every configuration (1 to 9 of 10 trials, rising with the start
+    distance): the verdicts are all alike, the measurement still ranks the start distance
+    first, its quartile bins 0.2 apart (effect 0.6)."""
+    unit = {d.name: d for d in atlas.DIMENSIONS}["start_distance"].unit
+    rows = _naive_rows(lambda p: 1 + int(8 * unit(p["start_distance"])))
+    assert {r["claims"]["naive_violates_X"] for r in rows} == {claims.PARTLY}
+    eff = atlas.dimension_effects(rows, "naive_violates_X")
+    assert eff[0]["dimension"] == "start_distance"
+    assert abs(eff[0]["effect"] - 0.6) <= 0.05 and eff[1]["effect"] < eff[0]["effect"]
 
 
 def test_code_version_hashes_what_a_row_runs():
@@ -236,3 +259,24 @@ def test_the_cli_reports_an_interrupt_and_how_to_resume(tmp_path, monkeypatch, c
     assert stop.value.code == 130 and not (tmp_path / "a.json").exists()
     assert f"0 of {total} configurations are stored" in capsys.readouterr().err
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # main put it back
+
+
+def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
+    """Panel (b) of figures.figure_atlas: one point per designed Sobol row at its values,
+    coloured by atlas.measurement (exactly), on the claim's two dimensions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from softland.study.figures import figure_atlas
+
+    unit = {d.name: d for d in atlas.DIMENSIONS}["start_distance"].unit
+    rows = _naive_rows(lambda p: 1 + int(8 * unit(p["start_distance"])))
+    data = {"rows": rows, "holds": atlas.holds_fraction(rows),
+            "paper_like": atlas.paper_like(rows)}
+    dims = {"naive_violates_X": ["start_distance", "dt"]}
+    fig = figure_atlas(data, ("naive_violates_X",), dims, {d.name: d for d in atlas.DIMENSIONS})
+    points = fig.axes[1].collections[0]
+    assert points.get_offsets().shape == (len(rows), 2)
+    assert np.allclose(points.get_offsets()[:, 0], [r["values"]["start_distance"] for r in rows])
+    assert np.allclose(points.get_array(), [atlas.measurement(r, "naive_violates_X")
+                                            for r in rows], atol=0)

@@ -506,28 +506,61 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     return out
 
 
+#: The run field each Monte Carlo claim counts, and whose trials (the claims' rules).
+_MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
+             "naive_violates_X": ("naive", "violated_X"),
+             "naive_violates_X_visibly": ("naive", "violated_X_visible"),
+             "naive_leaves_C": ("naive", "left_C")}
+
+
+def measurement(row: dict, claim: str) -> float:
+    """A claim's measurement in one configuration, in [0, 1], larger where it holds better.
+
+    The fraction of trials (both tunings) behind a Monte Carlo claim (for "the designed
+    rule keeps X": the fraction that keep it); for "q_e flips often" the larger of the two
+    tunings' flip fractions over the ledger's ``often_fraction`` (capped at 1); for the
+    design claims, 1 if reproduced else 0.
+    """
+    runs = row.get("runs") or []
+    if claim in _MEASURED:
+        rule, key = _MEASURED[claim]
+        mine = [r for r in runs if r["rule"] == rule]
+        frac = sum(r[key] for r in mine) / max(1, sum(r["trials"] for r in mine))
+        return 1.0 - frac if claim == "designed_keeps_X" else frac
+    if claim == "sign_flips_often":
+        flips = max((r["sign_flip_fraction"] for r in runs if r["rule"] == "designed"),
+                    default=0.0)
+        return min(1.0, flips / configure(row["values"]).often_fraction)
+    return float(row["claims"][claim] == claims.REPRODUCED)
+
+
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:
     """How much each dimension moves a claim: the dimensions ranked by effect.
 
     For each dimension the designed Sobol configurations are split into ``bins`` equal
-    ranges of its unit scale (a factor: its levels) and the fraction in which ``claim``
-    is reproduced is taken per bin; the effect is the largest minus the smallest of those
-    fractions (bins with fewer than 4 configurations left out). A transparent, marginal
-    measure: it ranks what to plot, it is not a model of interactions.
+    ranges of its unit scale (a factor: its levels) and the claim's :func:`measurement`
+    is averaged per bin; the effect is the largest minus the smallest of those means (bins
+    with fewer than 4 configurations left out). The measurement, not the verdict: where a
+    claim is rarely reproduced, every bin's fraction reproduced is ~0 and the ranking
+    would be ties. A transparent, marginal measure: it ranks what to plot, it is not a
+    model of interactions, and on few Sobol points two dimensions can alias (at 64 points
+    the quartile bins of the 2nd dimension, gamma_ratio, alternate with the halves of the
+    8th, start_distance: a test shows it), so the plot, not the rank, is the evidence.
     """
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")
           and str(r.get("id", "")).startswith("sobol_")]
+    scores = [measurement(r, claim) for r in ok]
     out = []
     for d in DIMENSIONS:
-        groups: dict[object, list[bool]] = {}
-        for r in ok:
+        groups: dict[object, list[float]] = {}
+        for r, score in zip(ok, scores):
             v = r["values"][d.name]
             key = v if d.scale == "factor" else min(int(d.unit(v) * bins), bins - 1)
-            groups.setdefault(key, []).append(r["claims"][claim] == claims.REPRODUCED)
-        fractions = {str(k): float(np.mean(g)) for k, g in sorted(groups.items(), key=str)
-                     if len(g) >= 4}
-        effect = max(fractions.values()) - min(fractions.values()) if fractions else 0.0
-        out.append({"dimension": d.name, "effect": effect, "fractions": fractions})
+            groups.setdefault(key, []).append(score)
+        means = {str(k): float(np.mean(g)) for k, g in sorted(groups.items(), key=str)
+                 if len(g) >= 4}
+        effect = max(means.values()) - min(means.values()) if means else 0.0
+        out.append({"dimension": d.name, "effect": effect, "means": means})
     return sorted(out, key=lambda e: -e["effect"])
 
 
@@ -551,7 +584,7 @@ def claims_table(rows: list[dict]) -> str:
     lines = []
     for c, h in holds_fraction(rows).items():
         top = ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
-                        for e in dimension_effects(rows, c)[:3])
+                        for e in dimension_effects(rows, c)[:3] if e["effect"] > 0) or "none"
         lines.append(f"{c:>26}: reproduced {h['reproduced']:5.0%}, partly {h['partly']:5.0%} "
                      f"of {h['of']}; moved most by {top}")
     return "\n".join(lines)

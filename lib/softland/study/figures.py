@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import matplotlib
 import matplotlib.pyplot as plt
 import matplotlib.ticker
@@ -10,6 +12,7 @@ import numpy as np
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
+from softland.study.atlas import measurement
 from softland.study.cases import trial_field as _field
 
 
@@ -112,33 +115,67 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     ax.set_yticks(range(len(names)), [CLAIM_TITLES.get(c, c) for c in names], fontsize=8)
     ax.invert_yaxis()
     ax.set_xlim(0, 1)
-    ax.set_xlabel(f"fraction of {len(ok)} designed configurations")
-    ax.legend(fontsize=7, loc="lower right")
+    of = next(iter(atlas["holds"].values()), {}).get("of", 0)
+    ax.set_xlabel(f"fraction of {of} designed configurations")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     ax.set_title("(a) where each claim holds", fontsize=10)
     base = atlas["paper_like"]
     for k, (ax, claim) in enumerate(zip(axes[1:], claims_shown)):
         dx, dy = dims[claim][:2]
-        for verdict, (color, marker) in VERDICT_STYLE.items():
-            pts = [r for r in ok if r["claims"][claim] == verdict]
-            ax.scatter([r["values"][dx] for r in pts], [r["values"][dy] for r in pts], s=14,
-                       c=color, marker=marker, label=verdict, alpha=0.8)
-        ax.scatter([r["values"][dx] for r in failed], [r["values"][dy] for r in failed],
-                   s=14, c="0.6", marker="x", label="design failed")
-        ax.scatter([dimensions[dx].baseline], [dimensions[dy].baseline], s=120, c="k",
-                   marker="*", label="baseline")
+        pos = {d: _axis_positions(atlas["rows"], dimensions[d]) for d in (dx, dy)}
+
+        def xy(rs, dx=dx, dy=dy, pos=pos):
+            return [pos[dx](r) for r in rs], [pos[dy](r) for r in rs]
+
+        sc = ax.scatter(*xy(ok), s=18, c=[measurement(r, claim) for r in ok], cmap="RdYlGn",
+                        vmin=0.0, vmax=1.0, edgecolors="none", zorder=2)
+        held = [r for r in ok if r["claims"][claim] == "reproduced"]
+        ax.scatter(*xy(held), s=60, facecolors="none", edgecolors="k", linewidths=0.8,
+                   label="reproduced", zorder=3)
+        ax.scatter(*xy(failed), s=14, c="0.6", marker="x", label="design failed", zorder=1)
+        ax.scatter(*xy([{"values": {dx: dimensions[dx].baseline, dy: dimensions[dy].baseline},
+                         "id": "baseline"}]), s=140, c="k", marker="*", label="baseline",
+                   zorder=4)
         if base.get("qualifies"):
-            ax.scatter([base["values"][dx]], [base["values"][dy]], s=70, c="k", marker="D",
-                       label="paper-like")
-        for axis, d in ((ax.xaxis, dimensions[dx]), (ax.yaxis, dimensions[dy])):
+            ax.scatter(*xy([{"values": base["values"], "id": base["id"]}]), s=80, c="k",
+                       marker="D", label="paper-like", zorder=4)
+        for d, set_scale, set_ticks in ((dimensions[dx], ax.set_xscale, ax.set_xticks),
+                                        (dimensions[dy], ax.set_yscale, ax.set_yticks)):
             if d.scale == "log":
-                (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+                set_scale("log")
+            elif d.scale == "factor":
+                set_ticks(range(len(d.levels)), [str(v) for v in d.levels], fontsize=7)
         ax.set_xlabel(dx)
         ax.set_ylabel(dy)
         ax.grid(True, linewidth=0.3)
         ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
+        fig.colorbar(sc, ax=ax, shrink=0.8).set_label(MEASUREMENT_LABELS.get(claim, claim),
+                                                      fontsize=8)
         if k == 0:
             ax.legend(fontsize=7, loc="best")
     return fig
+
+
+#: What the colour of an atlas panel measures (softland.study.atlas.measurement).
+MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
+                      "naive_violates_X_visibly": "fraction of W = I trials leaving X visibly",
+                      "naive_leaves_C": "fraction of W = I trials leaving C",
+                      "designed_keeps_X": "fraction of W* trials keeping X",
+                      "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
+
+
+def _axis_positions(rows: list[dict], d) -> object:
+    """Where a row sits on an axis of dimension d: its value, or for a factor the index of
+    its level plus a small deterministic jitter (so the points of one level do not hide
+    each other)."""
+    if d.scale != "factor":
+        return lambda r: r["values"][d.name]
+    levels = list(d.levels)
+
+    def at(r):
+        jitter = (zlib.crc32(str(r["id"]).encode()) % 1000 / 1000 - 0.5) * 0.5
+        return levels.index(r["values"][d.name]) + (0.0 if r["id"] == "baseline" else jitter)
+    return at
 
 
 CONTROLLER_STYLE = {"designed": ("tab:green", "o", r"MPC + rule (7), $W^*$"),

@@ -372,11 +372,16 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
     out.append(_table(["claim", "reproduced", "partly", "of", "moved most by"],
                       [[names.get(c, c), f"{h['reproduced']:.0%}", f"{h['partly']:.0%}",
                         h["of"], ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
-                                           for e in atlas["effects"].get(c, [])[:3])]
+                                           for e in atlas["effects"].get(c, [])[:3]
+                                           if e["effect"] > 0) or "none (alike everywhere)"]
                        for c, h in atlas["holds"].items()]))
     pl = atlas["paper_like"]
     out += ["", "*Moved most by*: the dimensions whose bins (quartiles of the unit scale, or "
-            "levels) differ most in the fraction reproduced (`atlas.dimension_effects`).", ""]
+            "levels) differ most in the mean of the claim's measurement "
+            "(`atlas.measurement`: the fraction of trials behind a Monte Carlo claim, the flip "
+            "fraction over the ledger's 'often', 1 or 0 for a design claim), with that "
+            "difference (`atlas.dimension_effects`): a marginal ranking, not a model (two "
+            "dimensions of a Sobol design can alias; the atlas figure shows the points).", ""]
     if pl["qualifies"]:
         out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
                    f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
