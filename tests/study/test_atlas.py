@@ -104,6 +104,24 @@ def test_without_a_qualifying_configuration_the_closest_and_its_misses_are_named
     assert not pl["qualifies"] and pl["id"] == "one_far" and pl["missed"] == ["sign_flips_often"]
 
 
+def test_nearest_reproducing_names_for_each_claim_the_nearest_row_that_holds_it():
+    """Baseline misses two claims; a far row reproduces the flips (and misses the naive
+    violation), a nearer one the naive violation only, a failed row is never chosen."""
+    rows = [_row("baseline", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("flips_far", {"dt": 0.1}, missed=("naive_violates_X",)),
+            _row("naive_near", {"dt": 0.45}, missed=("sign_flips_often",)),
+            _row("naive_far", {"dt": 0.2}, missed=("sign_flips_often",)),
+            {"id": "broken", "values": atlas.BASELINE, "design": "failed", "claims": {}}]
+    near = atlas.nearest_reproducing(rows)
+    assert near["weight_exists"]["id"] == "baseline" and near["weight_exists"]["distance"] == 0
+    assert near["naive_violates_X"]["id"] == "naive_near"
+    assert near["naive_violates_X"]["missed"] == ["sign_flips_often"]
+    assert near["sign_flips_often"]["id"] == "flips_far"
+    assert near["sign_flips_often"]["distance"] == atlas.distance(rows[1]["values"]) > 0
+    rows = [_row("baseline", {}, missed=("sign_flips_often",))]
+    assert atlas.nearest_reproducing(rows)["sign_flips_often"] is None
+
+
 def test_an_invalid_configuration_is_a_recorded_failure():
     row = atlas.evaluate("bad", {**atlas.BASELINE, "gamma_ratio": 0.5}, 2)
     assert row["design"] == "failed" and "gamma_min" in row["reason"]
@@ -280,3 +298,19 @@ def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
     assert np.allclose(points.get_offsets()[:, 0], [r["values"]["start_distance"] for r in rows])
     assert np.allclose(points.get_array(), [atlas.measurement(r, "naive_violates_X")
                                             for r in rows], atol=0)
+
+
+def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
+    """report._atlas on a written atlas: the fraction reproduced per claim as holds_fraction
+    gives it, no paper-like configuration, and the nearest row reproducing each claim."""
+    from softland.study import report
+
+    rows = [_row("baseline", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("naive_near", {"dt": 0.45}, missed=("sign_flips_often",))]
+    for r in rows:
+        r["runs"] = []
+    engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
+    text = report._atlas(atlas.atlas_json(rows, engine, 1))
+    assert "| W = I violates X (at all) | 50% | 0% | 2 |" in text
+    assert "**No configuration is paper-like**" in text and "`naive_near`" in text
+    assert "| q_e flips often | none | - | - |" in text

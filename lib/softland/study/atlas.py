@@ -494,6 +494,28 @@ def paper_like(rows: list[dict]) -> dict[str, object]:
             "distance": distance(best["values"]), "missed": missed(best), "qualifying": []}
 
 
+def nearest_reproducing(rows: list[dict]) -> dict[str, dict[str, object] | None]:
+    """For each claim of :data:`PAPER_CLAIMS`: the designed configuration nearest to the
+    baseline (:func:`distance`) in which that claim is reproduced, with the paper's claims it
+    misses there (None if no row reproduces it).
+
+    Descriptive, not a selection (the paper-like case is :func:`paper_like`'s): where the
+    atlas's nearest evidence for each claim lies, when no configuration reproduces all.
+    """
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    out: dict[str, dict[str, object] | None] = {}
+    for c in PAPER_CLAIMS:
+        held = [r for r in ok if r["claims"].get(c) == claims.REPRODUCED]
+        if not held:
+            out[c] = None
+            continue
+        r = min(held, key=lambda r: distance(r["values"]))
+        out[c] = {"id": r["id"], "distance": distance(r["values"]),
+                  "missed": [m for m in PAPER_CLAIMS
+                             if r["claims"].get(m) != claims.REPRODUCED]}
+    return out
+
+
 def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     """For each claim: the fraction of the designed configurations in which it is
     reproduced, partly reproduced, and the count they are out of."""
@@ -607,6 +629,7 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
             "engine": engine, "seed": seed, "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
             "holds": holds_fraction(rows), "paper_like": paper_like(rows),
+            "nearest_reproducing": nearest_reproducing(rows),
             "effects": {c: dimension_effects(rows, c)[:4]
                         for c in (rows and next((r["claims"] for r in rows if r.get("claims")),
                                                 {}))}}

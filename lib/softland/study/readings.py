@@ -194,6 +194,21 @@ READINGS: tuple[dict[str, str], ...] = (
     },
     {
         "kind": "gap",
+        "passage": "Sec. 4: where, if not at the paper's unknown parameters, Fig. 2(b) and "
+                   "Fig. 3 would look as printed",
+        "reading": "besides the paper-like configuration, the report lists for each claim of "
+                   "the paper the designed atlas configuration nearest to the baseline (the "
+                   "same normalized distance) in which that claim is reproduced, and which of "
+                   "the paper's claims it misses there (atlas.nearest_reproducing); it selects "
+                   "nothing (no figure or case follows from it)",
+        "reason": "written after a look at 94 of the 266 rows (session of 2026-12-16), in "
+                  "which no configuration reproduced every claim and the closest by the rule "
+                  "above was the baseline itself: then the rule names the baseline, which says "
+                  "nothing about where the missing claims do hold; a description of the "
+                  "nearest evidence per claim answers that without choosing a case",
+    },
+    {
+        "kind": "gap",
         "passage": "Sec. 1, 4: the rule (7) is compared with naive rounding only",
         "reading": "softland.study.baselines adds Hessian rounding (nearest neighbour in the "
                    "Schur complement of the condensed QP Hessian on u_0, per tuning) and a "

@@ -390,6 +390,16 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
                    + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
+    near = atlas.get("nearest_reproducing")
+    if near:
+        out += ["", "Where each claim of the paper is reproduced nearest to the baseline "
+                "(`atlas.nearest_reproducing`; a description, not a selection):", "",
+                _table(["claim", "nearest configuration reproducing it", "distance",
+                        "the paper's claims it misses there"],
+                       [[names.get(c, c), f"`{e['id']}`" if e else "none",
+                         f"{e['distance']:.2f}" if e else "-",
+                         (", ".join(names.get(m, m) for m in e["missed"]) or "none")
+                         if e else "-"] for c, e in near.items()])]
     return "\n".join(out)
 
 
