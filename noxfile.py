@@ -82,9 +82,15 @@ def _run_notebooks(session: nox.Session, notebooks=NOTEBOOKS, html: Path = NOTEB
 
 def _paper_like(session: nox.Session) -> None:
     """The atlas's paper-like case: its pipeline and Fig. 1-3 notebooks (once atlas.json
-    exists; the atlas itself is ``nox -s atlas``, hours, not part of this session)."""
+    exists and names a configuration other than the baseline's; the atlas itself is
+    ``nox -s atlas``, hours, not part of this session)."""
     if not ATLAS_JSON.exists():
         session.log("figures/data/atlas.json not written yet: no paper-like case")
+        return
+    why = session.run("python", "-c", "from softland.study.cases import unavailable; "
+                      "print(unavailable('paper_like') or '')", silent=True, env=ENV)
+    if why and why.strip():
+        session.log(f"no paper-like case: {why.strip().splitlines()[-1]}")
         return
     session.run("python", "-m", "softland.study", "pipeline", "--case", "paper_like",
                 env={**ENV, "SOFTLAND_CASE": "paper_like"})

@@ -313,4 +313,9 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
     assert "| W = I violates X (at all) | 50% | 0% | 2 |" in text
     assert "**No configuration is paper-like**" in text and "`naive_near`" in text
+    assert "The closest, `naive_near` (distance 0.05), misses q_e flips often." in text
+    assert "baseline itself" not in text
+    text = report._atlas(atlas.atlas_json(rows[:1], engine, 1))
+    assert "The closest, `baseline` (distance 0.00)" in text
+    assert "It is the baseline itself, so no second case study is drawn" in text
     assert "| q_e flips often | none | - | - |" in text

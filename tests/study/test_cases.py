@@ -40,10 +40,14 @@ def write_atlas(figures: Path, paper_like: dict) -> Path:
     return path
 
 
+#: A configuration away from the baseline (the baseline's own is no second case).
+NEAR = {**atlas.BASELINE, "dt": 0.25}
+
+
 def paper_like_entry(values=None, **extra) -> dict:
-    values = dict(atlas.BASELINE) if values is None else values
-    return {"qualifies": True, "id": "baseline", "values": values,
-            "distance": atlas.distance(values), "missed": [], "qualifying": ["baseline"],
+    values = dict(NEAR) if values is None else values
+    return {"qualifies": True, "id": "sobol_000", "values": values,
+            "distance": atlas.distance(values), "missed": [], "qualifying": ["sobol_000"],
             **extra}
 
 
@@ -86,9 +90,9 @@ def test_paper_like_from_the_atlas(tree, monkeypatch):
     write_atlas(tree, paper_like_entry())
     monkeypatch.setenv(cases.ENV_VAR, "paper_like")
     chosen = cases.selected()
-    assert chosen.name == "paper_like" and chosen.atlas_id == "baseline"
-    assert chosen.study == atlas.configure(atlas.BASELINE)
-    assert chosen.qualifies is True and chosen.values == atlas.BASELINE
+    assert chosen.name == "paper_like" and chosen.atlas_id == "sobol_000"
+    assert chosen.study == atlas.configure(NEAR) and chosen.study.dt == 0.25
+    assert chosen.qualifies is True and chosen.values == NEAR
     assert chosen.paths.DATA == tree / "data" / "paper_like"
     assert chosen.paths.FIGURES == tree / "paper_like"
     assert chosen.paths.DESIGN == tree / "data" / "paper_like" / "design.json"
@@ -120,6 +124,20 @@ def test_a_closest_configuration_that_does_not_qualify_is_usable_and_says_so(tre
     chosen = cases.selected("paper_like")
     assert chosen.qualifies is False and chosen.missed == ("naive_violates_X",)
     assert "naive_violates_X" in caplog.text
+
+
+@pytest.mark.parametrize("qualifies", [True, False])
+def test_the_baselines_own_configuration_is_no_second_case(tree, qualifies):
+    """Whether it qualifies or is only the closest: the baseline's values give the
+    baseline's figures, so the paper-like case is not available, and says why."""
+    assert cases.unavailable("paper_like") is not None  # no atlas yet
+    write_atlas(tree, paper_like_entry(dict(atlas.BASELINE), id="baseline",
+                                       qualifies=qualifies))
+    with pytest.raises(cases.CaseNotAvailableError, match="baseline itself"):
+        cases.selected("paper_like")
+    assert "baseline itself" in cases.unavailable("paper_like")
+    write_atlas(tree, paper_like_entry(qualifies=qualifies))
+    assert cases.unavailable("paper_like") is None and cases.unavailable("baseline") is None
 
 
 def test_missing_atlas_is_a_clear_error(tree):
@@ -230,7 +248,7 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     pipeline.main(["--case", "paper_like"])
     data = tree / "data" / "paper_like"
     assert [p for p, _ in fake_stages["design"]] == [data / "design.json"]
-    assert fake_stages["montecarlo"] == [atlas.configure(atlas.BASELINE)]
+    assert fake_stages["montecarlo"] == [atlas.configure(NEAR)]
     assert fake_stages["recording"] == []  # the recording is the baseline's only
     assert (data / "montecarlo.json").exists() and (data / "trajectories.npz").exists()
     assert (tree / "paper_like").is_dir()  # where the notebooks save the figures
@@ -238,11 +256,11 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     case = json.loads((data / "case.json").read_text())
     # designed/fast flips 0.4, 0.1, 0.2, 0.3: lower median 0.2 -> trial 2.
     assert case["fig3_trial"] == ["designed", "fast", 2]
-    assert case["atlas_id"] == "baseline" and case["values"] == atlas.BASELINE
+    assert case["atlas_id"] == "sobol_000" and case["values"] == NEAR
     assert case["trials"] == CaseStudy().trials
     stored = pipeline.load_trajectories(data / "trajectories.npz")
     assert len(stored[("designed", "fast")]) == 4
-    assert "case paper_like (atlas row baseline)" in capsys.readouterr().out
+    assert "case paper_like (atlas row sobol_000)" in capsys.readouterr().out
 
 
 def test_pipeline_case_from_the_environment(tree, fake_stages, monkeypatch):

@@ -9,7 +9,9 @@ Two cases have their own data and figures:
   ``figures/data/atlas.json`` key ``paper_like`` and mapped to a :class:`CaseStudy` by
   :func:`softland.study.atlas.configure`, as the atlas evaluated it; data in
   ``figures/data/paper_like/``, figures in ``figures/paper_like/``; Fig. 3 shows the trial
-  that the ledger's ``fig3_rule`` picks (:func:`median_flip_trial`).
+  that the ledger's ``fig3_rule`` picks (:func:`median_flip_trial`). Not available
+  (:func:`unavailable` says why) before the atlas has run, or when its configuration is
+  the baseline's own.
 
 The case is named by ``--case`` (pipeline) or the environment variable ``SOFTLAND_CASE``
 (default ``baseline``), so the same notebooks draw either case. To regenerate the
@@ -135,7 +137,9 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
 
     'paper_like' reads ``atlas_path`` (default ``paths.ATLAS``); a configuration that
     does not qualify (the atlas's closest one) is returned with ``qualifies=False`` and a
-    warning naming the claims it misses.
+    warning naming the claims it misses. :class:`CaseNotAvailableError` if the atlas or
+    its entry is missing, or if the configuration is the baseline's own (a second case
+    would redraw the baseline's figures).
     """
     name = case_name(name)
     if name == "baseline":
@@ -148,10 +152,26 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
                 qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
+    if case.study == CaseStudy():
+        raise CaseNotAvailableError(
+            f"the atlas's paper-like configuration {case.atlas_id!r} "
+            f"({'qualifies' if case.qualifies else 'the closest; it does not qualify'}) is the "
+            "baseline itself (the same ledger values): its Fig. 1-3 are the baseline's, so "
+            "there is no second case study")
     if not case.qualifies:
         log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
                     "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
     return case
+
+
+def unavailable(name: str | None = None, atlas_path: Path | None = None) -> str | None:
+    """Why the case ``name`` cannot be drawn (None if it can): no atlas yet, no paper-like
+    entry, or a paper-like configuration that is the baseline itself."""
+    try:
+        selected(name, atlas_path)
+    except CaseNotAvailableError as err:
+        return str(err)
+    return None
 
 
 def trial_field(trial, name: str) -> np.ndarray:

@@ -188,9 +188,15 @@ READINGS: tuple[dict[str, str], ...] = (
                    "ledger baseline in normalized distance (each continuous dimension mapped "
                    "to [0, 1] on its atlas scale, log or linear; a factor counts 1 when its "
                    "level differs). If none qualifies, the report shows the configuration "
-                   "with the fewest claims missed (then nearest) and names what it misses",
+                   "with the fewest claims missed (then nearest) and names what it misses. "
+                   "Added on 2026-12-16 with 94 of 266 rows seen: if the configuration so "
+                   "chosen is the baseline's own (the same CaseStudy), no second case study "
+                   "is drawn (softland.study.cases raises CaseNotAvailableError, nox -s "
+                   "figures skips it) and the report says so",
         "reason": "written before the atlas ran, so the selection cannot follow the results; "
-                  "nearest to the baseline keeps every other choice of the ledger",
+                  "nearest to the baseline keeps every other choice of the ledger; the "
+                  "addition selects nothing, it only avoids redrawing the baseline's figures "
+                  "under another name",
     },
     {
         "kind": "gap",

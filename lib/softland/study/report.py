@@ -346,6 +346,14 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
     return "\n".join(out)
 
 
+def _is_baseline(values: dict | None) -> bool:
+    """Whether an atlas configuration is the ledger baseline's own case study."""
+    from softland.study.atlas import configure
+    from softland.study.case_study import CaseStudy
+
+    return values is not None and configure(values) == CaseStudy()
+
+
 def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
     """The claim atlas: the fraction of the space in which each claim holds, the dimensions
     that move each claim most, and the paper-like configuration; before the run has
@@ -389,7 +397,10 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
     elif pl["id"] is not None:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
-                   + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
+                   + ", ".join(names.get(c, c) for c in pl["missed"]) + "."
+                   + (" It is the baseline itself, so no second case study is drawn: the "
+                      "figures above are the closest the atlas comes."
+                      if _is_baseline(pl.get("values")) else ""))
     near = atlas.get("nearest_reproducing")
     if near:
         out += ["", "Where each claim of the paper is reproduced nearest to the baseline "
