@@ -87,10 +87,15 @@ def _paper_like(session: nox.Session) -> None:
     if not ATLAS_JSON.exists():
         session.log("figures/data/atlas.json not written yet: no paper-like case")
         return
-    why = session.run("python", "-c", "from softland.study.cases import unavailable; "
-                      "print(unavailable('paper_like') or '')", silent=True, env=ENV)
-    if why and why.strip():
-        session.log(f"no paper-like case: {why.strip().splitlines()[-1]}")
+    # Only the marked line: silent output also carries stderr (the warning of a case that
+    # does not qualify, which is drawn all the same).
+    out = session.run("python", "-c", "from softland.study.cases import unavailable; "
+                      "print('UNAVAILABLE:', unavailable('paper_like') or '')",
+                      silent=True, env=ENV)
+    why = [line.split(":", 1)[1].strip() for line in str(out).splitlines()
+           if line.startswith("UNAVAILABLE:")]
+    if why and why[-1]:
+        session.log(f"no paper-like case: {why[-1]}")
         return
     session.run("python", "-m", "softland.study", "pipeline", "--case", "paper_like",
                 env={**ENV, "SOFTLAND_CASE": "paper_like"})
@@ -174,7 +179,10 @@ def atlas(session: nox.Session) -> None:
     """
     t0 = time.perf_counter()
     install_s = _install(session)
-    session.run("python", "-m", "softland.study", "atlas", *session.posargs, env=ENV)
+    # On Ctrl-C nox waits interrupt_timeout before it terminates the command: time for the
+    # atlas to cancel its tasks and stop its cluster (a few seconds).
+    session.run("python", "-m", "softland.study", "atlas", *session.posargs, env=ENV,
+                interrupt_timeout=60.0)
     _record(session, install_s, t0)
 
 

@@ -61,8 +61,10 @@ print("not varied:", atlas.NOT_VARIED)
 #
 # The fraction of the designed configurations in which each claim is reproduced,
 # recomputed from the rows with the report's rules (`softland.study.claims`), and the
-# dimensions ranked by the spread of that fraction over the quartiles of their scale
-# (levels for a factor): a marginal measure that says what to plot, not a model.
+# dimensions ranked by the spread of the claim's measurement (`atlas.measurement`: the
+# fraction of trials behind it, or the flip fraction over the ledger's 'often') over the
+# quartiles of their scale (levels for a factor): a marginal measure that says what to
+# plot, not a model.
 
 # %%
 assert data is None or atlas.holds_fraction(data["rows"]) == data["holds"], \
@@ -88,8 +90,9 @@ if paper_like:
 #
 # (a) the fraction per verdict for every claim; then, for each claim of Fig. 2-3 that
 # does not hold everywhere, the Sobol configurations over the two dimensions that move it
-# most (green reproduced, orange partly, red not; grey crosses failed to design; the star
-# is the ledger baseline, a diamond the paper-like configuration).
+# most, coloured by the claim's measurement (green: it holds in every trial; ringed:
+# reproduced), grey crosses failed to design; the star is the ledger baseline, a diamond
+# the paper-like configuration.
 
 # %%
 if data is not None:

@@ -202,6 +202,9 @@ def test_dimension_effects_rank_by_the_measurement_where_no_verdict_differs():
     eff = atlas.dimension_effects(rows, "naive_violates_X")
     assert eff[0]["dimension"] == "start_distance"
     assert abs(eff[0]["effect"] - 0.6) <= 0.05 and eff[1]["effect"] < eff[0]["effect"]
+    # The aliasing the docstring warns of: at 64 points gamma_ratio's quartiles alternate
+    # with start_distance's halves, so it ranks second with a spurious 0.4.
+    assert eff[1]["dimension"] == "gamma_ratio" and abs(eff[1]["effect"] - 0.4) <= 0.05
 
 
 def test_code_version_hashes_what_a_row_runs():
@@ -266,17 +269,31 @@ def test_an_interrupted_atlas_keeps_its_rows_and_stops_its_cluster(tmp_path):
 
 
 def test_the_cli_reports_an_interrupt_and_how_to_resume(tmp_path, monkeypatch, capsys):
-    def interrupted(*a, **k):
-        raise KeyboardInterrupt
+    """A SIGTERM in mid-run takes Ctrl-C's way out: the message, exit code 143 (128 +
+    SIGTERM), no atlas.json, and the caller's SIGTERM handler back in place."""
+    import os
 
-    monkeypatch.setattr(atlas, "run_atlas", interrupted)
+    def terminated(*a, **k):
+        os.kill(os.getpid(), signal.SIGTERM)  # delivered to main's handler
+        raise AssertionError("SIGTERM did not interrupt the run")
+
+    monkeypatch.setattr(atlas, "run_atlas", terminated)
+    before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(SystemExit) as stop:
         atlas.main(["--configurations", "2", "--cache", str(tmp_path),
                     "--out", str(tmp_path / "a.json")])
     total = len(atlas.tasks_for(2, atlas.SEED))
-    assert stop.value.code == 130 and not (tmp_path / "a.json").exists()
+    assert stop.value.code == 128 + signal.SIGTERM and not (tmp_path / "a.json").exists()
     assert f"0 of {total} configurations are stored" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # main put it back
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_a_measurement_needs_the_rows_monte_carlo():
+    """A row without the runs of a rule measures nothing (an error, not a silent 0)."""
+    row = {"id": "r", "values": atlas.BASELINE, "design": "ok", "runs": [],
+           "claims": {"naive_violates_X": claims.NOT_REPRODUCED}}
+    with pytest.raises(ValueError, match="no runs of the naive rule"):
+        atlas.measurement(row, "naive_violates_X")
 
 
 def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
@@ -298,6 +315,16 @@ def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
     assert np.allclose(points.get_offsets()[:, 0], [r["values"]["start_distance"] for r in rows])
     assert np.allclose(points.get_array(), [atlas.measurement(r, "naive_violates_X")
                                             for r in rows], atol=0)
+    # Two factor axes: each point within 0.25 of its level's index, jittered independently
+    # on the two axes (not on a diagonal).
+    dims = {"naive_violates_X": ["start_speed", "parameter_sampling"]}
+    fig = figure_atlas(data, ("naive_violates_X",), dims, {d.name: d for d in atlas.DIMENSIONS})
+    xy = fig.axes[1].collections[0].get_offsets()
+    D = {d.name: d for d in atlas.DIMENSIONS}
+    index = np.array([[list(D[n].levels).index(r["values"][n]) for n in dims["naive_violates_X"]]
+                      for r in rows])
+    assert np.all(np.abs(xy - index) <= 0.25)
+    assert abs(np.corrcoef(*(xy - index).T)[0, 1]) < 0.5
 
 
 def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():

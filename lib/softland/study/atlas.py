@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -35,6 +36,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -375,6 +377,20 @@ def _jsonable(o):
     raise TypeError(f"not JSON serializable: {type(o)}")
 
 
+@contextlib.contextmanager
+def _shielded():
+    """Ignore SIGINT and SIGTERM inside (main thread only: elsewhere signals do not arrive)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+
+
 def _progress(done: int, total: int, t0: float, cached: int) -> str:
     elapsed = time.perf_counter() - t0
     computed = done - cached
@@ -420,15 +436,16 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
         # Single-threaded BLAS in the workers: two busy workers on two cores.
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         os.environ.setdefault("OMP_NUM_THREADS", "1")
-        if scheduler:
-            client, cluster = Client(scheduler), None
-        else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None,
-                                   memory_limit=None)
-            client = Client(cluster)
-        futures = {}
+        client = cluster = None
+        futures: dict = {}
         try:
+            if scheduler:
+                client = Client(scheduler)
+            else:
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                       processes=True, host="127.0.0.1",
+                                       dashboard_address=None, memory_limit=None)
+                client = Client(cluster)
             futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
                                      version, str(cache_dir), pure=True,
                                      key=f"atlas-{row_key(tasks[i][1], trials, version)}"): i
@@ -443,13 +460,19 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                                "runs": [], "claims": {}}
                 print(_progress(len(rows), total, t0, cached), file=out, flush=True)
         finally:
-            # Also on Ctrl-C or SIGTERM (see main): the rows done are on disk, the rest are
-            # cancelled rather than left running, and the cluster's processes stop.
-            if len(rows) < total:
-                client.cancel(list(futures), force=True)
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            # Also on Ctrl-C or SIGTERM (see main): the rows done are on disk; the rest are
+            # cancelled (forced only on our own cluster: on a shared one another client may
+            # want the same keys) and the cluster's processes stop. A second Ctrl-C or
+            # SIGTERM cannot cut this short.
+            with _shielded():
+                if client is not None and len(rows) < total:
+                    try:
+                        client.cancel(list(futures), force=scheduler is None)
+                    except Exception as err:  # closing below matters more
+                        log.warning("atlas: cancelling the pending tasks failed: %s", err)
+                for closing in (client, cluster):
+                    if closing is not None:
+                        closing.close()
     engine["seconds"] = time.perf_counter() - t0
     return [rows[i] for i in range(len(tasks))], engine
 
@@ -544,15 +567,17 @@ def measurement(row: dict, claim: str) -> float:
     design claims, 1 if reproduced else 0.
     """
     runs = row.get("runs") or []
-    if claim in _MEASURED:
-        rule, key = _MEASURED[claim]
+    if claim in _MEASURED or claim == "sign_flips_often":
+        rule, key = _MEASURED.get(claim, ("designed", "sign_flip_fraction"))
         mine = [r for r in runs if r["rule"] == rule]
-        frac = sum(r[key] for r in mine) / max(1, sum(r["trials"] for r in mine))
+        if not mine:  # not a zero: a row without its Monte Carlo measures nothing
+            raise ValueError(f"row {row.get('id')!r} has no runs of the {rule} rule to "
+                             f"measure {claim!r}")
+        if claim == "sign_flips_often":
+            flips = max(r[key] for r in mine)
+            return min(1.0, flips / configure(row["values"]).often_fraction)
+        frac = sum(r[key] for r in mine) / sum(r["trials"] for r in mine)
         return 1.0 - frac if claim == "designed_keeps_X" else frac
-    if claim == "sign_flips_often":
-        flips = max((r["sign_flip_fraction"] for r in runs if r["rule"] == "designed"),
-                    default=0.0)
-        return min(1.0, flips / configure(row["values"]).often_fraction)
     return float(row["claims"][claim] == claims.REPRODUCED)
 
 
@@ -664,6 +689,10 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
+#: Exit codes of an interrupted run: 128 + the signal's number, as a shell reports them.
+_EXIT = {"SIGTERM": 128 + signal.SIGTERM}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
     parser.add_argument("--configurations", type=int, default=CONFIGURATIONS,
@@ -682,17 +711,19 @@ def main(argv: list[str] | None = None) -> None:
         tasks = [t for t in tasks if t[0].startswith("sobol_")]
     # SIGTERM (kill, a CI timeout) takes the same way out as Ctrl-C: cancel, close, keep
     # the rows. A job started with `&` from a script ignores SIGINT (POSIX): kill it.
-    before = signal.signal(signal.SIGTERM, _interrupt)
+    main_thread = threading.current_thread() is threading.main_thread()
+    before = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
     try:
         rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers,
                                  args.cache)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:
         done, total = _stored_of(tasks, args.trials, args.cache)
         print(f"atlas interrupted: {done} of {total} configurations are stored in "
               f"{args.cache or paths.ATLAS_ROWS}; run it again to resume", file=sys.stderr)
-        raise SystemExit(130) from None
+        raise SystemExit(_EXIT.get(str(err), 128 + signal.SIGINT)) from None
     finally:
-        signal.signal(signal.SIGTERM, before)
+        if main_thread:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if before is None else before)
     data = atlas_json(rows, engine, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")

@@ -94,9 +94,11 @@ CLAIM_TITLES = {"weight_exists": r"$\mathcal{W} \subseteq \mathcal{E}(W^*)$",
 def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, list[str]],
                  dimensions: dict[str, object]):
     """The claim atlas: the fraction of configurations per verdict for every claim, then,
-    for each claim in ``claims_shown``, the Sobol configurations in the plane of its two
-    most effective dimensions (``dims[claim]``), coloured by verdict; the baseline is a
-    black star, the paper-like configuration (if any) a black diamond."""
+    for each claim in ``claims_shown``, the designed Sobol configurations in the plane of
+    its two most effective dimensions (``dims[claim]``), coloured by the claim's
+    measurement (:func:`softland.study.atlas.measurement`; ringed where it is reproduced);
+    failed designs are grey crosses, the baseline is a black star, the paper-like
+    configuration (if any) a black diamond."""
     rows = [r for r in atlas["rows"] if str(r["id"]).startswith("sobol_")]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
@@ -122,7 +124,7 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     base = atlas["paper_like"]
     for k, (ax, claim) in enumerate(zip(axes[1:], claims_shown)):
         dx, dy = dims[claim][:2]
-        pos = {d: _axis_positions(atlas["rows"], dimensions[d]) for d in (dx, dy)}
+        pos = {d: _axis_positions(dimensions[d]) for d in (dx, dy)}
 
         def xy(rs, dx=dx, dy=dy, pos=pos):
             return [pos[dx](r) for r in rs], [pos[dy](r) for r in rs]
@@ -164,7 +166,7 @@ MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
                       "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
 
 
-def _axis_positions(rows: list[dict], d) -> object:
+def _axis_positions(d) -> object:
     """Where a row sits on an axis of dimension d: its value, or for a factor the index of
     its level plus a small deterministic jitter (so the points of one level do not hide
     each other)."""
@@ -173,7 +175,8 @@ def _axis_positions(rows: list[dict], d) -> object:
     levels = list(d.levels)
 
     def at(r):
-        jitter = (zlib.crc32(str(r["id"]).encode()) % 1000 / 1000 - 0.5) * 0.5
+        # Hashed per axis: on two factor axes the points do not line up on a diagonal.
+        jitter = (zlib.crc32(f"{r['id']}/{d.name}".encode()) % 1000 / 1000 - 0.5) * 0.5
         return levels.index(r["values"][d.name]) + (0.0 if r["id"] == "baseline" else jitter)
     return at
 

@@ -189,7 +189,7 @@ READINGS: tuple[dict[str, str], ...] = (
                    "to [0, 1] on its atlas scale, log or linear; a factor counts 1 when its "
                    "level differs). If none qualifies, the report shows the configuration "
                    "with the fewest claims missed (then nearest) and names what it misses. "
-                   "Added on 2026-12-16 with 94 of 266 rows seen: if the configuration so "
+                   "Added on 2026-12-16 with 94-109 of 266 rows seen: if the configuration so "
                    "chosen is the baseline's own (the same CaseStudy), no second case study "
                    "is drawn (softland.study.cases raises CaseNotAvailableError, nox -s "
                    "figures skips it) and the report says so",
@@ -207,7 +207,7 @@ READINGS: tuple[dict[str, str], ...] = (
                    "same normalized distance) in which that claim is reproduced, and which of "
                    "the paper's claims it misses there (atlas.nearest_reproducing); it selects "
                    "nothing (no figure or case follows from it)",
-        "reason": "written after a look at 94 of the 266 rows (session of 2026-12-16), in "
+        "reason": "written after a look at 94-109 of the 266 rows (2026-12-16), in "
                   "which no configuration reproduced every claim and the closest by the rule "
                   "above was the baseline itself: then the rule names the baseline, which says "
                   "nothing about where the missing claims do hold; a description of the "

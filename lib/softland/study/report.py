@@ -393,7 +393,9 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
     if pl["qualifies"]:
         out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
                    f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
-                   f"from the baseline; {len(pl['qualifying'])} configurations qualify.")
+                   f"from the baseline; {len(pl['qualifying'])} configurations qualify."
+                   + (" It is the baseline itself, so no second case study is drawn."
+                      if _is_baseline(pl.get("values")) else ""))
     elif pl["id"] is not None:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
