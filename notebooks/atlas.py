@@ -91,8 +91,8 @@ if paper_like:
 # (a) the fraction per verdict for every claim; then, for each claim of Fig. 2-3 that
 # does not hold everywhere, the Sobol configurations over the two dimensions that move it
 # most, coloured by the claim's measurement (green: it holds in every trial; ringed:
-# reproduced), grey crosses failed to design; the star is the ledger baseline, a diamond
-# the paper-like configuration.
+# reproduced), grey crosses not evaluated (a failed design, or no start state in C); the
+# star is the ledger baseline, a diamond the paper-like configuration.
 
 # %%
 if data is not None:

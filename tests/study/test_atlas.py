@@ -339,6 +339,7 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
     assert "| W = I violates X (at all) | 50% | 0% | 2 |" in text
+    assert "0 failed to design, 0 were designed but not simulated" in text
     assert "**No configuration is paper-like**" in text and "`naive_near`" in text
     assert "The closest, `naive_near` (distance 0.05), misses q_e flips often." in text
     assert "baseline itself" not in text

@@ -97,7 +97,8 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     for each claim in ``claims_shown``, the designed Sobol configurations in the plane of
     its two most effective dimensions (``dims[claim]``), coloured by the claim's
     measurement (:func:`softland.study.atlas.measurement`; ringed where it is reproduced);
-    failed designs are grey crosses, the baseline is a black star, the paper-like
+    configurations without claims (a failed design, or no start state in C) are grey
+    crosses, the baseline is a black star, the paper-like
     configuration (if any) a black diamond."""
     rows = [r for r in atlas["rows"] if str(r["id"]).startswith("sobol_")]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
@@ -134,7 +135,7 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
         held = [r for r in ok if r["claims"][claim] == "reproduced"]
         ax.scatter(*xy(held), s=60, facecolors="none", edgecolors="k", linewidths=0.8,
                    label="reproduced", zorder=3)
-        ax.scatter(*xy(failed), s=14, c="0.6", marker="x", label="design failed", zorder=1)
+        ax.scatter(*xy(failed), s=14, c="0.6", marker="x", label="not evaluated", zorder=1)
         ax.scatter(*xy([{"values": {dx: dimensions[dx].baseline, dy: dimensions[dy].baseline},
                          "id": "baseline"}]), s=140, c="k", marker="*", label="baseline",
                    zorder=4)

@@ -371,8 +371,10 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
            f"Sobol points, seed {atlas['seed']}, and the named rows), each a full design and "
            f"{atlas['engine']['trials']} paired trials per rule and tuning, on "
            f"{atlas['engine']['name']} {atlas['engine']['version']} "
-           f"({atlas['engine']['scheduler']}); {atlas['failed']} failed to design or "
-           f"simulate (reasons in `atlas.json`), {len(ok)} evaluated.", ""]
+           f"({atlas['engine']['scheduler']}); {atlas['failed']} failed to design, "
+           f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
+           f"initial state in C at the start positions, or a task error; reasons in "
+           f"`atlas.json`), {len(ok)} evaluated.", ""]
     names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
              "designed_keeps_X": "W* keeps X", "naive_violates_X": "W = I violates X (at all)",
              "naive_violates_X_visibly": "W = I violates X (visibly)",
