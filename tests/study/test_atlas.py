@@ -347,3 +347,26 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     assert "The closest, `baseline` (distance 0.00)" in text
     assert "It is the baseline itself, so no second case study is drawn" in text
     assert "| q_e flips often | none | - | - |" in text
+
+
+def test_the_report_lists_the_configurations_of_a_rare_claim():
+    """A claim reproduced in 1 of 2 configurations: its row is listed with every factor's
+    level and the naive rule's worst violation (from its runs)."""
+    from softland.study import report
+
+    rows = [_row("baseline", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("held", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
+    for r, worst in zip(rows, (0.0, 12.5)):
+        r["runs"] = [{"rule": rule, "tuning": t, "trials": 2, "violated_X": 0,
+                      "max_violation": worst if rule == "naive" else 0.0,
+                      "sign_flip_fraction": 0.25 if t == "fast" else 0.0}
+                     for rule in ("designed", "naive") for t in ("fast", "slow")]
+    engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
+    text = report._atlas(atlas.atlas_json(rows, engine, 1))
+    factors = [d.name for d in atlas.DIMENSIONS if d.scale == "factor"]
+    assert "W = I violates X (at all) holds in 1 configurations:" in text
+    line = next(t for t in text.splitlines() if t.startswith("| `held` |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[1:1 + len(factors)] == [str(rows[1]["values"][f]) for f in factors]
+    assert cells[-2:] == ["12.5", "25.0% / 0.0%"]
+    assert "q_e flips often holds in" not in text  # reproduced nowhere: no list

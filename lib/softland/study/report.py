@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 from pathlib import Path
 
@@ -346,6 +347,10 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
     return "\n".join(out)
 
 
+#: A claim reproduced in at most this many atlas configurations is listed row by row.
+RARE = 10
+
+
 def _is_baseline(values: dict | None) -> bool:
     """Whether an atlas configuration is the ledger baseline's own case study."""
     from softland.study.atlas import configure
@@ -405,6 +410,23 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
                    + (" It is the baseline itself, so no second case study is drawn: the "
                       "figures above are the closest the atlas comes."
                       if _is_baseline(pl.get("values")) else ""))
+    # A claim that holds in few configurations: where exactly, with the factor levels and
+    # the naive rule's worst violation (what makes it hold there).
+    factors = [d["name"] for d in atlas.get("dimensions", []) if d.get("scale") == "factor"]
+    for c in ("naive_violates_X", "sign_flips_often"):
+        held = [r for r in ok if r["claims"].get(c) == claims.REPRODUCED]
+
+        def worst(r):
+            return max((x["max_violation"] for x in r["runs"] if x["rule"] == "naive"),
+                       default=math.nan)
+        if 0 < len(held) <= RARE:
+            out += ["", f"{names.get(c, c)} holds in {len(held)} configurations:", "",
+                    _table(["configuration", *factors, "W = I: worst violation of X",
+                            "W*: flip fraction (fast / slow)"],
+                           [[f"`{r['id']}`", *(r["values"].get(f) for f in factors),
+                             f"{worst(r):.3g}",
+                             " / ".join(f"{x['sign_flip_fraction']:.1%}" for x in r["runs"]
+                                        if x["rule"] == "designed")] for r in held])]
     near = atlas.get("nearest_reproducing")
     if near:
         out += ["", "Where each claim of the paper is reproduced nearest to the baseline "
