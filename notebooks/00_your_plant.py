@@ -107,6 +107,12 @@ draw_alpha_curve(ax, result.design.alpha_curve, result.design.alpha,
 plt.show()
 
 # %% [markdown]
+# *Reading the output.* alpha\* is the line-search value of (10) at the optimum; F\* the
+# feedback of the invariant ellipsoid (only a certificate, not the controller); a
+# `fixed_point` stop means the next U would equal this one. U reaches beyond conv(Q):
+# the MPC may request inputs outside the hull, whose rounding errors the design still
+# covers.
+#
 # **The error set (9) and E(W\*).** With one input the error set is an interval and
 # $\mathcal{E}(W^*) = [-1/\sqrt{W^*}, 1/\sqrt{W^*}]$; Corollary 2 asks the first inside
 # the second. The rule (7) on a few requests:
@@ -115,7 +121,7 @@ plt.show()
 E = result.error_set
 inside, value = result.design.contains_errors(E.vertices, tol)
 radius = 1.0 / np.sqrt(result.design.W[0, 0])
-print(f"W = [{E.vertices.min():.4f}, {E.vertices.max():.4f}], E(W*) = [{-radius:.4f}, "
+print(f"error set W = [{E.vertices.min():.4f}, {E.vertices.max():.4f}], E(W*) = [{-radius:.4f}, "
       f"{radius:.4f}]; max w'W*w = {value:.4f}, inside: {inside}")
 u = np.linspace(result.U.vertices.min(), result.U.vertices.max(), 7)[:, None]
 print("u     :", u.ravel().round(3).tolist())
@@ -131,13 +137,21 @@ print("w (8) :", result.rule.error(u).ravel().round(3).tolist())
 # $\Omega_0$: if your $\mathcal{X}$ is unbounded, intersect it with a box first.
 # `algorithm2` returns $\mathcal{C}$ with an independent certificate: one LP per vertex of
 # $\mathcal{C}$; every slack $\ge 0$ means $\mathcal{C}$ is robust control invariant.
+# Here the arguments keep both vertex systems (indices `[0, 1]`) and bound the rest (none)
+# over $\mathcal{X} \times \operatorname{conv}(\mathcal{Q})$. The smallest slack is about
+# `tol.rci_margin` = 1e-3: Algorithm 2 tightens every row by it, so that is the margin by
+# design. The row count exceeds the vertex count of this polygon because rows of
+# $\mathcal{X}$ appear twice ($\mathcal{C}$ carries them, and $\Omega_0 = \mathcal{X}$
+# adds them again); the distinct rows are printed too.
 
 # %%
 model = reduce_cover(systems, [0, 1], X, Polytope.from_vertices(Q))
 rci = algorithm2(model, X, result.U, E, tol)
 cert = rci.certificate
-print(f"{len(rci.iterations)} iterations; C: {len(rci.C.b)} facets, {len(rci.C.vertices)} "
-      f"vertices; certificate smallest slack {cert.min_slack:.2e}, holds: {cert.holds}")
+distinct = len(np.unique(np.c_[rci.C.A, rci.C.b].round(12), axis=0))
+print(f"{len(rci.iterations)} iterations; C: {len(rci.C.b)} rows ({distinct} distinct), "
+      f"{len(rci.C.vertices)} vertices; certificate smallest slack {cert.min_slack:.2e} "
+      f"(tol.rci_margin = {tol.rci_margin:g}), holds: {cert.holds}")
 fig, ax = plt.subplots(figsize=(6, 3.0), constrained_layout=True)
 draw_histogram(ax, cert.slack, "slack of the vertex LP", 0.0, "certificate of C", bins=20)
 plt.show()
@@ -180,8 +194,8 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
 draw_polytope(axes[0], X, facecolor="0.9", edgecolor="0.4", label=r"$\mathcal{X}$")
 draw_polytope(axes[0], rci.C, facecolor="tab:green", alpha=0.35, edgecolor="darkgreen",
               label=r"$\mathcal{C}$")
-axes[0].plot(*np.concatenate([np.c_[t.x, np.full(len(t.x), np.nan)].T for t in trials], 1)[:2],
-             color="tab:blue", linewidth=0.6)
+for t in trials:  # one line per trial (a joined line would jump between trials)
+    axes[0].plot(t.x[:, 0], t.x[:, 1], color="tab:blue", linewidth=0.6)
 axes[0].set_xlabel("$x_1$")
 axes[0].set_ylabel("$x_2$")
 axes[0].legend(fontsize=8)
@@ -189,7 +203,7 @@ axes[0].set_title("closed loop on sampled plants", fontsize=10)
 axes[1].step(trials[0].time[:-1], trials[0].u[:, 0], where="post", label="requested $u$")
 axes[1].step(trials[0].time[:-1], trials[0].q[:, 0], where="post", linestyle="--",
              label="implemented $q$")
-axes[1].set_xlabel("time")
+axes[1].set_xlabel("time [s]")
 axes[1].legend(fontsize=8)
 axes[1].set_title("trial 0: input before and after rounding", fontsize=10)
 plt.show()
