@@ -63,8 +63,35 @@ case, paths = chosen.study, chosen.paths
 tol = DEFAULT  # every numerical threshold, with its reason (softland.tolerances)
 print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
-print("parameter intervals:", case.intervals, "dt =", case.dt, "s")
-print("Q (rows [q_e, q_a]):", case.Q.tolist())
+units = case.units
+print("parameter intervals:", {k: f"[{lo:g}, {hi:g}] {units.get(k + '_min', '')}"
+                               for k, (lo, hi) in case.intervals.items()},
+      f"tau_a = {case.tau_a:g} {units['tau_a']}, dt = {case.dt:g} {units['dt']}")
+print("Q, the 15 commands [q_e, q_a] (q_e in rows, q_a in columns):")
+print(case.Q.reshape(len(case.q_e_levels), len(case.q_a_levels), 2).tolist())
+
+# %% [markdown]
+# **The plant (Sec. 4).** A vehicle on a track, state $x = (y, \dot y, x_q)$: the
+# position $y$ [m] relative to the target (negative before it), the velocity $\dot y$
+# [m/s], and $x_q$, the state of the pneumatic actuator's first-order lag. Two actuators:
+# the electric one (command $q_e \in \{-1, 0, 1\}$, gain $k_e$, immediate) and the
+# pneumatic one (command $q_a$ in five levels, gain $k_a$, lag $\tau_a$):
+# $m \ddot y = -b \dot y + k_a x_q + k_e q_e$, $\tau_a \dot x_q = q_a - x_q$
+# (`softland.study.vehicle`). The mass $m$, friction $b$ and gains are known only to
+# the intervals above. The soft-landing cone (4)-(5) $\mathcal{X}$ bounds the velocity
+# between $\gamma_{\min}$ and $\gamma_{\max}$ times the distance still to go; the
+# target set $\mathcal{T}$ asks $x_{\min} \le y \le x_{\max}$ and $\dot y = 0$ (to
+# `target_velocity_tol`). Every value, with its unit and reason, is in the ledger
+# (`softland.study.case_study`).
+
+# %%
+print(f"cone (4): gamma_min (x_min - y) <= y' <= gamma_max (x_max - y) with gamma_min = "
+      f"{case.gamma_min:g} {units['gamma_min']}, gamma_max = {case.gamma_max:g} "
+      f"{units['gamma_max']}, x_min = {case.x_min:g}, x_max = {case.x_max:g} {units['x_min']}")
+print(f"target set: {case.x_min:g} <= y <= {case.x_max:g} {units['x_min']} and |y'| <= "
+      f"{case.target_velocity_tol:g} {units['target_velocity_tol']}")
+print("X as rows of H x <= k in x = [y, y', x_q]:")
+print(np.c_[case.X.A, case.X.b].round(4))
 
 # %% [markdown]
 # ## 1. The finite input set and the polytopic cover (6)
@@ -165,7 +192,7 @@ E = alg1.error_set
 inside, value = alg1.design.contains_errors(E.vertices, tol)
 E_naive = naive.error_set(alg1.U)
 _, value_naive = alg1.design.contains_errors(E_naive.vertices, tol)
-print(f"W: {len(E.vertices)} vertices; max w'W*w over them = {value:.4f} -> "
+print(f"error set W (9): {len(E.vertices)} vertices; max w'W*w over them = {value:.4f} -> "
       f"W inside E(W*): {inside}")
 print(f"naive rule's error set on the same U: max w'W*w = {value_naive:.4f}")
 

@@ -33,6 +33,9 @@
 # > [With the naive rule $W = I$:] For every trajectory simulated using this rounding
 # > rule, the closed-loop trajectory violated the constraints.
 #
+# Whether each claim reproduces here is printed just before the figure, with the report's
+# rules (`softland.study.claims`).
+#
 # Every number below is computed here by the `softland` library (expensive calls through
 # `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone).
 #
@@ -142,6 +145,13 @@ plt.show()
 # pivots), each vertex's input checked in $\mathcal{U}$ and for every successor. `holds`
 # says whether the float certificate's own list and inputs pass unchanged; `invariant`
 # whether $\mathcal{C}$ is proven robust control invariant (for the kept systems and $D$).
+# `invariant` is the one that matters. `holds` can be False for two benign reasons:
+# Qhull's float list misses degenerate vertices, where more than three facets meet
+# (`missing_vertices`; each is checked with the float vertex LP's input at it), and a
+# float LP input
+# meets $\mathcal{U}$ only to the LP's feasibility tolerance, ~1e-9, so it is moved
+# towards the centre of $\mathcal{U}$ by the least power of two that puts it exactly
+# inside (`inputs_pulled_into_U`; a relative move of at most 2^-k, k <= 52).
 
 # %%
 exact = cached(exact_certificate, rci.C, reduced, alg1.U, alg1.error_set, cert.inputs,
@@ -243,7 +253,10 @@ print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
 # ## Fig. 2
 #
 # The trials of the Monte Carlo above over the projected $\mathcal{X}_{rci}$ and
-# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed. The axes are the baseline's
+# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed, samples outside
+# $\mathcal{C}$ circled, and each title counts the trials that left either. $\mathcal{C}$
+# lives in $(y, \dot y, x_q)$: a sample outside it can project inside the green region
+# (its filter state $x_q$ is the coordinate that leaves). The axes are the baseline's
 # for the baseline, and fit the trajectories for another case (`Case.fig2_limits`).
 
 # %%

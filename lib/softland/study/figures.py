@@ -28,8 +28,8 @@ def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
 
 
 RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
-TUNING_STYLE = {"fast": ("tab:red", "maximizes approach velocity"),
-                "slow": ("tab:blue", "minimizes approach velocity")}
+TUNING_STYLE = {"fast": ("tab:red", "fast tuning (maximizes approach velocity)"),
+                "slow": ("tab:blue", "slow tuning (minimizes approach velocity)")}
 
 
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
@@ -37,25 +37,38 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
-    with arrays ``x`` and ``margin_X``); samples outside X are marked with crosses. The
-    default axes are the baseline's; ``softland.study.cases.Case.fig2_limits`` gives a
-    case's.
+    with arrays ``x``, ``margin_X`` and ``margin_C``); samples outside X are marked with
+    crosses, samples outside C with open circles, and each panel's title counts the trials
+    that left X and C. The default axes are the baseline's;
+    ``softland.study.cases.Case.fig2_limits`` gives a case's.
     """
     fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
     for ax, rule in zip(axes, ("designed", "naive")):
         draw_phase_plane_sets(ax, X_proj, C_proj)
+        trials = left_X = left_C = 0
         for tuning, (color, label) in TUNING_STYLE.items():
             for i, tr in enumerate(trajectories.get((rule, tuning), [])):
                 x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
                         label=label if i == 0 else None)
-                bad = _field(tr, "margin_X") < 0.0
-                if np.any(bad):
-                    ax.plot(x[bad, 0], x[bad, 1], "kx", ms=4,
-                            label="outside X" if i == 0 else None)
+                trials += 1
+                for field, count, style, name in (("margin_C", "C", "o", "outside C"),
+                                                  ("margin_X", "X", "x", "outside X")):
+                    bad = _field(tr, field) < 0.0
+                    if np.any(bad):
+                        # One legend entry per marker, whichever trial shows it first.
+                        seen = name in ax.get_legend_handles_labels()[1]
+                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none",
+                                color="k",
+                                label=None if seen else name)
+                        if count == "X":
+                            left_X += 1
+                        else:
+                            left_C += 1
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
-        ax.set_title(RULE_TITLES[rule], fontsize=10)
+        ax.set_title(f"{RULE_TITLES[rule]}: left X in {left_X}/{trials} trials, left C in "
+                     f"{left_C}/{trials}", fontsize=10)
         ax.legend(loc="upper right", fontsize=7)
     return fig
 

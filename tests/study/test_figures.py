@@ -1,0 +1,41 @@
+"""The figures mark what the claims count: samples outside X and C in Fig. 2."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+
+from softland.polyhedra import Polytope  # noqa: E402
+from softland.study.figures import figure2  # noqa: E402
+
+
+def _trial(leave_C: bool, leave_X: bool) -> dict:
+    x = np.column_stack([np.linspace(-40.0, 0.0, 9), np.linspace(4.0, 0.0, 9), np.zeros(9)])
+    margin_C, margin_X = np.ones(9), np.ones(9)
+    margin_C[3:5] = -0.1 if leave_C else 1.0
+    margin_X[4] = -0.01 if leave_X else 1.0
+    return {"x": x, "margin_C": margin_C, "margin_X": margin_X}
+
+
+def test_fig2_counts_and_marks_the_trials_that_leave_X_and_C():
+    """(a) no exit; (b) two of three trials leave C (at 2 samples each), one also leaves X
+    (at 1): the titles count trials, the markers are exactly the samples outside."""
+    box = Polytope.from_vertices(np.array([[-50.0, -1.0], [5.0, -1.0], [5.0, 9.0],
+                                           [-50.0, 9.0]]))
+    runs = {("designed", "fast"): [_trial(False, False)] * 2,
+            ("naive", "fast"): [_trial(True, False), _trial(False, False)],
+            ("naive", "slow"): [_trial(True, True)]}
+    fig = figure2(runs, box, box)
+    a, b = fig.axes
+    assert a.get_title().endswith("left X in 0/2 trials, left C in 0/2")
+    assert b.get_title().endswith("left X in 1/3 trials, left C in 2/3")
+    markers = {line.get_marker(): 0 for line in b.lines}
+    for line in b.lines:
+        if line.get_marker() in ("o", "x"):
+            markers[line.get_marker()] += len(line.get_xdata())
+    assert markers["o"] == 4 and markers["x"] == 1
+    labels = b.get_legend_handles_labels()[1]
+    assert labels.count("outside C") == 1 and labels.count("outside X") == 1
