@@ -73,7 +73,7 @@ print(baselines.coverage_text(ctrls))
 
 # %% [markdown]
 # The Hessian weights, scaled to trace 2 like $W^*$ here (the rule does not depend on the
-# scale): the fast tuning's is not far from $W^*$, the slow tuning's is not.
+# scale): the fast tuning's is not far from $W^*$; the slow tuning's is far from it.
 
 # %%
 W_star = design.W_star * 2 / np.trace(design.W_star)
@@ -87,10 +87,13 @@ print("S, slow:\n", np.round(ctrls[("hessian", "slow")][1].W, 3))
 # At a vertex of $\mathcal{C}$ (where the constraints bite), the candidates $q \in
 # \mathcal{Q}$ with $(x_0, q) \in \mathcal{C}_{xq}$, the branch and bound's choice, and the
 # enumeration of every candidate's QP with $u_0 = q$ fixed (an independent computation).
+# The vertex is the one with the most admissible candidates short of all of them, so
+# that the two have a choice to agree on.
 
 # %%
 miqp = ctrls[("miqp", "fast")][0]
-x0 = design.C.vertices[np.argmin(design.C.vertices[:, 0])]
+counts = np.array([len(miqp.candidates(v)) for v in design.C.vertices])
+x0 = design.C.vertices[np.argmax(np.where(counts < len(design.Q), counts, -1))]
 res = miqp.step(x0)
 best, value = miqp.by_enumeration(x0)
 print(f"x0 = {np.round(x0, 3).tolist()}: {len(miqp.candidates(x0))} of {len(design.Q)} "
@@ -104,8 +107,8 @@ print(f"the designed MPC requests u0 = {np.round(u0, 3).tolist()}, rounded to "
 # %% [markdown]
 # ## 3. The paired Monte Carlo
 #
-# $\geq 100$ trials per controller and tuning, with the true parameters fixed per trial
-# and redrawn every step. The cost is (11a)'s stage cost summed on the true plant over the
+# $\geq 100$ trials per controller and tuning, in two variants: the true parameters fixed
+# per trial, and redrawn every step. The cost is (11a)'s stage cost summed on the true plant over the
 # trial; the step time is one solve plus rounding (`baselines.json` carries the
 # measurement of `nox -s bench` when it ran last, else that of this run).
 

@@ -134,8 +134,8 @@ def test_verdicts_follow_the_numbers():
     """Each verdict follows its rule: exits and no guarantee win, cost and speed by tie bands."""
     v = baselines.verdicts(_synthetic(naive_cost=-0.01, naive_left=5, naive_us=50.0))
     naive = v[0]
-    assert "wins on guarantee" in naive and "safety (exits from C or X: naive 10, designed 0" \
-        in naive
+    assert "wins on guarantee" in naive and ("safety (trials that left X: naive 0, designed 0; "
+                                             "left C: naive 10, designed 0; of 200 each)") in naive
     assert "loses on cost (naive -1.00%" in naive and "step time (naive x0.5)" in naive
     miqp = v[4]
     assert "wins on time to target" in miqp and "step time (miqp x10.0)" in miqp
@@ -143,4 +143,5 @@ def test_verdicts_follow_the_numbers():
     tie = baselines.verdicts(_synthetic(naive_cost=0.0005, naive_left=0, naive_us=110.0))[0]
     assert "ties on cost" in tie and "step time (naive x1.1)" in tie.split("ties on")[1]
     worse = baselines.verdicts(_synthetic(0.0, 0, 100.0, designed_left=3))[2]  # vs hessian
-    assert "loses on safety (exits from C or X: hessian 0, designed 6" in worse
+    assert "loses on safety (trials that left X: hessian 0, designed 0; left C: hessian 0, " \
+        "designed 6" in worse

@@ -236,12 +236,17 @@ def verdicts(data: dict) -> list[str]:
             if not rows[0]["covered_by_guarantee"]:
                 wins.append("guarantee (not covered by this C, computed for W*'s error "
                             "set; no invariant set was computed for it)")
-            exits = sum(r["left_C"] + r["violated_X"] for r in rows)
-            exits_d = sum(d["left_C"] + d["violated_X"] for d in des)
-            if exits != exits_d:
-                (wins if exits > exits_d else loses).append(
-                    f"safety (exits from C or X: {name} {exits}, designed {exits_d}, in "
-                    f"{trials} trials each)")
+            left = {k: sum(r[k] for r in rows) for k in ("violated_X", "left_C")}
+            left_d = {k: sum(d[k] for d in des) for k in ("violated_X", "left_C")}
+            if left != left_d:
+                # Leaving C breaks the guarantee; leaving X breaks a constraint: both count,
+                # and are named apart.
+                worse = (left["violated_X"], left["left_C"]) > (left_d["violated_X"],
+                                                                left_d["left_C"])
+                (wins if worse else loses).append(
+                    f"safety (trials that left X: {name} {left['violated_X']}, designed "
+                    f"{left_d['violated_X']}; left C: {name} {left['left_C']}, designed "
+                    f"{left_d['left_C']}; of {trials} each)")
             unlanded = sum(r["trials"] - r["reached_target"] for r in rows)
             unlanded_d = sum(d["trials"] - d["reached_target"] for d in des)
             if unlanded != unlanded_d:
