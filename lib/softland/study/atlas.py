@@ -618,11 +618,16 @@ def load(path: Path | None = None) -> dict | None:
 
 
 def dimensions_table() -> str:
-    """The dimensions, one line each: range or levels, scale, baseline."""
+    """The dimensions, two lines each: range or levels, scale, baseline; then what it is
+    (its reason up to the first ': ', the part that says what it is; the rest, with
+    why this range, is in ``DIMENSIONS`` and the report)."""
+    def what(d):
+        return d.why.split(": ")[0]
+
     return "\n".join(
         f"{d.name:>22}: " + (f"{list(d.levels)}" if d.scale == "factor" else
                              f"[{d.low:g}, {d.high:g}] ({d.scale})")
-        + f"; baseline {d.baseline!r}" for d in DIMENSIONS)
+        + f"; baseline {d.baseline!r}\n{'':>24}{what(d)}" for d in DIMENSIONS)
 
 
 def claims_table(rows: list[dict]) -> str:
