@@ -113,8 +113,8 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # `montecarlo.json`, with the ledger's thresholds for 'often' and 'partly'. The first half
 # of the claim, '$q_a$ roughly tracks $u_a$', gets no verdict: the paper gives 'roughly'
 # no measure, so the mean errors above are shown and not judged. Note that here the
-# pneumatic error is not smaller than the electric one: the MPC requests $u_a$ beyond
-# conv(Q) (up to $|u_a| \approx 1.96$), where every rounding error is large. For the
+# pneumatic error need not be the smaller one: the MPC requests $u_a$ beyond conv(Q)
+# (the table above shows such steps), where every rounding error is large. For the
 # baseline, the ledger's trial is of the slow tuning, whose trials show no sign flips;
 # flips, where the atlas finds them, come with the fast tuning (`fig3_rule`, used for the
 # paper-like case).
