@@ -85,8 +85,9 @@ print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atl
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 TRIAL_STEPS = 6  # steps of the one trial written out below
 print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {case.horizon}, "
-      f"starts in y0 in {case.start_positions} m; tunings:",
-      {k: (t.Q, t.R) for k, t in tunings(case).items()})
+      f"starts in y0 in {case.start_positions} m; tunings (diagonal state weight on "
+      "[y, y', x_q], diagonal input weight on [u_e, u_a]):",
+      {k: {"state": t.Q, "input": t.R} for k, t in tunings(case).items()})
 
 # %% [markdown]
 # ## 1. Inputs from Fig. 1: the cover (6), U, W* and the error set (9)
@@ -120,7 +121,8 @@ print(f"kept {len(reduced.systems)} of {len(cover)} systems; D = "
 # iteration: one LP per vertex of $\mathcal{C}$ that finds $u \in \mathcal{U}$ keeping
 # every successor (each kept system, the worst $w \in \mathcal{W}$, the box $D$) in
 # $\mathcal{C}$ with the largest slack; $\mathcal{C}$ is robust control invariant iff
-# every slack is $\ge 0$.
+# every slack is $\ge 0$. In the table, `gap` is how far the vertices of $\Omega_k$
+# lie outside $\Omega_{k+1}$ (the stopping measure) and `s` the seconds per iteration.
 
 # %%
 rci = cached(algorithm2, reduced, case.X_rci, alg1.U, alg1.error_set, tol)
@@ -206,7 +208,11 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 # `np.random.default_rng([seed, i])`). It runs on the design the pipeline stored in the
 # case's `design.json` (`design_for` loads it when its input hash matches), so the
 # counts can be compared with the case's `montecarlo.json`; the design must equal the
-# live one above.
+# live one above. Columns: trials that violated X or left C at some step; `fallback`
+# steps, where (11) was infeasible (outside C) and the soft QP of `QuantizedMPC.fallback`
+# gave the input; `corrected` steps, where no solver's answer passed the checks at a
+# feasible state and an admissible input was used instead; `landed`, trials that
+# reached the target set.
 
 # %%
 design = design_for(case, tol, paths.DESIGN)
