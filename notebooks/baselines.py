@@ -108,9 +108,9 @@ print(f"the designed MPC requests u0 = {np.round(u0, 3).tolist()}, rounded to "
 # ## 3. The paired Monte Carlo
 #
 # $\geq 100$ trials per controller and tuning, in two variants: the true parameters fixed
-# per trial, and redrawn every step. The cost is (11a)'s stage cost summed on the true plant over the
-# trial; the step time is one solve plus rounding (`baselines.json` carries the
-# measurement of `nox -s bench` when it ran last, else that of this run).
+# per trial, and redrawn every step. The cost is (11a)'s stage cost summed on the true
+# plant over the trial; the step time is one solve plus rounding (`baselines.json` carries
+# the measurement of `nox -s bench` when it ran last, else that of this run).
 
 # %%
 data = cached(baselines.baselines_json, design, case)

@@ -6,10 +6,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from softland.polyhedra import Polytope  # noqa: E402
-from softland.study.figures import figure2  # noqa: E402
+from softland.polyhedra import Polytope
+from softland.study.figures import figure2
 
 
 def _trial(leave_C: bool, leave_X: bool) -> dict:
