@@ -39,6 +39,7 @@ import numpy as np
 
 from softland import (
     DEFAULT,
+    InfeasibleStateError,
     Polytope,
     PolytopicSystem,
     QuantizedMPC,
@@ -209,12 +210,48 @@ axes[1].set_title("trial 0: input before and after rounding", fontsize=10)
 plt.show()
 
 # %% [markdown]
+# ## 6. In your control loop
+#
+# `simulate` above wraps what a deployed controller does each sample: measure $x$, solve
+# (11), round with (7), apply $q$. Outside $\mathcal{C}$ (11) has no solution and `step`
+# raises `InfeasibleStateError` (never a silent answer): there the guarantee is gone, and
+# `fallback` gives the input of a soft version of (11) that steers back towards
+# $\mathcal{C}$. Each call also reports how the input was obtained and its solve time.
+
+# %%
+for x in (0.5 * rci.C.vertices[0], np.array([1.5, 1.5])):  # inside C, then outside X
+    try:
+        res = mpc.step(x)
+    except InfeasibleStateError as err:
+        print(f"x = {x.round(3).tolist()}: {type(err).__name__}: {err}")
+        res = mpc.fallback(x)
+    q = result.rule(res.u0)
+    print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}, "
+          f"{1e6 * res.seconds:.0f} us), apply q = {q.tolist()}")
+
+# %% [markdown]
 # ## What to change for your plant
 #
 # - **Section 1**: your vertex systems, $\mathcal{X}$ (bounded for Algorithm 2, or cut to
-#   a box) and $\mathcal{Q}$. For a physical parameter box, build a cover that provably
-#   contains every realization; `softland.study.vehicle.polytopic_cover` is a worked
-#   example.
+#   a box) and $\mathcal{Q}$. Discretize a continuous model with `softland.systems.zoh`.
+#   For a physical parameter box, build a cover that provably contains every realization:
+#   the discrete model is not affine in the parameters, so the corners alone are not
+#   enough; `softland.study.vehicle.polytopic_cover` is a worked example (it bounds the
+#   curvature). Shift coordinates so that your target is the origin, and scale the states
+#   to comparable magnitudes: the tolerances are absolute (`rci_margin` tightens every
+#   unit-norm row by 1e-3 in your units).
+# - **Soft landing** (the paper's problem) is a choice of $\mathcal{X}$: its cone (4)-(5)
+#   bounds the velocity by the distance to go; `softland.study.case_study.CaseStudy.X`
+#   builds it for the vehicle.
+# - **Size**: the polytopes grow with the state dimension (here 2-D: tens of rows; the
+#   vehicle's 3-D $\mathcal{C}$ has hundreds of facets and its $\mathcal{C}_{x,u}$ over a
+#   thousand rows); beyond n = 4 expect Algorithm 2's projections to dominate.
+# - **If it fails**: `InfeasibleDesignError` from Algorithm 1 (no $W^*$ for this
+#   $\mathcal{Q}$: refine $\mathcal{Q}$, widen $\mathcal{X}$ or shrink the uncertainty);
+#   Algorithm 2 not converging within `rci_max_iterations`, or a certificate that does not
+#   hold (a bigger `rci_margin`, fewer kept systems with a box D); `Tuning` refuses
+#   weights without a stabilizing DARE. `softland.exact.exact_certificate` rechecks a
+#   certificate in rational arithmetic.
 # - **Section 3**: with many vertex systems, keep a few in `reduce_cover` and let the box
 #   D bound the rest.
 # - **Section 4**: the tuning and the nominal model.
