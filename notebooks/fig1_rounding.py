@@ -127,7 +127,8 @@ print(f"corner models inside the cover: {sum(inside_corners)}/{len(inside_corner
 U0 = Polytope.from_vertices(case.Q, tol)
 d0 = cached(design_weight, cover, case.X, U0, tol)
 print(f"alpha* = {d0.alpha:.4f}, log det W0*^-1 = {d0.logdet_Y:.4f}, {d0.solves} SDP solves, "
-      f"smallest relative LMI eigenvalue at the solution {d0.certificate.margin:.2e}")
+      f"smallest relative LMI eigenvalue at the solution {d0.certificate.margin:.2e} "
+      f"(accepted down to -tol.lmi_margin = {-tol.lmi_margin:g}: solver round-off)")
 print("W0* =", np.round(d0.W, 4).tolist())
 fig, ax = plt.subplots(figsize=(6, 3.2), constrained_layout=True)
 draw_alpha_curve(ax, d0.alpha_curve, d0.alpha, "line search of (10) at U_0 = conv(Q)")
@@ -139,8 +140,8 @@ plt.show()
 # Each iteration solves (10) on $\mathcal{U}_k$, computes the error set $\mathcal{W}_k$ of
 # the rule with $W_k^*$ on $\mathcal{U}_k$, tests $\mathcal{W}_k \subseteq
 # \mathcal{E}(W_k^*)$ (largest $w^T W_k^* w$ over the vertices of $\mathcal{W}_k$ at most
-# 1) and grows $\mathcal{U}$. As printed, the algorithm returns the failing iteration's
-# $\mathcal{U}$; which $\mathcal{U}_k$ is returned is the ledger's `relaxed_input`
+# 1) and grows $\mathcal{U}$. As printed in the paper, the algorithm returns the failing
+# iteration's $\mathcal{U}$; which $\mathcal{U}_k$ we return is the ledger's `relaxed_input`
 # (`last_passing` for the baseline: the last one that passes, see the report's readings).
 # `relaxed_input_set` runs Algorithm 1 (through the cache) and applies that choice.
 
