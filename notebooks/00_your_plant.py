@@ -195,8 +195,10 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
 draw_polytope(axes[0], X, facecolor="0.9", edgecolor="0.4", label=r"$\mathcal{X}$")
 draw_polytope(axes[0], rci.C, facecolor="tab:green", alpha=0.35, edgecolor="darkgreen",
               label=r"$\mathcal{C}$")
-for t in trials:  # one line per trial (a joined line would jump between trials)
-    axes[0].plot(t.x[:, 0], t.x[:, 1], color="tab:blue", linewidth=0.6)
+# The trials joined into one line, a NaN row between two trials (so it does not jump).
+paths_xy = np.concatenate([np.vstack([t.x, np.full((1, t.x.shape[1]), np.nan)])
+                           for t in trials])
+axes[0].plot(paths_xy[:, 0], paths_xy[:, 1], color="tab:blue", linewidth=0.6)
 axes[0].set_xlabel("$x_1$")
 axes[0].set_ylabel("$x_2$")
 axes[0].legend(fontsize=8)
@@ -219,15 +221,18 @@ plt.show()
 # $\mathcal{C}$. Each call also reports how the input was obtained and its solve time.
 
 # %%
-for x in (0.5 * rci.C.vertices[0], np.array([1.5, 1.5])):  # inside C, then outside X
-    try:
-        res = mpc.step(x)
-    except InfeasibleStateError as err:
-        print(f"x = {x.round(3).tolist()}: {type(err).__name__}: {err}")
-        res = mpc.fallback(x)
-    q = result.rule(res.u0)
-    print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}, "
-          f"{1e6 * res.seconds:.0f} us), apply q = {q.tolist()}")
+x = 0.5 * rci.C.vertices[0]  # a state inside C
+res = mpc.step(x)
+print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}, "
+      f"{1e6 * res.seconds:.0f} us), apply q = {result.rule(res.u0).tolist()}")
+x = np.array([1.5, 1.5])  # outside X, so outside C
+try:
+    res = mpc.step(x)
+except InfeasibleStateError as err:
+    print(f"x = {x.round(3).tolist()}: {type(err).__name__}: {err}")
+    res = mpc.fallback(x)
+print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}), apply "
+      f"q = {result.rule(res.u0).tolist()}")
 
 # %% [markdown]
 # ## What to change for your plant
