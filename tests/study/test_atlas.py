@@ -370,3 +370,16 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     assert cells[1:1 + len(factors)] == [str(rows[1]["values"][f]) for f in factors]
     assert cells[-2:] == ["12.5", "25.0% / 0.0%"]
     assert "q_e flips often holds in" not in text  # reproduced nowhere: no list
+
+
+def test_the_longest_configurations_run_first(tmp_path):
+    """expected_cost falls with dt, and one worker runs the higher priority first: two quick
+    failures submitted cheap-first finish expensive-first (their rows' write times)."""
+    assert atlas.expected_cost({"dt": 0.1}) > atlas.expected_cost({"dt": 0.5}) \
+        > atlas.expected_cost({"dt": 1.0}) > 0
+    bad = {**atlas.BASELINE, "gamma_ratio": 0.5}  # fails in < 1 s, whatever dt
+    tasks = [("cheap", {**bad, "dt": 1.0}), ("dear", {**bad, "dt": 0.1})]
+    atlas.run_atlas(tasks, 2, workers=1, cache_dir=tmp_path, out=io.StringIO())
+    written = {name: (tmp_path / f"{atlas.row_key(v, 2, atlas.code_version())}.json")
+               .stat().st_mtime_ns for name, v in tasks}
+    assert written["dear"] < written["cheap"]

@@ -377,6 +377,15 @@ def _jsonable(o):
     raise TypeError(f"not JSON serializable: {type(o)}")
 
 
+def expected_cost(values: dict[str, object]) -> int:
+    """A task's priority on the cluster: the longest first, so that no long row is left
+    for the end with one worker idle (longest-processing-time order). Algorithm 2 takes
+    about 1/dt iterations, and the rows with dt < 0.15 s took 65 % of the atlas's task
+    time; the order changes no result (the tasks are pure)."""
+    dt = values.get("dt", BASELINE["dt"])
+    return round(10.0 / float(dt))
+
+
 @contextlib.contextmanager
 def _shielded():
     """Ignore SIGINT and SIGTERM inside (main thread only: elsewhere signals do not arrive)."""
@@ -448,8 +457,11 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                 client = Client(cluster)
             futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
                                      version, str(cache_dir), pure=True,
-                                     key=f"atlas-{row_key(tasks[i][1], trials, version)}"): i
-                       for i in pending}
+                                     key=f"atlas-{row_key(tasks[i][1], trials, version)}",
+                                     priority=expected_cost(tasks[i][1])): i
+                       # Submitted in that order too: a task that finds a worker idle
+                       # starts before any priority among queued tasks applies.
+                       for i in sorted(pending, key=lambda i: -expected_cost(tasks[i][1]))}
             for fut in as_completed(futures):
                 i = futures[fut]
                 try:
