@@ -88,7 +88,9 @@ print("S, slow:\n", np.round(ctrls[("hessian", "slow")][1].W, 3))
 # \mathcal{Q}$ with $(x_0, q) \in \mathcal{C}_{xq}$, the branch and bound's choice, and the
 # enumeration of every candidate's QP with $u_0 = q$ fixed (an independent computation).
 # The vertex is the one with the most admissible candidates short of all of them, so
-# that the two have a choice to agree on.
+# that the two have a choice to agree on. The cost printed is the condensed QP's
+# objective $\frac12 z^T H z + (F x_0)^T z$, which leaves out the constant
+# $x_0^T(\cdot)x_0$ of (11a): negative values are expected, only differences matter.
 
 # %%
 miqp = ctrls[("miqp", "fast")][0]

@@ -33,7 +33,11 @@
 # > $\mathcal{W} \subseteq \mathcal{E}(W^*)$ in the ellipsoidal set $\mathcal{E}(W^*)$.
 #
 # Every number below is computed in this notebook by the `softland` library; the
-# expensive calls go through `softland.study.cache.cached`, so a rerun loads them.
+# expensive calls go through `softland.study.cache.cached`, so a rerun loads them. Two
+# words recur in these notebooks: the *ledger* (`softland.study.case_study`) holds every
+# value the paper leaves open, with its unit and the reason for our choice; the
+# *readings* (`softland.study.readings`) hold our interpretation of every ambiguous
+# passage of the paper, with its reason. Both are printed in `paper/report.md`.
 #
 # **Case.** The environment variable `SOFTLAND_CASE` names the case study
 # (`softland.study.cases`): `baseline` (default, the ledger's values; data in
