@@ -529,6 +529,11 @@ def paper_like(rows: list[dict]) -> dict[str, object]:
             "distance": distance(best["values"]), "missed": missed(best), "qualifying": []}
 
 
+def is_baseline(values: dict | None) -> bool:
+    """Whether a configuration is the ledger baseline's own case study (as configured)."""
+    return values is not None and configure(values) == CaseStudy()
+
+
 def nearest_reproducing(rows: list[dict]) -> dict[str, dict[str, object] | None]:
     """For each claim of :data:`PAPER_CLAIMS`: the designed configuration nearest to the
     baseline (:func:`distance`) in which that claim is reproduced, with the paper's claims it

@@ -152,7 +152,7 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
                 qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
-    if case.study == CaseStudy():
+    if atlas.is_baseline(entry["values"]):
         raise CaseNotAvailableError(
             f"the atlas's paper-like configuration {case.atlas_id!r} "
             f"({'qualifies' if case.qualifies else 'the closest; it does not qualify'}) is the "

@@ -351,12 +351,10 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
 RARE = 10
 
 
-def _is_baseline(values: dict | None) -> bool:
-    """Whether an atlas configuration is the ledger baseline's own case study."""
-    from softland.study.atlas import configure
-    from softland.study.case_study import CaseStudy
-
-    return values is not None and configure(values) == CaseStudy()
+def _worst_naive_violation(row: dict) -> float:
+    """The naive rule's largest violation of X over a row's runs (NaN without runs)."""
+    return max((x["max_violation"] for x in row["runs"] if x["rule"] == "naive"),
+               default=math.nan)
 
 
 def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
@@ -397,34 +395,33 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
             "fraction over the ledger's 'often', 1 or 0 for a design claim), with that "
             "difference (`atlas.dimension_effects`): a marginal ranking, not a model (two "
             "dimensions of a Sobol design can alias; the atlas figure shows the points).", ""]
+    from softland.study.atlas import is_baseline
+
+    same = is_baseline(pl.get("values"))  # then no second case study is drawn
     if pl["qualifies"]:
         out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
                    f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
                    f"from the baseline; {len(pl['qualifying'])} configurations qualify."
                    + (" It is the baseline itself, so no second case study is drawn."
-                      if _is_baseline(pl.get("values")) else ""))
+                      if same else ""))
     elif pl["id"] is not None:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
                    + ", ".join(names.get(c, c) for c in pl["missed"]) + "."
                    + (" It is the baseline itself, so no second case study is drawn: the "
                       "figures above are the closest the atlas comes."
-                      if _is_baseline(pl.get("values")) else ""))
+                      if same else ""))
     # A claim that holds in few configurations: where exactly, with the factor levels and
     # the naive rule's worst violation (what makes it hold there).
     factors = [d["name"] for d in atlas.get("dimensions", []) if d.get("scale") == "factor"]
     for c in ("naive_violates_X", "sign_flips_often"):
         held = [r for r in ok if r["claims"].get(c) == claims.REPRODUCED]
-
-        def worst(r):
-            return max((x["max_violation"] for x in r["runs"] if x["rule"] == "naive"),
-                       default=math.nan)
         if 0 < len(held) <= RARE:
             out += ["", f"{names.get(c, c)} holds in {len(held)} configurations:", "",
                     _table(["configuration", *factors, "W = I: worst violation of X",
                             "W*: flip fraction (fast / slow)"],
                            [[f"`{r['id']}`", *(r["values"].get(f) for f in factors),
-                             f"{worst(r):.3g}",
+                             f"{_worst_naive_violation(r):.3g}",
                              " / ".join(f"{x['sign_flip_fraction']:.1%}" for x in r["runs"]
                                         if x["rule"] == "designed")] for r in held])]
     near = atlas.get("nearest_reproducing")
