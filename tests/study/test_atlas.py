@@ -383,3 +383,39 @@ def test_the_longest_configurations_run_first(tmp_path):
     written = {name: (tmp_path / f"{atlas.row_key(v, 2, atlas.code_version())}.json")
                .stat().st_mtime_ns for name, v in tasks}
     assert written["dear"] < written["cheap"]
+
+
+def _committed_rows() -> list[dict]:
+    """The committed atlas's rows: ``atlas.json`` once written, else the stored rows."""
+    from softland.study import paths
+
+    committed = atlas.load()
+    if committed is not None:
+        return committed["rows"]
+    return [json.loads(p.read_text()) for p in sorted(paths.ATLAS_ROWS.glob("*.json"))]
+
+
+@pytest.mark.parametrize("kind", ["ok", "failed"])
+def test_a_committed_atlas_row_reproduces_at_this_code(kind):
+    """The committed atlas is a result of this code, not only of the code version it was
+    computed at: the cheapest committed row of each kind (a design with its Monte Carlo, a
+    recorded failure), recomputed now from its values, gives the same row. Counts and
+    verdicts exactly; slacks and fractions to 1e-9 (LP and QP round-off, seeded trials)."""
+    rows = [r for r in _committed_rows() if r["design"] == kind]
+    assert rows, f"no committed atlas row with design {kind!r}"
+    row = min(rows, key=lambda r: (r["seconds"], r["id"]))
+    again = atlas.evaluate(row["id"], row["values"], atlas.TRIALS)
+    assert again["design"] == row["design"] and again["reason"] == row["reason"]
+    assert again["claims"] == row["claims"]
+    if kind == "failed":
+        return
+    assert again["algorithm1_k"] == row["algorithm1_k"]
+    assert again["C_vertices"] == row["C_vertices"]
+    assert again["certificate_min_slack"] == pytest.approx(row["certificate_min_slack"],
+                                                           abs=1e-9)
+    for new, old in zip(again["runs"], row["runs"], strict=True):
+        for key, value in old.items():
+            if isinstance(value, float):
+                assert new[key] == pytest.approx(value, abs=1e-9), (new["rule"], key)
+            else:
+                assert new[key] == value, (new["rule"], new["tuning"], key)
