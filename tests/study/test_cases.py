@@ -140,6 +140,19 @@ def test_the_baselines_own_configuration_is_no_second_case(tree, qualifies):
     assert cases.unavailable("paper_like") is None and cases.unavailable("baseline") is None
 
 
+def test_a_configuration_scored_with_per_step_parameters_is_no_second_case(tree):
+    """The notebooks draw the true parameters once per trial: a configuration the atlas
+    scored with them redrawn every step is not drawn (its figures would show another
+    experiment), and it is not the baseline either, though configure() cannot tell them
+    apart."""
+    values = {**atlas.BASELINE, "time_varying": True}
+    assert atlas.configure(values) == CaseStudy() and not atlas.is_baseline(values)
+    write_atlas(tree, paper_like_entry(values, id="sobol_100", qualifies=False))
+    with pytest.raises(cases.CaseNotAvailableError, match="redrawn every step"):
+        cases.selected("paper_like")
+    assert "another experiment" in cases.unavailable("paper_like")
+
+
 def test_missing_atlas_is_a_clear_error(tree):
     with pytest.raises(cases.CaseNotAvailableError, match=r"atlas\.json.*does not exist"):
         cases.selected("paper_like")

@@ -138,8 +138,9 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     'paper_like' reads ``atlas_path`` (default ``paths.ATLAS``); a configuration that
     does not qualify (the atlas's closest one) is returned with ``qualifies=False`` and a
     warning naming the claims it misses. :class:`CaseNotAvailableError` if the atlas or
-    its entry is missing, or if the configuration is the baseline's own (a second case
-    would redraw the baseline's figures).
+    its entry is missing, if the configuration is the baseline's own (a second case would
+    redraw the baseline's figures), or if it was scored with parameters redrawn every step
+    (the notebooks draw them once per trial, so the figures would show another experiment).
     """
     name = case_name(name)
     if name == "baseline":
@@ -152,21 +153,39 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
                 qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
-    if atlas.is_baseline(entry["values"]):
-        raise CaseNotAvailableError(
-            f"the atlas's paper-like configuration {case.atlas_id!r} "
-            f"({'qualifies' if case.qualifies else 'the closest; it does not qualify'}) is the "
-            "baseline itself (the same ledger values): its Fig. 1-3 are the baseline's, so "
-            "there is no second case study")
+    why = not_drawn(entry)
+    if why:
+        raise CaseNotAvailableError(why)
     if not case.qualifies:
         log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
                     "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
     return case
 
 
+def not_drawn(entry: dict) -> str | None:
+    """Why the atlas's ``paper_like`` entry is not drawn as a second case study (None if it
+    is): the baseline's own configuration (its Fig. 1-3 are the baseline's), or one scored
+    with the true parameters redrawn every step, which the figure notebooks do not simulate
+    (they draw them once per trial: the figures would show another experiment)."""
+    from softland.study import atlas
+
+    label = (f"the atlas's paper-like configuration {entry.get('id')!r} ("
+             + ("qualifies" if entry.get("qualifies") else "the closest; it does not qualify")
+             + ")")
+    if atlas.is_baseline(entry.get("values")):
+        return (f"{label} is the baseline itself (the same ledger values): its Fig. 1-3 are "
+                "the baseline's, so there is no second case study")
+    if (entry.get("values") or {}).get("time_varying"):
+        return (f"{label} was scored with the true parameters redrawn every step "
+                "(time_varying), which the figure notebooks do not simulate (they draw them "
+                "once per trial): its figures would show another experiment, so no second "
+                "case study is drawn")
+    return None
+
+
 def unavailable(name: str | None = None, atlas_path: Path | None = None) -> str | None:
     """Why the case ``name`` cannot be drawn (None if it can): no atlas yet, no paper-like
-    entry, or a paper-like configuration that is the baseline itself."""
+    entry, or a paper-like configuration that :func:`not_drawn` rules out."""
     try:
         selected(name, atlas_path)
     except CaseNotAvailableError as err:
