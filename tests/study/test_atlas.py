@@ -241,6 +241,18 @@ def test_progress_line_says_done_total_and_time_left():
     assert abs(left - 20.0) < 0.5
     assert "after the first computed configuration" in atlas._progress(6, 50, t0, cached=6)
     assert "nan" not in atlas._progress(6, 50, t0, cached=6)
+    # By expected cost: the 4 computed cost 40 of the 50 left before them, so 10 remain.
+    line = atlas._progress(10, 50, t0, cached=6, cost_done=40.0, cost_left=10.0)
+    assert abs(float(re.search(r"~([0-9.]+) min left", line).group(1)) - 0.5) < 0.05
+    assert "[####................] 10/50" in line
+
+
+def test_a_worker_on_other_code_refuses_the_task(tmp_path):
+    """A worker whose code version is not the driver's would cache a row of other code
+    under the driver's key: it raises instead (a task error, which is not cached)."""
+    with pytest.raises(RuntimeError, match="code version"):
+        atlas._cached_evaluate("x", dict(atlas.BASELINE), 2, "not-this-code", str(tmp_path))
+    assert not list(tmp_path.iterdir())
 
 
 class _InterruptAfterFirstRow(io.StringIO):
@@ -332,20 +344,26 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     gives it, no paper-like configuration, and the nearest row reproducing each claim."""
     from softland.study import report
 
-    rows = [_row("baseline", {}, missed=("naive_violates_X", "sign_flips_often")),
-            _row("naive_near", {"dt": 0.45}, missed=("sign_flips_often",))]
+    rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("sobol_001", {"dt": 0.45}, missed=("sign_flips_often",)),
+            _row("baseline", {}, missed=("naive_violates_X", "sign_flips_often"))]
     for r in rows:
-        r["runs"] = []
+        r["runs"] = [{"rule": rule, "tuning": t, "trials": 2, "violated_X": 0, "left_C": 0,
+                      "max_violation": 0.0, "sign_flip_fraction": 0.0}
+                     for rule in ("designed", "naive") for t in ("fast", "slow")]
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
-    assert "| W = I violates X (at all) | 50% | 0% | 2 |" in text
+    # Of the Sobol points only: the named baseline row is listed, not counted.
+    assert "| W = I violates X (at all) | 50% | 0% | 2 of 2 |" in text
+    assert "| `baseline` | the ledger's values |" in text
     assert "0 failed to design, 0 were designed but not simulated" in text
-    assert "**No configuration is paper-like**" in text and "`naive_near`" in text
-    assert "The closest, `naive_near` (distance 0.05), misses q_e flips often." in text
-    assert "baseline itself" not in text
+    assert "**No configuration is paper-like**" in text and "`sobol_001`" in text
+    assert "The closest, `sobol_001` (distance 0.05), misses q_e flips often." in text
+    assert "baseline itself" not in text and "not drawn yet" in text
     text = report._atlas(atlas.atlas_json(rows[:1], engine, 1))
-    assert "The closest, `baseline` (distance 0.00)" in text
-    assert "It is the baseline itself, so no second case study is drawn" in text
+    assert "The closest, `sobol_000` (distance 0.00)" in text
+    assert "No second case study is drawn: the atlas's paper-like configuration" in text
+    assert "baseline itself" in text and "closest the atlas comes" in text
     assert "| q_e flips often | none | - | - |" in text
 
 
@@ -354,8 +372,8 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     level and the naive rule's worst violation (from its runs)."""
     from softland.study import report
 
-    rows = [_row("baseline", {}, missed=("naive_violates_X", "sign_flips_often")),
-            _row("held", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
+    rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
+            _row("sobol_001", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
     for r, worst in zip(rows, (0.0, 12.5)):
         r["runs"] = [{"rule": rule, "tuning": t, "trials": 2, "violated_X": 0,
                       "max_violation": worst if rule == "naive" else 0.0,
@@ -365,7 +383,7 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
     factors = [d.name for d in atlas.DIMENSIONS if d.scale == "factor"]
     assert "W = I violates X (at all) holds in 1 configurations:" in text
-    line = next(t for t in text.splitlines() if t.startswith("| `held` |"))
+    line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:1 + len(factors)] == [str(rows[1]["values"][f]) for f in factors]
     assert cells[-2:] == ["12.5", "25.0% / 0.0%"]
@@ -419,3 +437,35 @@ def test_a_committed_atlas_row_reproduces_at_this_code(kind):
                 assert new[key] == pytest.approx(value, abs=1e-9), (new["rule"], key)
             else:
                 assert new[key] == value, (new["rule"], new["tuning"], key)
+
+
+def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove():
+    """Over the Sobol points only; Algorithm 1 failing at U_0 is "W in E(W*)" not
+    reproduced there, Algorithm 2 failing is "C certified" not reproduced, and neither
+    enters the Monte Carlo claims' denominators."""
+    R, N = claims.REPRODUCED, claims.NOT_REPRODUCED
+    designed = {"id": "sobol_000", "design": "ok", "values": {},
+                "claims": {"weight_exists": R, "invariant_set_certified": R,
+                           "naive_violates_X": N}}
+    rows = [designed, {**designed, "id": "sobol_001"},
+            {"id": "sobol_002", "design": "failed", "claims": {},
+             "reason": "InfeasibleDesignError: Algorithm 1 fails at U_0 = conv(Q): ..."},
+            {"id": "sobol_003", "design": "failed", "claims": {},
+             "reason": "InvarianceError: Algorithm 2 did not converge in 100 iterations"},
+            {"id": "sobol_004", "design": "failed", "claims": {}, "reason": "task error: x"},
+            # A named row near the baseline is not a point of the space.
+            {**designed, "id": "baseline", "claims": {**designed["claims"],
+                                                      "naive_violates_X": R}}]
+    h = atlas.holds_fraction(rows)
+    assert h["weight_exists"] == {"reproduced": 2 / 3, "partly": 0.0, "of": 3, "points": 5}
+    assert h["invariant_set_certified"]["of"] == 3
+    assert h["invariant_set_certified"]["reproduced"] == pytest.approx(2 / 3, abs=1e-12)
+    assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "of": 2, "points": 5}
+    assert atlas.verdicts(rows[4]) == {} and atlas.measurement(rows[2], "weight_exists") == 0.0
+
+
+def test_a_named_rows_private_override_counts_in_the_distance():
+    """The |x_q| <= 1.0 row differs from the baseline in X_rci: it is not at distance 0."""
+    assert atlas.distance(atlas.BASELINE) == 0.0
+    assert atlas.distance({**atlas.BASELINE, "_rci_xq_max": 1.0}) == pytest.approx(1.0)
+    assert atlas.distance({**atlas.BASELINE, "_rci_xq_max": CaseStudy().rci_xq_max}) == 0.0

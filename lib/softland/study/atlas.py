@@ -359,15 +359,17 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, o
 def _cached_evaluate(row_id: str, values: dict, trials: int, version: str,
                      cache_dir: str) -> dict[str, object]:
     """:func:`evaluate` behind the per-configuration cache (written by the worker, so an
-    interrupted driver loses nothing the workers finished)."""
+    interrupted driver loses nothing the workers finished; the driver writes it too, for a
+    cluster whose workers do not share its file system). A worker whose code version is
+    not the driver's refuses the task (a task error, not cached)."""
+    if code_version() != version:  # a worker on other code would cache a wrong row
+        raise RuntimeError(f"this worker runs code version {code_version()}, the driver "
+                           f"{version}: install the same softland on every worker")
     path = Path(cache_dir) / f"{row_key(values, trials, version)}.json"
     if path.exists():
         return json.loads(path.read_text())
     row = evaluate(row_id, values, trials)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(row, default=_jsonable))
-    tmp.replace(path)  # atomic: a half-written row is never read back
+    _store(path, row)
     return row
 
 
@@ -400,15 +402,34 @@ def _shielded():
             signal.signal(sig, signal.SIG_DFL if handler is None else handler)
 
 
-def _progress(done: int, total: int, t0: float, cached: int) -> str:
+def _progress(done: int, total: int, t0: float, cached: int, cost_done: float = 0.0,
+              cost_left: float = 0.0, width: int = 20) -> str:
+    """The progress bar: configurations done of the total, and the time left.
+
+    The time left extrapolates the configurations computed in this run (cached ones cost
+    nothing); given their :func:`expected_cost` (``cost_done``) and that of the ones not
+    finished (``cost_left``), by cost, since the longest run first and a count would
+    overestimate; else by count.
+    """
     elapsed = time.perf_counter() - t0
     computed = done - cached
-    left = total - done
-    # Time left from the configurations computed in this run (none yet: no estimate).
-    eta = (f"~{elapsed / computed * left / 60:.1f} min left" if computed
+    if computed and cost_done > 0:
+        left_s = elapsed * cost_left / cost_done
+    elif computed:
+        left_s = elapsed / computed * (total - done)
+    eta = (f"~{left_s / 60:.1f} min left" if computed
            else "time left: after the first computed configuration")
-    return (f"atlas: {done}/{total} configurations done ({cached} from cache), "
-            f"{elapsed / 60:.1f} min elapsed, {eta}")
+    filled = round(width * done / total) if total else width
+    return (f"atlas: [{'#' * filled}{'.' * (width - filled)}] {done}/{total} configurations "
+            f"done ({cached} from cache), {elapsed / 60:.1f} min elapsed, {eta}")
+
+
+def _store(path: Path, row: dict) -> None:
+    """Write a row atomically (a half-written row is never read back)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(row, default=_jsonable))
+    tmp.replace(path)
 
 
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
@@ -429,13 +450,16 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
     rows: dict[int, dict] = {}
     pending = []
-    for i, (_, values) in enumerate(tasks):
+    for i, (row_id, values) in enumerate(tasks):
         path = cache_dir / f"{row_key(values, trials, version)}.json"
         if path.exists():
-            rows[i] = json.loads(path.read_text())
+            # The key is the configuration, not its name: the row carries the task's id.
+            rows[i] = {**json.loads(path.read_text()), "id": row_id}
         else:
             pending.append(i)
     total, cached, t0 = len(tasks), len(rows), time.perf_counter()
+    cost = {i: expected_cost(tasks[i][1]) for i in pending}
+    cost_done, cost_left = 0.0, float(sum(cost.values()))
     print(_progress(cached, total, t0, cached), file=out, flush=True)
     workers = workers or os.cpu_count() or 1
     engine = {"name": "dask.distributed", "version": __import__("distributed").__version__,
@@ -465,12 +489,17 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
             for fut in as_completed(futures):
                 i = futures[fut]
                 try:
-                    rows[i] = fut.result()
-                except Exception as err:  # a lost worker is a failed row
+                    rows[i] = {**fut.result(), "id": tasks[i][0]}
+                    path = cache_dir / f"{row_key(tasks[i][1], trials, version)}.json"
+                    if not path.exists():  # a worker without the driver's file system
+                        _store(path, rows[i])
+                except Exception as err:  # a lost worker is a failed row, not cached
                     rows[i] = {"id": tasks[i][0], "values": tasks[i][1], "design": "failed",
                                "reason": f"task error: {type(err).__name__}: {err}",
                                "runs": [], "claims": {}}
-                print(_progress(len(rows), total, t0, cached), file=out, flush=True)
+                cost_done, cost_left = cost_done + cost[i], cost_left - cost[i]
+                print(_progress(len(rows), total, t0, cached, cost_done, cost_left),
+                      file=out, flush=True)
         finally:
             # Also on Ctrl-C or SIGTERM (see main): the rows done are on disk; the rest are
             # cancelled (forced only on our own cluster: on a shared one another client may
@@ -500,6 +529,10 @@ def distance(values: dict[str, object]) -> float:
             s += float(v != b)
         else:
             s += (d.unit(v) - d.unit(b)) ** 2
+    # A named row's override of a ledger value that is not a dimension (``_rci_xq_max``)
+    # counts as a factor.
+    ledger = CaseStudy()
+    s += sum(float(v != getattr(ledger, k[1:])) for k, v in values.items() if k.startswith("_"))
     return math.sqrt(s)
 
 
@@ -530,8 +563,10 @@ def paper_like(rows: list[dict]) -> dict[str, object]:
 
 
 def is_baseline(values: dict | None) -> bool:
-    """Whether a configuration is the ledger baseline's own case study (as configured)."""
-    return values is not None and configure(values) == CaseStudy()
+    """Whether a configuration is the ledger baseline's own case study (as configured, and
+    with the baseline's realization: parameters fixed per trial)."""
+    return (values is not None and configure(values) == CaseStudy()
+            and not values.get("time_varying", False))
 
 
 def nearest_reproducing(rows: list[dict]) -> dict[str, dict[str, object] | None]:
@@ -556,15 +591,46 @@ def nearest_reproducing(rows: list[dict]) -> dict[str, dict[str, object] | None]
     return out
 
 
+#: A failed design that decides a claim, by its error: Algorithm 1 failing at U_0 = conv(Q)
+#: (W_0 not inside E(W_0*)) is "W in E(W*)" not reproduced; Algorithm 2 without a certified
+#: C (no convergence in its iteration budget) is "C certified" not reproduced. Every other
+#: claim of a failed row is not evaluated.
+FAILURE_DECIDES = {"InfeasibleDesignError": "weight_exists",
+                   "InvarianceError": "invariant_set_certified"}
+
+
+def verdicts(row: dict) -> dict[str, str]:
+    """The claims a row decides: a designed row's recorded verdicts; for a failed design the
+    one claim its failure disproves (:data:`FAILURE_DECIDES`), else none."""
+    if row.get("design") == "ok":
+        return dict(row.get("claims") or {})
+    claim = FAILURE_DECIDES.get(str(row.get("reason") or "").split(":")[0])
+    return {claim: claims.NOT_REPRODUCED} if claim else {}
+
+
+def is_sobol(row: dict) -> bool:
+    """A point of the Sobol design (the sample of the space), not a named row."""
+    return str(row.get("id", "")).startswith("sobol_")
+
+
 def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
-    """For each claim: the fraction of the designed configurations in which it is
-    reproduced, partly reproduced, and the count they are out of."""
-    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    """For each claim: the fraction of the space in which it is reproduced and partly.
+
+    Over the Sobol points only (the named rows sit near the baseline and would weight it),
+    each claim out of the points that decide it (:func:`verdicts`: a failed design counts
+    against the claim its failure disproves, so Algorithm 1 failing at U_0 lowers "W in
+    E(W*)"); ``of`` is that count and ``points`` the Sobol points in all.
+    """
+    sobol = [r for r in rows if is_sobol(r)]
+    decided = [verdicts(r) for r in sobol]
+    names = next((list(r["claims"]) for r in sobol if r.get("design") == "ok"
+                  and r.get("claims")), [])
     out = {}
-    for c in ok[0]["claims"] if ok else []:
-        verdicts = [r["claims"][c] for r in ok]
-        out[c] = {"reproduced": verdicts.count(claims.REPRODUCED) / len(ok),
-                  "partly": verdicts.count(claims.PARTLY) / len(ok), "of": len(ok)}
+    for c in names:
+        vs = [v[c] for v in decided if c in v]
+        out[c] = {"reproduced": vs.count(claims.REPRODUCED) / len(vs) if vs else 0.0,
+                  "partly": vs.count(claims.PARTLY) / len(vs) if vs else 0.0,
+                  "of": len(vs), "points": len(sobol)}
     return out
 
 
@@ -595,13 +661,14 @@ def measurement(row: dict, claim: str) -> float:
             return min(1.0, flips / configure(row["values"]).often_fraction)
         frac = sum(r[key] for r in mine) / sum(r["trials"] for r in mine)
         return 1.0 - frac if claim == "designed_keeps_X" else frac
-    return float(row["claims"][claim] == claims.REPRODUCED)
+    return float(verdicts(row)[claim] == claims.REPRODUCED)
 
 
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:
     """How much each dimension moves a claim: the dimensions ranked by effect.
 
-    For each dimension the designed Sobol configurations are split into ``bins`` equal
+    For each dimension the Sobol configurations that decide the claim (:func:`verdicts`: a
+    failed design for the claim its failure disproves) are split into ``bins`` equal
     ranges of its unit scale (a factor: its levels) and the claim's :func:`measurement`
     is averaged per bin; the effect is the largest minus the smallest of those means (bins
     with fewer than 4 configurations left out). The measurement, not the verdict: where a
@@ -611,8 +678,7 @@ def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[
     the quartile bins of the 2nd dimension, gamma_ratio, alternate with the halves of the
     8th, start_distance: a test shows it), so the plot, not the rank, is the evidence.
     """
-    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")
-          and str(r.get("id", "")).startswith("sobol_")]
+    ok = [r for r in rows if is_sobol(r) and claim in verdicts(r)]
     scores = [measurement(r, claim) for r in ok]
     out = []
     for d in DIMENSIONS:

@@ -111,8 +111,8 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     its two most effective dimensions (``dims[claim]``), coloured by the claim's
     measurement (:func:`softland.study.atlas.measurement`; ringed where it is reproduced);
     configurations without claims (a failed design, or no start state in C) are grey
-    crosses, the baseline is a black star, the paper-like
-    configuration (if any) a black diamond."""
+    crosses, the baseline is a black star, the paper-like configuration a black diamond
+    (hollow: the closest one, when none qualifies)."""
     rows = [r for r in atlas["rows"] if str(r["id"]).startswith("sobol_")]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
@@ -131,8 +131,8 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     ax.set_yticks(range(len(names)), [CLAIM_TITLES.get(c, c) for c in names], fontsize=8)
     ax.invert_yaxis()
     ax.set_xlim(0, 1)
-    of = next(iter(atlas["holds"].values()), {}).get("of", 0)
-    ax.set_xlabel(f"fraction of {of} designed configurations")
+    points = next(iter(atlas["holds"].values()), {}).get("points", len(rows))
+    ax.set_xlabel(f"fraction of the {points} Sobol points deciding each claim", fontsize=8)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3)
     ax.set_title("(a) where each claim holds", fontsize=10)
     base = atlas["paper_like"]
@@ -152,9 +152,11 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
         ax.scatter(*xy([{"values": {dx: dimensions[dx].baseline, dy: dimensions[dy].baseline},
                          "id": "baseline"}]), s=140, c="k", marker="*", label="baseline",
                    zorder=4)
-        if base.get("qualifies"):
-            ax.scatter(*xy([{"values": base["values"], "id": base["id"]}]), s=80, c="k",
-                       marker="D", label="paper-like", zorder=4)
+        if base.get("id") is not None:  # the paper-like pick, or the closest if none qualifies
+            ax.scatter(*xy([{"values": base["values"], "id": base["id"]}]), s=80, marker="D",
+                       facecolors="k" if base.get("qualifies") else "none", edgecolors="k",
+                       linewidths=1.2, zorder=4, label="paper-like" if base.get("qualifies")
+                       else f"closest to paper-like ({base['id']})")
         for d, set_scale, set_ticks in ((dimensions[dx], ax.set_xscale, ax.set_xticks),
                                         (dimensions[dy], ax.set_yscale, ax.set_yticks)):
             if d.scale == "log":

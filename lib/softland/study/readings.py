@@ -215,6 +215,51 @@ READINGS: tuple[dict[str, str], ...] = (
     },
     {
         "kind": "gap",
+        "passage": "Sec. 4: the baseline's X_rci bound |x_q| <= 1.5 and gamma_max = 0.6 1/s, "
+                   "which the atlas's issue calls unphysical (|x_q| <= 1 is invariant under "
+                   "commands in [-1, 1]; 0.6 1/s allows 31 m/s at 50 m)",
+        "reading": "the baseline keeps 1.5 and 0.6; the physical values are atlas rows "
+                   "('|x_q| <= 1.0', 'gamma_max = 0.2'), and the Sobol design spans gamma_max "
+                   "0.1-0.9 1/s (gamma_min times gamma_ratio), a superset of the issue's "
+                   "0.12-0.6. Decided on 2026-12-17, with 208 of 266 rows stored, in which "
+                   "both rows reproduce the same claims of the paper as the baseline ("
+                   "'|x_q| <= 1.0' also loses the baseline's partial 'W = I leaves C')",
+        "reason": "a revised baseline would reset every committed figure and the atlas (its "
+                  "task hashes the ledger) for a change that moves no verdict of the paper's claims in those rows; "
+                  "the report lists the rows beside the baseline so that the reader sees it. "
+                  "Sampling the ratio keeps every point a valid cone (gamma_max > gamma_min)",
+    },
+    {
+        "kind": "gap",
+        "passage": "the atlas's issue: 'the fractions of the space in which each claim holds'",
+        "reading": "the fraction over the Sobol points only (the 10 named rows sit at or near "
+                   "the baseline and would weight it); each claim out of the points that "
+                   "decide it: a failed design counts as 'not reproduced' for the one claim "
+                   "its failure disproves (Algorithm 1 failing at U_0 = conv(Q): W in E(W*); "
+                   "Algorithm 2 without a certified C in its 100 iterations: C certified) "
+                   "and decides no other claim (atlas.FAILURE_DECIDES, atlas.verdicts). "
+                   "Changed on 2026-12-17 (208 of 266 rows stored) from 'of the designed "
+                   "configurations, named rows included'",
+        "reason": "a design that fails because W_0 is not inside E(W_0*) is exactly a point "
+                  "where the claim W in E(W*) fails: leaving it out of the denominator "
+                  "reported 80 % for that claim and 100 % for C certified where 44 and 8 "
+                  "points disprove them; the change was found by a review of the code, and it "
+                  "selects no configuration",
+    },
+    {
+        "kind": "gap",
+        "passage": "the atlas's paper-like configuration as a second case study",
+        "reading": "a paper-like (or closest) configuration that the atlas scored with the "
+                   "true parameters redrawn every step (time_varying) is not drawn as a "
+                   "second case study (cases.not_drawn); the report lists its atlas row "
+                   "instead. Added on 2026-12-17 (208 of 266 rows stored)",
+        "reason": "the figure notebooks and the pipeline's figures draw the true parameters "
+                  "once per trial (montecarlo.json 'runs'), so its Fig. 2-3 would show another "
+                  "experiment than the one the atlas scored; a review found that "
+                  "cases.selected dropped the setting silently",
+    },
+    {
+        "kind": "gap",
         "passage": "Sec. 1, 4: the rule (7) is compared with naive rounding only",
         "reading": "softland.study.baselines adds Hessian rounding (nearest neighbour in the "
                    "Schur complement of the condensed QP Hessian on u_0, per tuning) and a "

@@ -51,6 +51,11 @@ def load(data: Path = DATA) -> dict[str, dict | None]:
     from softland.study import atlas
 
     out["atlas_progress"] = list(atlas.stored(Path(data) / "atlas_rows"))
+    # The paper-like case, if the pipeline drew it (which atlas row, and its Monte Carlo).
+    case = Path(data) / "paper_like"
+    out["paper_like_case"] = {name: json.loads((case / f"{name}.json").read_text())
+                              for name in ("case", "montecarlo")
+                              if (case / f"{name}.json").exists()} or None
     return out
 
 
@@ -279,10 +284,11 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
 def _sweep(sw: dict) -> tuple[str, str]:
     results, settings = [], []
     for r in sw["rows"]:
-        iv = r["intervals"]
-        spread = max((hi - lo) / (hi + lo) for lo, hi in iv.values())
+        # Each interval's own half-width (m and the gains are +-10 % where b is +-20 %).
+        iv = ", ".join(f"{k} +-{(hi - lo) / (hi + lo):.0%}"
+                       for k, (lo, hi) in r["intervals"].items())
         settings.append([r["config"], r["U"], r["gamma_min"], r["gamma_max"], r["dt"],
-                         f"+-{spread:.0%}", r.get("why", "")])
+                         iv, r.get("why", "")])
         if not r.get("runs"):
             results.append([r["config"], r["design"], "-", "-", "-", "-", r.get("reason", "")])
             continue
@@ -357,7 +363,8 @@ def _worst_naive_violation(row: dict) -> float:
                default=math.nan)
 
 
-def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
+def _atlas(atlas: dict | None, progress: list[int] | None = None,
+           paper_like_case: dict | None = None) -> str:
     """The claim atlas: the fraction of the space in which each claim holds, the dimensions
     that move each claim most, and the paper-like configuration; before the run has
     completed, its progress (rows stored at the current code version, of the full run)."""
@@ -368,26 +375,53 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
                 f"fraction is reported. {done} of its {total} configurations are stored in "
                 "`figures/data/atlas_rows/` for the current code version (the run resumes "
                 "from them).")
+    from softland.study import cases
+    from softland.study.atlas import is_baseline, is_sobol, named_rows, verdicts
+
     rows = atlas["rows"]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
-    out = [f"{len(rows)} configurations ({sum(str(r['id']).startswith('sobol_') for r in rows)} "
-           f"Sobol points, seed {atlas['seed']}, and the named rows), each a full design and "
+    points = sum(map(is_sobol, rows))
+    out = [f"{len(rows)} configurations ({points} Sobol points, seed {atlas['seed']}, and "
+           f"{len(rows) - points} named rows), each a full design and "
            f"{atlas['engine']['trials']} paired trials per rule and tuning, on "
            f"{atlas['engine']['name']} {atlas['engine']['version']} "
-           f"({atlas['engine']['scheduler']}); {atlas['failed']} failed to design, "
+           f"({atlas['engine']['scheduler']}, code version "
+           f"`{atlas['engine'].get('code_version', '?')}`); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
            f"initial state in C at the start positions, or a task error; reasons in "
-           f"`atlas.json`), {len(ok)} evaluated.", ""]
+           f"`atlas.json`), {len(ok)} evaluated.", "",
+           "The fractions are of the space, the Sobol points only (the named rows, below, sit "
+           "near the baseline). Each claim is out of the points that decide it: a failed "
+           "design counts against the claim its failure disproves (`atlas.FAILURE_DECIDES`: "
+           "Algorithm 1 failing at U_0 = conv(Q) against W in E(W*), Algorithm 2 without a "
+           "certified C against C certified) and decides nothing else.", ""]
     names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
              "designed_keeps_X": "W* keeps X", "naive_violates_X": "W = I violates X (at all)",
              "naive_violates_X_visibly": "W = I violates X (visibly)",
              "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
-    out.append(_table(["claim", "reproduced", "partly", "of", "moved most by"],
+    out.append(_table(["claim", "reproduced", "partly", "of (points deciding it)",
+                       "moved most by"],
                       [[names.get(c, c), f"{h['reproduced']:.0%}", f"{h['partly']:.0%}",
-                        h["of"], ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
-                                           for e in atlas["effects"].get(c, [])[:3]
-                                           if e["effect"] > 0) or "none (alike everywhere)"]
+                        f"{h['of']} of {h.get('points', h['of'])}",
+                        ", ".join(f"{e['dimension']} ({e['effect']:.2f})"
+                                  for e in atlas["effects"].get(c, [])[:3]
+                                  if e["effect"] > 0) or "none (alike everywhere)"]
                        for c, h in atlas["holds"].items()]))
+    out += ["", "![The claim atlas](../figures/atlas.png)", "",
+            "*Figure*: `notebooks/atlas.py`. (a) the verdicts' fractions over the Sobol points; "
+            "then each claim of Fig. 2-3 over its two most effective dimensions, every point "
+            "coloured by the claim's measurement.", ""]
+    why = {row_id: text for row_id, _, text in named_rows()}
+    short = {c: names.get(c, c) for c in atlas["holds"]}
+    named = [r for r in rows if not is_sobol(r)]
+    if named:
+        out += ["The named rows (the ledger baseline, the old sweep's one-factor slice fixed, "
+                "and the physical revisions the issue proposed, kept as rows):", "",
+                _table(["row", "what differs", *short.values()],
+                       [[f"`{r['id']}`", why.get(r["id"], ""),
+                         *(verdicts(r).get(c, "not evaluated" if r.get("design") == "ok"
+                                           else "failed") for c in short)] for r in named]),
+                ""]
     pl = atlas["paper_like"]
     out += ["", "*Moved most by*: the dimensions whose bins (quartiles of the unit scale, or "
             "levels) differ most in the mean of the claim's measurement "
@@ -395,22 +429,43 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None) -> str:
             "fraction over the ledger's 'often', 1 or 0 for a design claim), with that "
             "difference (`atlas.dimension_effects`): a marginal ranking, not a model (two "
             "dimensions of a Sobol design can alias; the atlas figure shows the points).", ""]
-    from softland.study.atlas import is_baseline
-
-    same = is_baseline(pl.get("values"))  # then no second case study is drawn
+    why_not = None if pl.get("values") is None else cases.not_drawn(pl)
+    drawn = (why_not is None and pl.get("id") is not None and paper_like_case is not None
+             and paper_like_case.get("case", {}).get("atlas_id") == pl["id"])
     if pl["qualifies"]:
         out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
                    f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
-                   f"from the baseline; {len(pl['qualifying'])} configurations qualify."
-                   + (" It is the baseline itself, so no second case study is drawn."
-                      if same else ""))
+                   f"from the baseline; {len(pl['qualifying'])} configurations qualify.")
     elif pl["id"] is not None:
         out.append(f"**No configuration is paper-like**: none reproduces every claim. The "
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
-                   + ", ".join(names.get(c, c) for c in pl["missed"]) + "."
-                   + (" It is the baseline itself, so no second case study is drawn: the "
-                      "figures above are the closest the atlas comes."
-                      if same else ""))
+                   + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
+    if why_not:
+        out[-1] += (f" No second case study is drawn: {why_not}."
+                    + (" The figures above are the closest the atlas comes." if
+                       is_baseline(pl.get("values")) else " Its atlas row is listed below."))
+        row = next((r for r in rows if r["id"] == pl["id"]), None)
+        if row is not None and row.get("runs"):
+            out += ["", _table(["rule", "tuning", "trials", "violated X", "left C",
+                                "W*: flip fraction"],
+                               [[r["rule"], r["tuning"], r["trials"], r["violated_X"],
+                                 r["left_C"], f"{r['sign_flip_fraction']:.1%}"]
+                                for r in row["runs"]])]
+    elif drawn:
+        mc = paper_like_case.get("montecarlo")
+        out += ["", "Its Fig. 1-3 beside the baseline's (the same notebooks with "
+                "`SOFTLAND_CASE=paper_like`; data in `figures/data/paper_like/`, Fig. 3's "
+                f"trial by the ledger's rule: {paper_like_case['case'].get('fig3_trial')}):",
+                "", _table(["", "baseline", f"paper-like (`{pl['id']}`)"],
+                           [[f"Fig. {k}", f"![](../figures/fig{k}.png)",
+                             f"![](../figures/paper_like/fig{k}.png)"] for k in (1, 2, 3)])]
+        if mc:
+            out += ["", _table(["rule", "tuning", "violated X", "left C", "W*: flips"],
+                               [[r["rule"], r["tuning"], _frac(r, "violated_X"),
+                                 _frac(r, "left_C"), f"{r['electric_sign_flips']:.1%}"]
+                                for r in mc["runs"]])]
+    elif pl.get("id") is not None:
+        out.append(" Its figures are not drawn yet (`nox -s figures` draws them).")
     # A claim that holds in few configurations: where exactly, with the factor levels and
     # the naive rule's worst violation (what makes it hold there).
     factors = [d["name"] for d in atlas.get("dimensions", []) if d.get("scale") == "factor"]
@@ -531,7 +586,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "sweep_table": sweep_table,
         "sweep_ledger": sweep_ledger,
         "timings": _timings(bench, sessions),
-        "atlas": _atlas(atlas, files.get("atlas_progress")),
+        "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),
