@@ -453,14 +453,18 @@ def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove()
             {"id": "sobol_003", "design": "failed", "claims": {},
              "reason": "InvarianceError: Algorithm 2 did not converge in 100 iterations"},
             {"id": "sobol_004", "design": "failed", "claims": {}, "reason": "task error: x"},
+            # Designed, but C reaches no start state: the design claims only, by their rules.
+            {"id": "sobol_005", "design": "ok", "claims": {}, "runs": [], "max_wWw": 1.2,
+             "algorithm1_k": 0, "certificate_min_slack": 1e-3, "C_vertices": 20,
+             "reason": "ValueError: C (with x_q = 0) does not reach the start positions"},
             # A named row near the baseline is not a point of the space.
             {**designed, "id": "baseline", "claims": {**designed["claims"],
                                                       "naive_violates_X": R}}]
     h = atlas.holds_fraction(rows)
-    assert h["weight_exists"] == {"reproduced": 2 / 3, "partly": 0.0, "of": 3, "points": 5}
-    assert h["invariant_set_certified"]["of"] == 3
-    assert h["invariant_set_certified"]["reproduced"] == pytest.approx(2 / 3, abs=1e-12)
-    assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "of": 2, "points": 5}
+    assert h["weight_exists"] == {"reproduced": 2 / 4, "partly": 0.0, "of": 4, "points": 6}
+    assert h["invariant_set_certified"]["of"] == 4
+    assert h["invariant_set_certified"]["reproduced"] == pytest.approx(3 / 4, abs=1e-12)
+    assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "of": 2, "points": 6}
     assert atlas.verdicts(rows[4]) == {} and atlas.measurement(rows[2], "weight_exists") == 0.0
 
 

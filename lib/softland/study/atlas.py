@@ -600,10 +600,19 @@ FAILURE_DECIDES = {"InfeasibleDesignError": "weight_exists",
 
 
 def verdicts(row: dict) -> dict[str, str]:
-    """The claims a row decides: a designed row's recorded verdicts; for a failed design the
-    one claim its failure disproves (:data:`FAILURE_DECIDES`), else none."""
+    """The claims a row decides: a simulated row's recorded verdicts; a designed row without
+    a Monte Carlo (no start state in C) its two design claims; a failed design the one
+    claim its failure disproves (:data:`FAILURE_DECIDES`), else none."""
     if row.get("design") == "ok":
-        return dict(row.get("claims") or {})
+        if row.get("claims"):
+            return dict(row["claims"])
+        # Designed, not simulated (no start state in C): the design claims by their rules,
+        # on the design's values the row recorded.
+        design = {"max_wWw": row["max_wWw"], "algorithm1_chosen_k": row["algorithm1_k"],
+                  "algorithm2": {"certificate": {"min_slack": row["certificate_min_slack"]},
+                                 "vertices": row.get("C_vertices")}}
+        return {"weight_exists": claims.weight_exists(design).verdict,
+                "invariant_set_certified": claims.invariant_set_certified(design).verdict}
     claim = FAILURE_DECIDES.get(str(row.get("reason") or "").split(":")[0])
     return {claim: claims.NOT_REPRODUCED} if claim else {}
 

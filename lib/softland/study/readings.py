@@ -225,9 +225,10 @@ READINGS: tuple[dict[str, str], ...] = (
                    "both rows reproduce the same claims of the paper as the baseline ("
                    "'|x_q| <= 1.0' also loses the baseline's partial 'W = I leaves C')",
         "reason": "a revised baseline would reset every committed figure and the atlas (its "
-                  "task hashes the ledger) for a change that moves no verdict of the paper's claims in those rows; "
-                  "the report lists the rows beside the baseline so that the reader sees it. "
-                  "Sampling the ratio keeps every point a valid cone (gamma_max > gamma_min)",
+                  "task hashes the ledger) for a change that moves no verdict of the paper's "
+                  "claims in those rows; the report lists the rows beside the baseline so "
+                  "that the reader sees it. Sampling the ratio keeps every point a valid cone "
+                  "(gamma_max > gamma_min)",
     },
     {
         "kind": "gap",
@@ -237,14 +238,15 @@ READINGS: tuple[dict[str, str], ...] = (
                    "decide it: a failed design counts as 'not reproduced' for the one claim "
                    "its failure disproves (Algorithm 1 failing at U_0 = conv(Q): W in E(W*); "
                    "Algorithm 2 without a certified C in its 100 iterations: C certified) "
-                   "and decides no other claim (atlas.FAILURE_DECIDES, atlas.verdicts). "
+                   "and decides no other claim (atlas.FAILURE_DECIDES, atlas.verdicts); a "
+                   "designed point without a Monte Carlo (no start state in C) decides the "
+                   "two design claims. "
                    "Changed on 2026-12-17 (208 of 266 rows stored) from 'of the designed "
                    "configurations, named rows included'",
         "reason": "a design that fails because W_0 is not inside E(W_0*) is exactly a point "
-                  "where the claim W in E(W*) fails: leaving it out of the denominator "
-                  "reported 80 % for that claim and 100 % for C certified where 44 and 8 "
-                  "points disprove them; the change was found by a review of the code, and it "
-                  "selects no configuration",
+                  "where the claim W in E(W*) fails: leaving such points out of the "
+                  "denominator overstated both design claims; the change was found by a "
+                  "review of the code, and it selects no configuration",
     },
     {
         "kind": "gap",

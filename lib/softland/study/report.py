@@ -419,8 +419,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                 "and the physical revisions the issue proposed, kept as rows):", "",
                 _table(["row", "what differs", *short.values()],
                        [[f"`{r['id']}`", why.get(r["id"], ""),
-                         *(verdicts(r).get(c, "not evaluated" if r.get("design") == "ok"
-                                           else "failed") for c in short)] for r in named]),
+                         *(verdicts(r).get(c, _not_decided(r)) for c in short)]
+                        for r in named]),
                 ""]
     pl = atlas["paper_like"]
     out += ["", "*Moved most by*: the dimensions whose bins (quartiles of the unit scale, or "
@@ -447,7 +447,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
         row = next((r for r in rows if r["id"] == pl["id"]), None)
         if row is not None and row.get("runs"):
             out += ["", _table(["rule", "tuning", "trials", "violated X", "left C",
-                                "W*: flip fraction"],
+                                "flip fraction"],
                                [[r["rule"], r["tuning"], r["trials"], r["violated_X"],
                                  r["left_C"], f"{r['sign_flip_fraction']:.1%}"]
                                 for r in row["runs"]])]
@@ -479,6 +479,10 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                              f"{_worst_naive_violation(r):.3g}",
                              " / ".join(f"{x['sign_flip_fraction']:.1%}" for x in r["runs"]
                                         if x["rule"] == "designed")] for r in held])]
+            shared = [f"{f} = {held[0]['values'].get(f)}" for f in factors
+                      if len({str(r["values"].get(f)) for r in held}) == 1]
+            if len(held) > 1 and shared:
+                out += ["", f"All {len(held)} share " + ", ".join(shared) + "."]
     near = atlas.get("nearest_reproducing")
     if near:
         out += ["", "Where each claim of the paper is reproduced nearest to the baseline "
@@ -490,6 +494,14 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                          (", ".join(names.get(m, m) for m in e["missed"]) or "none")
                          if e else "-"] for c, e in near.items()])]
     return "\n".join(out)
+
+
+def _not_decided(row: dict) -> str:
+    """A named row's cell for a claim it does not decide: why (no design, or no start)."""
+    if row.get("design") != "ok":
+        return "no design"
+    return "no start in C" if "does not reach the start" in str(row.get("reason")) \
+        else "not simulated"
 
 
 def _baselines(bl: dict | None) -> str:
