@@ -473,3 +473,21 @@ def test_a_named_rows_private_override_counts_in_the_distance():
     assert atlas.distance(atlas.BASELINE) == 0.0
     assert atlas.distance({**atlas.BASELINE, "_rci_xq_max": 1.0}) == pytest.approx(1.0)
     assert atlas.distance({**atlas.BASELINE, "_rci_xq_max": CaseStudy().rci_xq_max}) == 0.0
+
+
+def test_the_designed_rule_staying_in_C_is_read_from_the_runs_by_the_claims_rule():
+    """'The constraints' read as C for W* too: reproduced where no designed trial left C,
+    partly where some did, placed after 'W* keeps X'; its measurement is the fraction of
+    designed trials that stayed in C."""
+    row = _row("sobol_000", {})
+    row["runs"] = [{"rule": rule, "tuning": t, "trials": 10, "violated_X": 0,
+                    "left_C": 3 if (rule, t) == ("designed", "fast") else 0,
+                    "sign_flip_fraction": 0.0}
+                   for rule in ("designed", "naive") for t in ("fast", "slow")]
+    v = atlas.verdicts(row)
+    assert v["designed_stays_in_C"] == claims.PARTLY
+    assert list(v).index("designed_stays_in_C") == list(v).index("designed_keeps_X") + 1
+    assert atlas.measurement(row, "designed_stays_in_C") == pytest.approx(17 / 20)
+    for r in row["runs"]:
+        r["left_C"] = 0
+    assert atlas.verdicts(row)["designed_stays_in_C"] == claims.REPRODUCED

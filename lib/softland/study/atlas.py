@@ -605,7 +605,18 @@ def verdicts(row: dict) -> dict[str, str]:
     claim its failure disproves (:data:`FAILURE_DECIDES`), else none."""
     if row.get("design") == "ok":
         if row.get("claims"):
-            return dict(row["claims"])
+            # "The constraints" read as C for the designed rule too (the row records it for
+            # the naive rule): the same rule, on the trials that left C.
+            runs = {"runs": [{**r, "violated_X": r.get("left_C")} for r in row.get("runs", [])]}
+            counted = bool(runs["runs"]) and all(r["violated_X"] is not None
+                                                 for r in runs["runs"])
+            out = {}
+            for c, v in row["claims"].items():
+                out[c] = v
+                if c == "designed_keeps_X" and counted:
+                    out["designed_stays_in_C"] = claims.designed_rule_keeps_constraints(
+                        runs).verdict
+            return out
         # Designed, not simulated (no start state in C): the design claims by their rules,
         # on the design's values the row recorded.
         design = {"max_wWw": row["max_wWw"], "algorithm1_chosen_k": row["algorithm1_k"],
@@ -632,8 +643,7 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     """
     sobol = [r for r in rows if is_sobol(r)]
     decided = [verdicts(r) for r in sobol]
-    names = next((list(r["claims"]) for r in sobol if r.get("design") == "ok"
-                  and r.get("claims")), [])
+    names = next((list(v) for r, v in zip(sobol, decided) if r.get("claims")), [])
     out = {}
     for c in names:
         vs = [v[c] for v in decided if c in v]
@@ -645,6 +655,7 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
 
 #: The run field each Monte Carlo claim counts, and whose trials (the claims' rules).
 _MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
+             "designed_stays_in_C": ("designed", "left_C"),
              "naive_violates_X": ("naive", "violated_X"),
              "naive_violates_X_visibly": ("naive", "violated_X_visible"),
              "naive_leaves_C": ("naive", "left_C")}
@@ -669,7 +680,7 @@ def measurement(row: dict, claim: str) -> float:
             flips = max(r[key] for r in mine)
             return min(1.0, flips / configure(row["values"]).often_fraction)
         frac = sum(r[key] for r in mine) / sum(r["trials"] for r in mine)
-        return 1.0 - frac if claim == "designed_keeps_X" else frac
+        return 1.0 - frac if claim.startswith("designed_") else frac
     return float(verdicts(row)[claim] == claims.REPRODUCED)
 
 

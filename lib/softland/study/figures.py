@@ -12,7 +12,7 @@ import numpy as np
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
-from softland.study.atlas import measurement
+from softland.study.atlas import measurement, verdicts
 from softland.study.cases import trial_field as _field
 
 
@@ -98,6 +98,7 @@ VERDICT_STYLE = {"reproduced": ("tab:green", "o"), "partly": ("tab:orange", "o")
 CLAIM_TITLES = {"weight_exists": r"$\mathcal{W} \subseteq \mathcal{E}(W^*)$",
                 "invariant_set_certified": r"$\mathcal{C}$ certified",
                 "designed_keeps_X": r"$W^*$ keeps $\mathcal{X}$",
+                "designed_stays_in_C": r"$W^*$ stays in $\mathcal{C}$",
                 "naive_violates_X": r"$W = I$ violates $\mathcal{X}$",
                 "naive_violates_X_visibly": r"$W = I$ violates $\mathcal{X}$ visibly",
                 "naive_leaves_C": r"$W = I$ leaves $\mathcal{C}$",
@@ -145,7 +146,7 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
 
         sc = ax.scatter(*xy(ok), s=18, c=[measurement(r, claim) for r in ok], cmap="RdYlGn",
                         vmin=0.0, vmax=1.0, edgecolors="none", zorder=2)
-        held = [r for r in ok if r["claims"][claim] == "reproduced"]
+        held = [r for r in ok if verdicts(r).get(claim) == "reproduced"]
         ax.scatter(*xy(held), s=60, facecolors="none", edgecolors="k", linewidths=0.8,
                    label="reproduced", zorder=3)
         ax.scatter(*xy(failed), s=14, c="0.6", marker="x", label="not evaluated", zorder=1)
@@ -179,6 +180,7 @@ MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
                       "naive_violates_X_visibly": "fraction of W = I trials leaving X visibly",
                       "naive_leaves_C": "fraction of W = I trials leaving C",
                       "designed_keeps_X": "fraction of W* trials keeping X",
+                      "designed_stays_in_C": "fraction of W* trials staying in C",
                       "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
 
 

@@ -396,7 +396,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            "Algorithm 1 failing at U_0 = conv(Q) against W in E(W*), Algorithm 2 without a "
            "certified C against C certified) and decides nothing else.", ""]
     names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
-             "designed_keeps_X": "W* keeps X", "naive_violates_X": "W = I violates X (at all)",
+             "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
+             "naive_violates_X": "W = I violates X (at all)",
              "naive_violates_X_visibly": "W = I violates X (visibly)",
              "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
     out.append(_table(["claim", "reproduced", "partly", "of (points deciding it)",
