@@ -758,6 +758,9 @@ def figure_choice(rows: list[dict], count: int = 3) -> dict[str, list[str]]:
 
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
+    # The rows' own task times: the atlas's cost, whichever run (or resumed runs) made them;
+    # engine["seconds"] is only the last run's wall time.
+    engine = {**engine, "task_seconds": float(sum(r.get("seconds") or 0.0 for r in rows))}
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
