@@ -386,7 +386,10 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            f"{atlas['engine']['trials']} paired trials per rule and tuning, on "
            f"{atlas['engine']['name']} {atlas['engine']['version']} "
            f"({atlas['engine']['scheduler']}, code version "
-           f"`{atlas['engine'].get('code_version', '?')}`); {atlas['failed']} failed to design, "
+           f"`{atlas['engine'].get('code_version', '?')}`"
+           + (f", {atlas['engine']['task_seconds'] / 3600:.1f} h of task time"
+              if "task_seconds" in atlas["engine"] else "")
+           + f"); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
            f"initial state in C at the start positions, or a task error; reasons in "
            f"`atlas.json`), {len(ok)} evaluated.", "",
