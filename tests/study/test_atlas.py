@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import math
 import re
 import signal
 from pathlib import Path
@@ -362,7 +363,7 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     assert "baseline itself" not in text and "not drawn yet" in text
     text = report._atlas(atlas.atlas_json(rows[:1], engine, 1))
     assert "The closest, `sobol_000` (distance 0.00)" in text
-    assert "No second case study is drawn: the atlas's paper-like configuration" in text
+    assert "Not drawn as a second case study: the atlas's paper-like configuration" in text
     assert "baseline itself" in text and "closest the atlas comes" in text
     assert "| q_e flips often | none | - | - |" in text
 
@@ -382,7 +383,7 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
     factors = [d.name for d in atlas.DIMENSIONS if d.scale == "factor"]
-    assert "W = I violates X (at all) holds in 1 configurations:" in text
+    assert "W = I violates X (at all) holds at 1 Sobol points:" in text
     line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:1 + len(factors)] == [str(rows[1]["values"][f]) for f in factors]
@@ -410,7 +411,10 @@ def _committed_rows() -> list[dict]:
     committed = atlas.load()
     if committed is not None:
         return committed["rows"]
-    return [json.loads(p.read_text()) for p in sorted(paths.ATLAS_ROWS.glob("*.json"))]
+    version = atlas.code_version()  # the stored rows of the run at this code version
+    stored = (paths.ATLAS_ROWS / f"{atlas.row_key(v, atlas.TRIALS, version)}.json"
+              for _, v in atlas.tasks_for(atlas.CONFIGURATIONS, atlas.SEED))
+    return [json.loads(p.read_text()) for p in stored if p.exists()]
 
 
 @pytest.mark.parametrize("kind", ["ok", "failed"])
@@ -419,9 +423,11 @@ def test_a_committed_atlas_row_reproduces_at_this_code(kind):
     computed at: the cheapest committed row of each kind (a design with its Monte Carlo, a
     recorded failure), recomputed now from its values, gives the same row. Counts and
     verdicts exactly; slacks and fractions to 1e-9 (LP and QP round-off, seeded trials)."""
-    rows = [r for r in _committed_rows() if r["design"] == kind]
+    # A task error (a lost worker) is not a result of the code: never committed, skipped.
+    rows = [r for r in _committed_rows() if r["design"] == kind
+            and not str(r.get("reason") or "").startswith(atlas.TASK_ERROR)]
     assert rows, f"no committed atlas row with design {kind!r}"
-    row = min(rows, key=lambda r: (r["seconds"], r["id"]))
+    row = min(rows, key=lambda r: (r.get("seconds", math.inf), r["id"]))
     again = atlas.evaluate(row["id"], row["values"], atlas.TRIALS)
     assert again["design"] == row["design"] and again["reason"] == row["reason"]
     assert again["claims"] == row["claims"]
@@ -461,11 +467,16 @@ def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove()
             {**designed, "id": "baseline", "claims": {**designed["claims"],
                                                       "naive_violates_X": R}}]
     h = atlas.holds_fraction(rows)
-    assert h["weight_exists"] == {"reproduced": 2 / 4, "partly": 0.0, "of": 4, "points": 6}
+    # sobol_003's Algorithm 1 (last passing U_k, the ledger's) passed before Algorithm 2
+    # failed: W in E(W*) holds there by construction; sobol_005's max w'W*w is 1.2.
+    assert h["weight_exists"] == {"reproduced": 3 / 5, "partly": 0.0, "of": 5, "points": 6}
     assert h["invariant_set_certified"]["of"] == 4
     assert h["invariant_set_certified"]["reproduced"] == pytest.approx(3 / 4, abs=1e-12)
     assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "of": 2, "points": 6}
     assert atlas.verdicts(rows[4]) == {} and atlas.measurement(rows[2], "weight_exists") == 0.0
+    # The paper's literal reading returns the first failing U_k: nothing to say about W there.
+    literal = {**rows[3], "values": {"relaxed_input": "first_failing"}}
+    assert atlas.verdicts(literal) == {"invariant_set_certified": N}
 
 
 def test_a_named_rows_private_override_counts_in_the_distance():
@@ -491,3 +502,16 @@ def test_the_designed_rule_staying_in_C_is_read_from_the_runs_by_the_claims_rule
     for r in row["runs"]:
         r["left_C"] = 0
     assert atlas.verdicts(row)["designed_stays_in_C"] == claims.REPRODUCED
+
+
+def test_an_atlas_with_task_errors_is_not_written(tmp_path, monkeypatch, capsys):
+    """A task error (a lost worker, a worker on other code) is not a result: the CLI names
+    it, writes no atlas.json, and exits non-zero, so a rerun retries the task."""
+    lost = {"id": "sobol_000", "values": {}, "design": "failed", "runs": [], "claims": {},
+            "reason": f"{atlas.TASK_ERROR} KilledWorker: gone"}
+    monkeypatch.setattr(atlas, "run_atlas", lambda *a, **k: ([lost], {"trials": 1}))
+    out = tmp_path / "atlas.json"
+    with pytest.raises(SystemExit) as exit_:
+        atlas.main(["--configurations", "1", "--no-named", "--out", str(out)])
+    assert exit_.value.code == 1 and not out.exists()
+    assert "sobol_000: task error: KilledWorker: gone" in capsys.readouterr().err

@@ -29,6 +29,7 @@ import argparse
 import ast
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import json
 import logging
@@ -36,6 +37,7 @@ import math
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
@@ -356,14 +358,21 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, o
     return row
 
 
+@functools.lru_cache(maxsize=1)
+def _loaded_version() -> str:
+    """The code version of this process, hashed once: the code it has imported (an edit
+    on disk during a run does not change what a running worker computes)."""
+    return code_version()
+
+
 def _cached_evaluate(row_id: str, values: dict, trials: int, version: str,
                      cache_dir: str) -> dict[str, object]:
     """:func:`evaluate` behind the per-configuration cache (written by the worker, so an
     interrupted driver loses nothing the workers finished; the driver writes it too, for a
     cluster whose workers do not share its file system). A worker whose code version is
     not the driver's refuses the task (a task error, not cached)."""
-    if code_version() != version:  # a worker on other code would cache a wrong row
-        raise RuntimeError(f"this worker runs code version {code_version()}, the driver "
+    if _loaded_version() != version:  # a worker on other code would cache a wrong row
+        raise RuntimeError(f"this worker runs code version {_loaded_version()}, the driver "
                            f"{version}: install the same softland on every worker")
     path = Path(cache_dir) / f"{row_key(values, trials, version)}.json"
     if path.exists():
@@ -402,6 +411,11 @@ def _shielded():
             signal.signal(sig, signal.SIG_DFL if handler is None else handler)
 
 
+#: The reason of a row whose task failed (a lost worker, other code): not a result, not
+#: cached, and no atlas.json is written with one (rerun to retry).
+TASK_ERROR = "task error:"
+
+
 def _progress(done: int, total: int, t0: float, cached: int, cost_done: float = 0.0,
               cost_left: float = 0.0, width: int = 20) -> str:
     """The progress bar: configurations done of the total, and the time left.
@@ -425,11 +439,17 @@ def _progress(done: int, total: int, t0: float, cached: int, cost_done: float = 
 
 
 def _store(path: Path, row: dict) -> None:
-    """Write a row atomically (a half-written row is never read back)."""
+    """Write a row atomically: a unique temporary file beside it, then a rename (a
+    half-written row is never read back; a killed writer leaves no temporary file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(row, default=_jsonable))
-    tmp.replace(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(row, default=_jsonable))
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
@@ -490,13 +510,17 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                 i = futures[fut]
                 try:
                     rows[i] = {**fut.result(), "id": tasks[i][0]}
-                    path = cache_dir / f"{row_key(tasks[i][1], trials, version)}.json"
-                    if not path.exists():  # a worker without the driver's file system
-                        _store(path, rows[i])
                 except Exception as err:  # a lost worker is a failed row, not cached
                     rows[i] = {"id": tasks[i][0], "values": tasks[i][1], "design": "failed",
-                               "reason": f"task error: {type(err).__name__}: {err}",
+                               "reason": f"{TASK_ERROR} {type(err).__name__}: {err}",
                                "runs": [], "claims": {}}
+                else:
+                    path = cache_dir / f"{row_key(tasks[i][1], trials, version)}.json"
+                    if not path.exists():  # a worker without the driver's file system
+                        try:
+                            _store(path, rows[i])
+                        except OSError as err:  # the row stands; only its copy is lost
+                            log.warning("atlas: could not store %s: %s", path, err)
                 cost_done, cost_left = cost_done + cost[i], cost_left - cost[i]
                 print(_progress(len(rows), total, t0, cached, cost_done, cost_left),
                       file=out, flush=True)
@@ -591,18 +615,24 @@ def nearest_reproducing(rows: list[dict]) -> dict[str, dict[str, object] | None]
     return out
 
 
-#: A failed design that decides a claim, by its error: Algorithm 1 failing at U_0 = conv(Q)
-#: (W_0 not inside E(W_0*)) is "W in E(W*)" not reproduced; Algorithm 2 without a certified
-#: C (no convergence in its iteration budget) is "C certified" not reproduced. Every other
-#: claim of a failed row is not evaluated.
+#: A failed design that decides a claim, by its error. InfeasibleDesignError: Algorithm 1
+#: found no U_k to return (W_0 not inside E(W_0*) at U_0 = conv(Q), or problem (10)
+#: infeasible for every alpha), so "W in E(W*)" is not reproduced. InvarianceError:
+#: Algorithm 2 gave no certified C (no convergence in its iteration budget, an empty
+#: Pre(Omega), or a set failing its certificate), so "C certified" is not reproduced.
 FAILURE_DECIDES = {"InfeasibleDesignError": "weight_exists",
                    "InvarianceError": "invariant_set_certified"}
+#: The readings of Algorithm 1's returned U whose U_k passed its test W_k in E(W_k*) by
+#: construction: where Algorithm 2 failed after them, "W in E(W*)" is reproduced.
+_RETURNS_A_PASSING_U = ("last_passing", "conv_q")
 
 
 def verdicts(row: dict) -> dict[str, str]:
-    """The claims a row decides: a simulated row's recorded verdicts; a designed row without
-    a Monte Carlo (no start state in C) its two design claims; a failed design the one
-    claim its failure disproves (:data:`FAILURE_DECIDES`), else none."""
+    """The claims a row decides: a simulated row's recorded verdicts (and "W* stays in C"
+    from its runs); a designed row without a Monte Carlo (no start state in C) its two
+    design claims; a failed design the claim its failure disproves
+    (:data:`FAILURE_DECIDES`) and, where Algorithm 2 failed after an Algorithm 1 that
+    returns only a passing U_k, "W in E(W*)" reproduced; a task error nothing."""
     if row.get("design") == "ok":
         if row.get("claims"):
             # "The constraints" read as C for the designed rule too (the row records it for
@@ -625,7 +655,11 @@ def verdicts(row: dict) -> dict[str, str]:
         return {"weight_exists": claims.weight_exists(design).verdict,
                 "invariant_set_certified": claims.invariant_set_certified(design).verdict}
     claim = FAILURE_DECIDES.get(str(row.get("reason") or "").split(":")[0])
-    return {claim: claims.NOT_REPRODUCED} if claim else {}
+    out = {claim: claims.NOT_REPRODUCED} if claim else {}
+    if claim == "invariant_set_certified" and \
+            {**BASELINE, **row.get("values", {})}["relaxed_input"] in _RETURNS_A_PASSING_U:
+        out = {"weight_exists": claims.REPRODUCED, **out}
+    return out
 
 
 def is_sobol(row: dict) -> bool:
@@ -766,9 +800,7 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
             "failed": sum(r.get("design") != "ok" for r in rows),
             "holds": holds_fraction(rows), "paper_like": paper_like(rows),
             "nearest_reproducing": nearest_reproducing(rows),
-            "effects": {c: dimension_effects(rows, c)[:4]
-                        for c in (rows and next((r["claims"] for r in rows if r.get("claims")),
-                                                {}))}}
+            "effects": {c: dimension_effects(rows, c)[:4] for c in holds_fraction(rows)}}
 
 
 def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
@@ -835,6 +867,13 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_DFL if before is None else before)
+    errors = [r for r in rows if str(r.get("reason") or "").startswith(TASK_ERROR)]
+    if errors:  # not results: atlas.json would count them as failed designs
+        for r in errors[:5]:
+            print(f"atlas: {r['id']}: {r['reason']}", file=sys.stderr)
+        print(f"atlas: {len(errors)} tasks failed; they are not stored, so a rerun retries "
+              f"them. {args.out} is not written.", file=sys.stderr)
+        raise SystemExit(1)
     data = atlas_json(rows, engine, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")

@@ -155,7 +155,7 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
     why = not_drawn(entry)
     if why:
-        raise CaseNotAvailableError(why)
+        raise CaseNotAvailableError(f"no second case study: {why}")
     if not case.qualifies:
         log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
                     "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
@@ -174,12 +174,11 @@ def not_drawn(entry: dict) -> str | None:
              + ")")
     if atlas.is_baseline(entry.get("values")):
         return (f"{label} is the baseline itself (the same ledger values): its Fig. 1-3 are "
-                "the baseline's, so there is no second case study")
+                "the baseline's")
     if (entry.get("values") or {}).get("time_varying"):
         return (f"{label} was scored with the true parameters redrawn every step "
                 "(time_varying), which the figure notebooks do not simulate (they draw them "
-                "once per trial): its figures would show another experiment, so no second "
-                "case study is drawn")
+                "once per trial): its figures would show another experiment")
     return None
 
 

@@ -391,13 +391,16 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
               if "task_seconds" in atlas["engine"] else "")
            + f"); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
-           f"initial state in C at the start positions, or a task error; reasons in "
-           f"`atlas.json`), {len(ok)} evaluated.", "",
+           f"initial state in C at the start positions; reasons in `atlas.json`), "
+           f"{len(ok)} evaluated.", "",
            "The fractions are of the space, the Sobol points only (the named rows, below, sit "
-           "near the baseline). Each claim is out of the points that decide it: a failed "
-           "design counts against the claim its failure disproves (`atlas.FAILURE_DECIDES`: "
-           "Algorithm 1 failing at U_0 = conv(Q) against W in E(W*), Algorithm 2 without a "
-           "certified C against C certified) and decides nothing else.", ""]
+           "near the baseline). Each claim is out of the points that decide it "
+           "(`atlas.verdicts`): a failed design counts against the claim its failure "
+           "disproves (`atlas.FAILURE_DECIDES`: Algorithm 1 returning no U_k against W in "
+           "E(W*), Algorithm 2 without a certified C against C certified); where Algorithm 2 "
+           "failed after an Algorithm 1 that returns only a passing U_k (U_0 or the last "
+           "passing), W in E(W*) holds by construction; a point designed without a start "
+           "state in C decides the two design claims.", ""]
     names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
              "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
              "naive_violates_X": "W = I violates X (at all)",
@@ -434,8 +437,11 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
             "difference (`atlas.dimension_effects`): a marginal ranking, not a model (two "
             "dimensions of a Sobol design can alias; the atlas figure shows the points).", ""]
     why_not = None if pl.get("values") is None else cases.not_drawn(pl)
+    # The drawn case is this pick only if its row and its values are (an id of another
+    # run's Sobol design names other values).
     drawn = (why_not is None and pl.get("id") is not None and paper_like_case is not None
-             and paper_like_case.get("case", {}).get("atlas_id") == pl["id"])
+             and paper_like_case.get("case", {}).get("atlas_id") == pl["id"]
+             and paper_like_case["case"].get("values") == pl.get("values"))
     if pl["qualifies"]:
         out.append(f"**Paper-like configuration** (the criterion of the readings, fixed before "
                    f"the atlas ran): `{pl['id']}`, at normalized distance {pl['distance']:.2f} "
@@ -445,7 +451,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                    f"closest, `{pl['id']}` (distance {pl['distance']:.2f}), misses "
                    + ", ".join(names.get(c, c) for c in pl["missed"]) + ".")
     if why_not:
-        out[-1] += (f" No second case study is drawn: {why_not}."
+        out[-1] += (f" Not drawn as a second case study: {why_not}."
                     + (" The figures above are the closest the atlas comes." if
                        is_baseline(pl.get("values")) else " Its atlas row is listed below."))
         row = next((r for r in rows if r["id"] == pl["id"]), None)
@@ -474,9 +480,9 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
     # the naive rule's worst violation (what makes it hold there).
     factors = [d["name"] for d in atlas.get("dimensions", []) if d.get("scale") == "factor"]
     for c in ("naive_violates_X", "sign_flips_often"):
-        held = [r for r in ok if r["claims"].get(c) == claims.REPRODUCED]
+        held = [r for r in ok if is_sobol(r) and r["claims"].get(c) == claims.REPRODUCED]
         if 0 < len(held) <= RARE:
-            out += ["", f"{names.get(c, c)} holds in {len(held)} configurations:", "",
+            out += ["", f"{names.get(c, c)} holds at {len(held)} Sobol points:", "",
                     _table(["configuration", *factors, "W = I: worst violation of X",
                             "W*: flip fraction (fast / slow)"],
                            [[f"`{r['id']}`", *(r["values"].get(f) for f in factors),
@@ -485,7 +491,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                                         if x["rule"] == "designed")] for r in held])]
             shared = [f"{f} = {held[0]['values'].get(f)}" for f in factors
                       if len({str(r["values"].get(f)) for r in held}) == 1]
-            if len(held) > 1 and shared:
+            # From 3 points on: two points of a 2-3 level factor agree by chance.
+            if len(held) >= 3 and shared:
                 out += ["", f"All {len(held)} share " + ", ".join(shared) + "."]
     near = atlas.get("nearest_reproducing")
     if near:
