@@ -361,6 +361,10 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     assert "**No configuration is paper-like**" in text and "`sobol_001`" in text
     assert "The closest, `sobol_001` (distance 0.05), misses q_e flips often." in text
     assert "baseline itself" not in text and "not drawn yet" in text
+    summary = report._atlas_summary(atlas.atlas_json(rows, engine, 1))
+    assert "W = I violates X in every trial at 1 of 2;" in summary
+    assert summary.endswith("no configuration reproduces every claim of the paper; the "
+                            "closest, `sobol_001`, misses q_e flips often.")
     text = report._atlas(atlas.atlas_json(rows[:1], engine, 1))
     assert "The closest, `sobol_000` (distance 0.00)" in text
     assert "Not drawn as a second case study: the atlas's paper-like configuration" in text

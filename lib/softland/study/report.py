@@ -401,11 +401,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            "failed after an Algorithm 1 that returns only a passing U_k (U_0 or the last "
            "passing), W in E(W*) holds by construction; a point designed without a start "
            "state in C decides the two design claims.", ""]
-    names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
-             "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
-             "naive_violates_X": "W = I violates X (at all)",
-             "naive_violates_X_visibly": "W = I violates X (visibly)",
-             "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
+    names = CLAIM_NAMES
     out.append(_table(["claim", "reproduced", "partly", "of (points deciding it)",
                        "moved most by"],
                       [[names.get(c, c), f"{h['reproduced']:.0%}", f"{h['partly']:.0%}",
@@ -505,6 +501,39 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                          (", ".join(names.get(m, m) for m in e["missed"]) or "none")
                          if e else "-"] for c, e in near.items()])]
     return "\n".join(out)
+
+
+#: The atlas's claims as the report names them.
+CLAIM_NAMES = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
+               "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
+               "naive_violates_X": "W = I violates X (at all)",
+               "naive_violates_X_visibly": "W = I violates X (visibly)",
+               "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
+
+
+def _atlas_summary(atlas: dict | None) -> str:
+    """The atlas in two sentences for the summary: how often each claim of the paper
+    holds over the space, and whether any configuration reproduces them all."""
+    if not atlas:
+        return ("The [claim atlas](#the-claim-atlas), which asks where in the space of the "
+                "paper's unspecified choices these verdicts change, has not completed yet.")
+    h, pl = atlas["holds"], atlas["paper_like"]
+    names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
+             "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
+             "naive_violates_X": "W = I violates X in every trial",
+             "sign_flips_often": "q_e flips often"}
+    held = "; ".join(f"{text} at {round(h[c]['reproduced'] * h[c]['of'])} of {h[c]['of']}"
+                     for c, text in names.items() if c in h)
+    points = next(iter(h.values()), {}).get("points", 0)
+    verdict = (f"`{pl['id']}` reproduces every claim of the paper (the paper-like "
+               "configuration)" if pl.get("qualifies") else
+               "no configuration reproduces every claim of the paper" +
+               (f"; the closest, `{pl['id']}`, misses "
+                + ", ".join(CLAIM_NAMES.get(c, c) for c in pl["missed"])
+                if pl.get("id") else ""))
+    return (f"Over the [claim atlas](#the-claim-atlas)'s {points} points of the choices the "
+            f"paper leaves open, the claims are reproduced at (of the points deciding each): "
+            f"{held}; {verdict}.")
 
 
 def _not_decided(row: dict) -> str:
@@ -610,6 +639,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "sweep_ledger": sweep_ledger,
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
+        "atlas_summary": _atlas_summary(atlas),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),
