@@ -59,8 +59,11 @@ print("not varied:", atlas.NOT_VARIED)
 # %% [markdown]
 # ## Where each claim holds, and what moves it
 #
-# The fraction of the designed configurations in which each claim is reproduced,
-# recomputed from the rows with the report's rules (`softland.study.claims`), and the
+# The fraction of the space, the Sobol points, in which each claim is reproduced, each
+# claim out of the points that decide it (`atlas.verdicts`: a failed design counts
+# against the claim its failure disproves; the named rows near the baseline are not
+# counted), recomputed from the rows with the report's rules (`softland.study.claims`),
+# and the
 # dimensions ranked by the spread of the claim's measurement (`atlas.measurement`: the
 # fraction of trials behind it, or the flip fraction over the ledger's 'often') over the
 # quartiles of their scale (levels for a factor): a marginal measure that says what to
@@ -92,7 +95,8 @@ if paper_like:
 # does not hold everywhere, the Sobol configurations over the two dimensions that move it
 # most, coloured by the claim's measurement (green: it holds in every trial; ringed:
 # reproduced), grey crosses not evaluated (a failed design, or no start state in C); the
-# star is the ledger baseline, a diamond the paper-like configuration.
+# star is the ledger baseline, a diamond the paper-like configuration (hollow: the
+# closest one, when none qualifies).
 
 # %%
 if data is not None:
