@@ -38,7 +38,7 @@
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt
 
-from softland.study import atlas, paths
+from softland.study import atlas, cases, paths
 from softland.study.figures import figure_atlas
 
 data = atlas.load()
@@ -87,6 +87,8 @@ assert data is None or paper_like == data["paper_like"], "the criterion picks an
 if paper_like:
     print({k: paper_like[k] for k in ("qualifies", "id", "distance", "missed")})
     print("its values:", paper_like["values"])
+    print("as a second case study:", cases.not_drawn(paper_like) or "drawn by `nox -s figures` "
+          "into figures/paper_like/")
 
 # %% [markdown]
 # ## The figure

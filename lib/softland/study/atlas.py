@@ -431,7 +431,7 @@ def _progress(done: int, total: int, t0: float, cached: int, cost_done: float = 
         left_s = elapsed * cost_left / cost_done
     elif computed:
         left_s = elapsed / computed * (total - done)
-    eta = (f"~{left_s / 60:.1f} min left" if computed
+    eta = ("none left" if done == total else f"~{left_s / 60:.1f} min left" if computed
            else "time left: after the first computed configuration")
     filled = round(width * done / total) if total else width
     return (f"atlas: [{'#' * filled}{'.' * (width - filled)}] {done}/{total} configurations "
