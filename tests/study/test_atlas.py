@@ -519,3 +519,22 @@ def test_an_atlas_with_task_errors_is_not_written(tmp_path, monkeypatch, capsys)
         atlas.main(["--configurations", "1", "--no-named", "--out", str(out)])
     assert exit_.value.code == 1 and not out.exists()
     assert "sobol_000: task error: KilledWorker: gone" in capsys.readouterr().err
+
+
+def test_atlas_json_rows_carry_what_the_analysis_reads_from_them():
+    """Every row of atlas.json states the claims it decides and their measurements, as
+    atlas.verdicts and atlas.measurement compute them (a failed design: its one claim)."""
+    ok = _row("sobol_000", {}, missed=("naive_violates_X",))
+    ok["runs"] = [{"rule": rule, "tuning": t, "trials": 4, "violated_X": 1, "left_C": 2,
+                   "sign_flip_fraction": 0.1} for rule in ("designed", "naive")
+                  for t in ("fast", "slow")]
+    failed = {"id": "sobol_001", "values": dict(atlas.BASELINE), "design": "failed",
+              "claims": {}, "runs": [],
+              "reason": "InfeasibleDesignError: Algorithm 1 fails at U_0 = conv(Q)"}
+    data = atlas.atlas_json([ok, failed], {"trials": 4}, 1)
+    first, second = data["rows"]
+    assert first["decided"] == atlas.verdicts(ok) and "designed_stays_in_C" in first["decided"]
+    assert first["measurements"]["naive_violates_X"] == pytest.approx(0.25)
+    assert first["measurements"]["designed_stays_in_C"] == pytest.approx(0.5)
+    assert second["decided"] == {"weight_exists": claims.NOT_REPRODUCED}
+    assert second["measurements"] == {"weight_exists": 0.0}

@@ -795,6 +795,10 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     # The rows' own task times: the atlas's cost, whichever run (or resumed runs) made them;
     # engine["seconds"] is only the last run's wall time.
     engine = {**engine, "task_seconds": float(sum(r.get("seconds") or 0.0 for r in rows))}
+    # Each row as computed, with what the analysis reads from it: the claims it decides
+    # (atlas.verdicts) and each one's measurement (atlas.measurement).
+    rows = [{**r, "decided": verdicts(r),
+             "measurements": {c: measurement(r, c) for c in verdicts(r)}} for r in rows]
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
