@@ -170,8 +170,8 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
         ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
         fig.colorbar(sc, ax=ax, shrink=0.8).set_label(MEASUREMENT_LABELS.get(claim, claim),
                                                       fontsize=8)
-        if k == 0:
-            ax.legend(fontsize=7, loc="best")
+        if k == 0:  # below the panel, as (a)'s: inside it would cover points
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     return fig
 
 
