@@ -538,3 +538,24 @@ def test_atlas_json_rows_carry_what_the_analysis_reads_from_them():
     assert first["measurements"]["designed_stays_in_C"] == pytest.approx(0.5)
     assert second["decided"] == {"weight_exists": claims.NOT_REPRODUCED}
     assert second["measurements"] == {"weight_exists": 0.0}
+
+
+def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
+    """Two independent computations of the baseline agree: the atlas's row (a dask task
+    that designed from scratch) counts exactly what the Monte Carlo of the committed
+    design.json (the figures pipeline's, cached and exactly rechecked) gives on the same
+    50 seeded trials per rule and tuning, and its flip fraction is theirs to 1e-12."""
+    from softland.study import paths
+    from softland.study.design import load_design
+    from softland.study.montecarlo import run
+
+    row = next(r for r in _committed_rows() if r["id"] == "baseline")
+    case = dataclasses.replace(CaseStudy(), trials=atlas.TRIALS)
+    runs = run(load_design(paths.DESIGN), case)
+    for r in row["runs"]:
+        ours = atlas._run_summary(runs[(r["rule"], r["tuning"])], r["rule"], r["tuning"],
+                                  case.visible_violation)
+        assert {k: ours[k] for k in r if k not in ("sign_flip_fraction", "max_violation")} == \
+            {k: v for k, v in r.items() if k not in ("sign_flip_fraction", "max_violation")}
+        assert ours["sign_flip_fraction"] == pytest.approx(r["sign_flip_fraction"], abs=1e-12)
+        assert ours["max_violation"] == pytest.approx(r["max_violation"], abs=1e-9)
