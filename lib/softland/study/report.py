@@ -511,11 +511,12 @@ CLAIM_NAMES = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C cert
                "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
 
 
-def _atlas_summary(atlas: dict | None) -> str:
+def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
     """The atlas in two sentences for the summary: how often each claim of the paper
-    holds over the space, and whether any configuration reproduces them all."""
+    holds over the space, and whether any configuration reproduces them all (``link``:
+    where its section is, from the file the summary goes into)."""
     if not atlas:
-        return ("The [claim atlas](#the-claim-atlas), which asks where in the space of the "
+        return (f"The [claim atlas]({link}), which asks where in the space of the "
                 "paper's unspecified choices these verdicts change, has not completed yet.")
     h, pl = atlas["holds"], atlas["paper_like"]
     names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
@@ -531,7 +532,7 @@ def _atlas_summary(atlas: dict | None) -> str:
                (f"; the closest, `{pl['id']}`, misses "
                 + ", ".join(CLAIM_NAMES.get(c, c) for c in pl["missed"])
                 if pl.get("id") else ""))
-    return (f"Over the [claim atlas](#the-claim-atlas)'s {points} points of the choices the "
+    return (f"Over the [claim atlas]({link})'s {points} points of the choices the "
             f"paper leaves open, the claims are reproduced at (of the points deciding each): "
             f"{held}; {verdict}.")
 
@@ -659,7 +660,8 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
     files = data if isinstance(data, dict) else load(data)
     d, mc, sessions = files["design"], files["montecarlo"], files["sessions"]
     blocks = {
-        "claims": claims.summary(claims.all_claims(d, mc)) if d and mc
+        "claims": claims.summary(claims.all_claims(d, mc)) + "\n\n" + _atlas_summary(
+            files.get("atlas"), "paper/report.md#the-claim-atlas") if d and mc
         else "(no results yet)",
         "session timings": sessions_table(sessions) if sessions
         else "(no session timings recorded yet)",
