@@ -473,10 +473,12 @@ def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove()
     h = atlas.holds_fraction(rows)
     # sobol_003's Algorithm 1 (last passing U_k, the ledger's) passed before Algorithm 2
     # failed: W in E(W*) holds there by construction; sobol_005's max w'W*w is 1.2.
-    assert h["weight_exists"] == {"reproduced": 3 / 5, "partly": 0.0, "of": 5, "points": 6}
+    assert h["weight_exists"] == {"reproduced": 3 / 5, "partly": 0.0, "count": 3, "of": 5,
+                                  "points": 6}
     assert h["invariant_set_certified"]["of"] == 4
     assert h["invariant_set_certified"]["reproduced"] == pytest.approx(3 / 4, abs=1e-12)
-    assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "of": 2, "points": 6}
+    assert h["naive_violates_X"] == {"reproduced": 0.0, "partly": 0.0, "count": 0, "of": 2,
+                                     "points": 6}
     assert atlas.verdicts(rows[4]) == {} and atlas.measurement(rows[2], "weight_exists") == 0.0
     # The paper's literal reading returns the first failing U_k: nothing to say about W there.
     literal = {**rows[3], "values": {"relaxed_input": "first_failing"}}

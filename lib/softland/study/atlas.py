@@ -470,8 +470,9 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
     rows: dict[int, dict] = {}
     pending = []
-    for i, (row_id, values) in enumerate(tasks):
-        path = cache_dir / f"{row_key(values, trials, version)}.json"
+    keys = [row_key(values, trials, version) for _, values in tasks]
+    for i, ((row_id, _), key) in enumerate(zip(tasks, keys)):
+        path = cache_dir / f"{key}.json"
         if path.exists():
             # The key is the configuration, not its name: the row carries the task's id.
             rows[i] = {**json.loads(path.read_text()), "id": row_id}
@@ -501,11 +502,10 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                 client = Client(cluster)
             futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
                                      version, str(cache_dir), pure=True,
-                                     key=f"atlas-{row_key(tasks[i][1], trials, version)}",
-                                     priority=expected_cost(tasks[i][1])): i
+                                     key=f"atlas-{keys[i]}", priority=cost[i]): i
                        # Submitted in that order too: a task that finds a worker idle
                        # starts before any priority among queued tasks applies.
-                       for i in sorted(pending, key=lambda i: -expected_cost(tasks[i][1]))}
+                       for i in sorted(pending, key=lambda i: -cost[i])}
             for fut in as_completed(futures):
                 i = futures[fut]
                 try:
@@ -515,7 +515,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                                "reason": f"{TASK_ERROR} {type(err).__name__}: {err}",
                                "runs": [], "claims": {}}
                 else:
-                    path = cache_dir / f"{row_key(tasks[i][1], trials, version)}.json"
+                    path = cache_dir / f"{keys[i]}.json"
                     if not path.exists():  # a worker without the driver's file system
                         try:
                             _store(path, rows[i])
@@ -637,15 +637,14 @@ def verdicts(row: dict) -> dict[str, str]:
         if row.get("claims"):
             # "The constraints" read as C for the designed rule too (the row records it for
             # the naive rule): the same rule, on the trials that left C.
-            runs = {"runs": [{**r, "violated_X": r.get("left_C")} for r in row.get("runs", [])]}
-            counted = bool(runs["runs"]) and all(r["violated_X"] is not None
-                                                 for r in runs["runs"])
+            runs = row.get("runs") or []
+            counted = bool(runs) and all("left_C" in r for r in runs)
             out = {}
             for c, v in row["claims"].items():
                 out[c] = v
                 if c == "designed_keeps_X" and counted:
                     out["designed_stays_in_C"] = claims.designed_rule_keeps_constraints(
-                        runs).verdict
+                        {"runs": [{**r, "violated_X": r["left_C"]} for r in runs]}).verdict
             return out
         # Designed, not simulated (no start state in C): the design claims by their rules,
         # on the design's values the row recorded.
@@ -673,7 +672,8 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     Over the Sobol points only (the named rows sit near the baseline and would weight it),
     each claim out of the points that decide it (:func:`verdicts`: a failed design counts
     against the claim its failure disproves, so Algorithm 1 failing at U_0 lowers "W in
-    E(W*)"); ``of`` is that count and ``points`` the Sobol points in all.
+    E(W*)"); ``of`` is that count, ``count`` the points reproducing it, and ``points``
+    the Sobol points in all.
     """
     sobol = [r for r in rows if is_sobol(r)]
     decided = [verdicts(r) for r in sobol]
@@ -681,9 +681,10 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     out = {}
     for c in names:
         vs = [v[c] for v in decided if c in v]
-        out[c] = {"reproduced": vs.count(claims.REPRODUCED) / len(vs) if vs else 0.0,
+        count = vs.count(claims.REPRODUCED)
+        out[c] = {"reproduced": count / len(vs) if vs else 0.0,
                   "partly": vs.count(claims.PARTLY) / len(vs) if vs else 0.0,
-                  "of": len(vs), "points": len(sobol)}
+                  "count": count, "of": len(vs), "points": len(sobol)}
     return out
 
 
@@ -797,14 +798,15 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     engine = {**engine, "task_seconds": float(sum(r.get("seconds") or 0.0 for r in rows))}
     # Each row as computed, with what the analysis reads from it: the claims it decides
     # (atlas.verdicts) and each one's measurement (atlas.measurement).
-    rows = [{**r, "decided": verdicts(r),
-             "measurements": {c: measurement(r, c) for c in verdicts(r)}} for r in rows]
+    rows = [{**r, "decided": v, "measurements": {c: measurement(r, c) for c in v}}
+            for r, v in ((r, verdicts(r)) for r in rows)]
+    holds = holds_fraction(rows)
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
-            "holds": holds_fraction(rows), "paper_like": paper_like(rows),
+            "holds": holds, "paper_like": paper_like(rows),
             "nearest_reproducing": nearest_reproducing(rows),
-            "effects": {c: dimension_effects(rows, c)[:4] for c in holds_fraction(rows)}}
+            "effects": {c: dimension_effects(rows, c)[:4] for c in holds}}
 
 
 def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:

@@ -12,7 +12,7 @@ import numpy as np
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
-from softland.study.atlas import measurement, verdicts
+from softland.study.atlas import is_sobol, measurement, verdicts
 from softland.study.cases import trial_field as _field
 
 
@@ -114,7 +114,7 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     configurations without claims (a failed design, or no start state in C) are grey
     crosses, the baseline is a black star, the paper-like configuration a black diamond
     (hollow: the closest one, when none qualifies)."""
-    rows = [r for r in atlas["rows"] if str(r["id"]).startswith("sobol_")]
+    rows = [r for r in atlas["rows"] if is_sobol(r)]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
     n = 1 + len(claims_shown)

@@ -376,7 +376,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                 "`figures/data/atlas_rows/` for the current code version (the run resumes "
                 "from them).")
     from softland.study import cases
-    from softland.study.atlas import is_baseline, is_sobol, named_rows, verdicts
+    from softland.study.atlas import is_baseline, is_sobol, named_rows
 
     rows = atlas["rows"]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
@@ -422,7 +422,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                 "and the physical revisions the issue proposed, kept as rows):", "",
                 _table(["row", "what differs", *short.values()],
                        [[f"`{r['id']}`", why.get(r["id"], ""),
-                         *(verdicts(r).get(c, _not_decided(r)) for c in short)]
+                         *(r["decided"].get(c, _not_decided(r)) for c in short)]
                         for r in named]),
                 ""]
     pl = atlas["paper_like"]
@@ -519,11 +519,12 @@ def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
         return (f"The [claim atlas]({link}), which asks where in the space of the "
                 "paper's unspecified choices these verdicts change, has not completed yet.")
     h, pl = atlas["holds"], atlas["paper_like"]
-    names = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C certified",
-             "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
-             "naive_violates_X": "W = I violates X in every trial",
-             "sign_flips_often": "q_e flips often"}
-    held = "; ".join(f"{text} at {round(h[c]['reproduced'] * h[c]['of'])} of {h[c]['of']}"
+    # The paper's claims (and W* in C), the naive rule's by the paper's words.
+    names = {c: CLAIM_NAMES[c] for c in ("weight_exists", "invariant_set_certified",
+                                         "designed_keeps_X", "designed_stays_in_C",
+                                         "naive_violates_X", "sign_flips_often")}
+    names["naive_violates_X"] = "W = I violates X in every trial"
+    held = "; ".join(f"{text} at {h[c]['count']} of {h[c]['of']}"
                      for c, text in names.items() if c in h)
     points = next(iter(h.values()), {}).get("points", 0)
     verdict = (f"`{pl['id']}` reproduces every claim of the paper (the paper-like "
