@@ -561,3 +561,33 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
             {k: v for k, v in r.items() if k not in ("sign_flip_fraction", "max_violation")}
         assert ours["sign_flip_fraction"] == pytest.approx(r["sign_flip_fraction"], abs=1e-12)
         assert ours["max_violation"] == pytest.approx(r["max_violation"], abs=1e-9)
+
+
+@pytest.mark.parametrize("option", ["--configurations", "--trials", "--workers"])
+@pytest.mark.parametrize("value", ["0", "-3", "two"])
+def test_the_cli_rejects_counts_below_one(option, value, tmp_path, capsys):
+    """No configuration, no trial or no worker is a usage error naming the option, before
+    anything runs or is cached (0 trials used to be cached as a failed design)."""
+    with pytest.raises(SystemExit) as exit_:
+        atlas.main([option, value, "--out", str(tmp_path / "a.json"),
+                    "--cache", str(tmp_path / "rows")])
+    assert exit_.value.code == 2 and option in capsys.readouterr().err
+    assert not (tmp_path / "rows").exists() and not (tmp_path / "a.json").exists()
+
+
+def test_an_unreachable_scheduler_is_a_usage_error_naming_it(tmp_path, monkeypatch, capsys):
+    """--scheduler at an address where no dask scheduler answers: exit 2 with the address,
+    not a traceback from distributed's connect; nothing is cached."""
+    import dask.distributed
+
+    def refuse(address, *a, **k):
+        raise OSError(f"Timed out trying to connect to {address} after 30 s")
+
+    monkeypatch.setattr(dask.distributed, "Client", refuse)
+    with pytest.raises(SystemExit) as exit_:
+        atlas.main(["--scheduler", "tcp://127.0.0.1:1", "--configurations", "1",
+                    "--no-named", "--trials", "1", "--out", str(tmp_path / "a.json"),
+                    "--cache", str(tmp_path / "rows")])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "--scheduler" in err and "tcp://127.0.0.1:1" in err
+    assert not (tmp_path / "a.json").exists() and not list(tmp_path.glob("rows/*.json"))

@@ -452,6 +452,10 @@ def _store(path: Path, row: dict) -> None:
             os.unlink(tmp)
 
 
+class SchedulerUnreachableError(ConnectionError):
+    """``--scheduler ADDRESS`` names no reachable dask scheduler."""
+
+
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
               workers: int | None = None, cache_dir: Path | None = None,
               out=sys.stderr) -> tuple[list[dict], dict]:
@@ -494,7 +498,12 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
         futures: dict = {}
         try:
             if scheduler:
-                client = Client(scheduler)
+                try:
+                    client = Client(scheduler)
+                except OSError as err:  # unreachable or not a scheduler: name the argument
+                    raise SchedulerUnreachableError(
+                        f"scheduler {scheduler!r}: no dask scheduler answers there ({err})"
+                    ) from err
             else:
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, host="127.0.0.1",
@@ -842,14 +851,23 @@ def _interrupt(signum, frame):
 _EXIT = {"SIGTERM": 128 + signal.SIGTERM}
 
 
+def _positive(text: str) -> int:
+    """An argparse type: a whole number >= 1 (0 trials or configurations is no atlas)."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
-    parser.add_argument("--configurations", type=int, default=CONFIGURATIONS,
+    parser.add_argument("--configurations", type=_positive, default=CONFIGURATIONS,
                         help="Sobol points (a power of two keeps the design balanced)")
-    parser.add_argument("--trials", type=int, default=TRIALS, help="trials per rule x tuning")
+    parser.add_argument("--trials", type=_positive, default=TRIALS,
+                        help="trials per rule x tuning")
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--scheduler", default=None, help="address of a running dask scheduler")
-    parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers")
+    parser.add_argument("--workers", type=_positive, default=None, help="LocalCluster workers")
     parser.add_argument("--no-named", action="store_true", help="only the Sobol points")
     parser.add_argument("--out", type=Path, default=paths.DATA / "atlas.json")
     parser.add_argument("--cache", type=Path, default=None)
@@ -865,6 +883,8 @@ def main(argv: list[str] | None = None) -> None:
     try:
         rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers,
                                  args.cache)
+    except SchedulerUnreachableError as err:
+        parser.error(f"--scheduler: {err}")
     except KeyboardInterrupt as err:
         done, total = _stored_of(tasks, args.trials, args.cache)
         print(f"atlas interrupted: {done} of {total} configurations are stored in "
