@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from softland.study.report import render
+import pytest
+
+from softland.study.report import _table, render
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,3 +66,31 @@ def test_sign_flip_verdict_follows_the_ledger(tmp_path):
     files["design"]["parameters"]["often_fraction"] = flips / 2
     row = next(line for line in render(files).splitlines() if line.startswith("| q_e often"))
     assert row.endswith("| reproduced |") and f"'often' as >= {flips / 2:.0%}" in row
+
+
+def _cells(line: str) -> int:
+    """Cells of a markdown table line (escaped pipes are text, not separators)."""
+    return len(line.strip().strip("|").replace("\\|", "").split("|"))
+
+
+def test_every_table_row_has_its_headers_cells():
+    """Each table of the report: every row has as many cells as the header above it (a
+    row built from a string once split into one cell per character)."""
+    lines = (ROOT / "paper/report.md").read_text().splitlines()
+    tables = 0
+    for i, line in enumerate(lines[:-1]):
+        if line.startswith("|") and lines[i + 1].startswith("|---"):
+            tables += 1
+            width, j = _cells(line), i + 2
+            while j < len(lines) and lines[j].startswith("|"):
+                assert _cells(lines[j]) == width, (line, lines[j])
+                j += 1
+    assert tables >= 5
+
+
+def test_a_row_that_is_a_string_is_refused():
+    with pytest.raises(ValueError, match="header's 2 cells"):
+        _table(["a", "b"], ["xy"])
+    with pytest.raises(ValueError, match="header's 2 cells"):
+        _table(["a", "b"], [["x", "y", "z"]])
+    assert _table(["a", "b"], [["x", "y|z"]]).splitlines()[-1] == "| x | y\\|z |"

@@ -1,6 +1,8 @@
 """Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes bench.json.
 
-- ``offline``: each stage of the offline design, from scratch (no cache);
+- ``offline``: each stage of the offline design, from scratch (no cache), and in
+  ``inside_solvers`` a second design's time inside Clarabel, Qhull and HiGHS
+  (:func:`inside_solvers`): the part no change to softland's Python can remove;
 - ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed in closed
   loop: on the states of 20 landings (designed rule, slow tuning) from initial states
   spread uniformly over C, replayed in order by a fresh controller (so it sees the
@@ -24,6 +26,7 @@ Timings are measurements, not tests; targets are printed beside them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import time
@@ -165,6 +168,72 @@ def machine_floor(number: int = 20000) -> dict[str, float]:
             "daqp_solve_us": best(lambda: daqp.solve(H, f, A, b, lo, sense), number // 10)}
 
 
+@contextlib.contextmanager
+def inside_solvers():
+    """Time spent inside the offline design's solvers while the block runs, by solver.
+
+    Yields a dict filled on exit: ``clarabel_s`` (Clarabel's own reported solve time,
+    summed over every cvxpy solve, with ``clarabel_solves``), ``qhull_s`` (every Qhull
+    halfspace intersection and hull softland.polyhedra builds, ``qhull_calls``) and
+    ``highs_s`` (every HiGHS ``run`` and every ``linprog`` of softland's modules,
+    ``highs_calls``). The wrappers time calls without changing them; they are removed on
+    exit. These are the costs no change to softland's own Python can remove: the
+    offline design's floor for the algorithms and tolerances as they are.
+    """
+    import highspy
+    import scipy.optimize
+
+    from softland import invariance, polyhedra, systems
+
+    acc = {"clarabel_s": 0.0, "clarabel_solves": 0, "qhull_s": 0.0, "qhull_calls": 0,
+           "highs_s": 0.0, "highs_calls": 0}
+
+    def timed(fn, key):
+        def call(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                acc[f"{key}_s"] += time.perf_counter() - t
+                acc[f"{key}_calls"] += 1
+        return call
+
+    solve = cp.Problem.solve
+
+    def clarabel(self, *args, **kwargs):
+        try:
+            return solve(self, *args, **kwargs)
+        finally:
+            if self.solver_stats is not None and self.solver_stats.solve_time is not None:
+                acc["clarabel_s"] += self.solver_stats.solve_time
+                acc["clarabel_solves"] += 1
+
+    patches = [(cp.Problem, "solve", clarabel),
+               (highspy.Highs, "run", timed(highspy.Highs.run, "highs"))]
+    patches += [(polyhedra, name, timed(getattr(polyhedra, name), "qhull"))
+                for name in ("HalfspaceIntersection", "ConvexHull")]
+    patches += [(mod, "linprog", timed(scipy.optimize.linprog, "highs"))
+                for mod in (polyhedra, invariance, systems)]
+    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in patches]
+    for obj, name, new in patches:
+        setattr(obj, name, new)
+    try:
+        yield acc
+    finally:
+        for obj, name, old in saved:
+            setattr(obj, name, old)
+        acc["solvers_s"] = acc["clarabel_s"] + acc["qhull_s"] + acc["highs_s"]
+
+
+def offline_floor(case: CaseStudy) -> dict[str, float]:
+    """One more offline design with :func:`inside_solvers` on: its total and the time
+    inside Clarabel, Qhull and HiGHS (their sum is what the design cannot go below
+    without fewer or smaller solver calls)."""
+    with inside_solvers() as acc:
+        design = compute_design(case)
+    return {"total_s": design.seconds["total_s"], **acc}
+
+
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
     """The step timings of bench.json: both backends, closed loop and random order, cvxpy."""
     A, B = nominal_model(case)
@@ -224,6 +293,7 @@ def main(argv: list[str] | None = None) -> None:
     design = compute_design(case)
     wall = time.perf_counter() - t0
     s = design.seconds
+    floor_offline = offline_floor(case)
     steps = time_steps(design, case)
     default = steps["default_backend"]
     t1 = time.perf_counter()
@@ -236,7 +306,7 @@ def main(argv: list[str] | None = None) -> None:
         "offline": {"algorithm1_s": s["algorithm1_s"], "algorithm2_s": s["algorithm2_s"],
                     "certificate_s": s["certificate_s"],
                     "admissible_set_s": s["admissible_set_s"], "total_s": s["total_s"],
-                    "wall_s": wall},
+                    "wall_s": wall, "inside_solvers": floor_offline},
         "montecarlo": {"trials": sum(len(v) for v in runs.values()),
                        "steps": sum(t.steps for v in runs.values() for t in v),
                        "seconds": mc_s},
@@ -249,6 +319,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{'offline total [s]':<44}{s['total_s']:>14.1f}{TARGETS['offline_total_s']:>10.0f}")
     for k in ("algorithm1_s", "algorithm2_s", "certificate_s", "admissible_set_s"):
         print(f"{'  ' + k:<44}{s[k]:>14.2f}")
+    f = floor_offline
+    print(f"{'  inside solvers (a second design, ' + format(f['total_s'], '.1f') + ' s) [s]':<44}"
+          f"{f['solvers_s']:>14.2f}")
+    for k, n in (("clarabel", "solves"), ("qhull", "calls"), ("highs", "calls")):
+        print(f"{'    ' + k + ' (' + str(f[k + '_' + n]) + ' ' + n + ')':<44}{f[k + '_s']:>14.2f}")
     for key, label, target in (("mpc_step", "closed loop", "mpc_step_median_us"),
                                ("mpc_step_random", "random order", "mpc_step_random_median_us")):
         for backend, v in steps[key].items():

@@ -64,6 +64,9 @@ def _frac(row: dict, key: str) -> str:
 
 
 def _table(header: list[str], rows: list[list[object]]) -> str:
+    for r in rows:  # a string passed as a row would become one cell per character
+        if isinstance(r, str) or len(r) != len(header):
+            raise ValueError(f"table row {r!r} does not have the header's {len(header)} cells")
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |" for r in rows]
     return "\n".join(lines)
@@ -317,6 +320,16 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
                   "admissible_set_s": "C_xu (13)"}
         rows += [[f"– {stages[k]} [s]", f"{v:.2f}", "", ""]
                  for k, v in o.items() if k in stages]
+        inside = o.get("inside_solvers")
+        if inside:
+            rows += [[f"a second design ({inside['total_s']:.1f} s): time inside the solvers "
+                      "[s]", f"{inside['solvers_s']:.1f}", f"{t['offline_total_s']:g}",
+                      met(inside["solvers_s"], t["offline_total_s"])]]
+            rows += [[f"– {label}, {inside[key + '_' + n]} {n} [s]",
+                      f"{inside[key + '_s']:.2f}", "", ""]
+                     for key, label, n in (("clarabel", "Clarabel (the SDPs (10))", "solves"),
+                                           ("qhull", "Qhull (Pre (12), hulls)", "calls"),
+                                           ("highs", "HiGHS (LPs)", "calls"))]
         rows += [[f"MPC step, {name}{' (default)' if name == bench['default_backend'] else ''}, "
                   "median / p90 [µs]", f"{s['median_us']:.0f} / {s['p90_us']:.0f}",
                   f"{t['mpc_step_median_us']:g}" if name == bench["default_backend"] else "",
@@ -340,14 +353,21 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
             sp = bench["speedup"]
             rows.append(["speed-up over the reference (closed loop / random order)",
                          f"{sp['closed_loop']:.0f}x / {sp['random_order']:.0f}x", "", ""])
-        rows += [
-                 f"Monte Carlo, {bench['montecarlo']['trials']} trials "
-                  f"({bench['montecarlo']['steps']} steps) [s]",
-                  f"{bench['montecarlo']['seconds']:.1f}", f"{t['montecarlo_s']:g}",
-                  met(bench["montecarlo"]["seconds"], t["montecarlo_s"])]
+        rows.append([f"Monte Carlo, {bench['montecarlo']['trials']} trials "
+                     f"({bench['montecarlo']['steps']} steps) [s]",
+                     f"{bench['montecarlo']['seconds']:.1f}", f"{t['montecarlo_s']:g}",
+                     met(bench["montecarlo"]["seconds"], t["montecarlo_s"])])
         out += [f"Measured by `nox -s bench` (softland {bench['softland_version']}, Python "
                 f"{bench['python']}, {bench['machine']}); the targets are the issues':", "",
                 _table(["measure", "value", "target", ""], rows)]
+        if inside:
+            verdict = ("exceeds" if inside["solvers_s"] > t["offline_total_s"]
+                       else "stays below")
+            out += ["", f"The time inside Clarabel, Qhull and HiGHS alone "
+                    f"({inside['solvers_s']:.1f} s of {inside['total_s']:.1f} s) {verdict} the "
+                    f"{t['offline_total_s']:g} s target of the offline design: a change to "
+                    "softland's own Python cannot remove it, only fewer or smaller solver "
+                    "calls can (Algorithm 1's SDPs, Algorithm 2's Pre in R^5)."]
     if sessions:
         out += ["", sessions_table(sessions)]
     return "\n".join(out)

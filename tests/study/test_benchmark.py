@@ -1,0 +1,47 @@
+"""The benchmark's accounting of time inside the solvers (not a timing test)."""
+
+from __future__ import annotations
+
+import time
+
+import cvxpy as cp
+import numpy as np
+import pytest
+import scipy.spatial
+
+from softland import polyhedra
+from softland.polyhedra import Polytope
+from softland.study.benchmark import inside_solvers
+from softland.synthesis import design_weight
+from softland.systems import PolytopicSystem
+
+
+def test_inside_solvers_counts_each_solver_and_restores_it():
+    """A 1-state SDP line search, a hull and a Chebyshev LP inside the block: each solver
+    is counted, its time lies within the block's wall time, and on exit the solvers are
+    the libraries' own again."""
+    sys1 = PolytopicSystem(np.full((1, 1, 1), 0.5), np.full((1, 1, 1), 1.0))
+    box = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
+    t0 = time.perf_counter()
+    with inside_solvers() as acc:
+        d = design_weight(sys1, box, box)
+        Polytope.from_vertices(np.array([[0, 0], [1, 0], [0, 1], [1, 1.0]]))
+        polyhedra.chebyshev_center(np.array([[1.0], [-1.0]]), np.array([1.0, 1.0]))
+    wall = time.perf_counter() - t0
+    assert acc["clarabel_solves"] >= d.solves > 0
+    assert acc["qhull_calls"] >= 1 and acc["highs_calls"] >= 1
+    assert 0.0 < acc["clarabel_s"] and 0.0 < acc["qhull_s"] and 0.0 < acc["highs_s"]
+    assert acc["solvers_s"] == pytest.approx(acc["clarabel_s"] + acc["qhull_s"]
+                                             + acc["highs_s"], rel=1e-12)
+    assert acc["solvers_s"] <= wall
+    assert polyhedra.ConvexHull is scipy.spatial.ConvexHull
+    assert polyhedra.HalfspaceIntersection is scipy.spatial.HalfspaceIntersection
+    assert cp.Problem.solve.__name__ == "solve"
+
+
+def test_inside_solvers_restores_the_solvers_after_an_error():
+    with pytest.raises(RuntimeError, match="inside"):
+        with inside_solvers():
+            raise RuntimeError("inside")
+    assert polyhedra.ConvexHull is scipy.spatial.ConvexHull
+    assert cp.Problem.solve.__qualname__ == "Problem.solve"
