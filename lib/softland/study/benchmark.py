@@ -1,7 +1,7 @@
 """Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache), and in
-  ``inside_solvers`` a second design's time inside Clarabel, Qhull and HiGHS
+  ``inside_solvers`` how much of it was spent inside Clarabel, Qhull and HiGHS
   (:func:`inside_solvers`): the part no change to softland's Python can remove;
 - ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed in closed
   loop: on the states of 20 landings (designed rule, slow tuning) from initial states
@@ -225,15 +225,6 @@ def inside_solvers():
         acc["solvers_s"] = acc["clarabel_s"] + acc["qhull_s"] + acc["highs_s"]
 
 
-def offline_floor(case: CaseStudy) -> dict[str, float]:
-    """One more offline design with :func:`inside_solvers` on: its total and the time
-    inside Clarabel, Qhull and HiGHS (their sum is what the design cannot go below
-    without fewer or smaller solver calls)."""
-    with inside_solvers() as acc:
-        design = compute_design(case)
-    return {"total_s": design.seconds["total_s"], **acc}
-
-
 def time_steps(design, case: CaseStudy) -> dict[str, object]:
     """The step timings of bench.json: both backends, closed loop and random order, cvxpy."""
     A, B = nominal_model(case)
@@ -290,10 +281,11 @@ def main(argv: list[str] | None = None) -> None:
                   f"{v['max_us']:.0f} us")
         return
     t0 = time.perf_counter()
-    design = compute_design(case)
+    # The wrappers cost ~1 us a call against ms-long solves: the stage times stand.
+    with inside_solvers() as floor_offline:
+        design = compute_design(case)
     wall = time.perf_counter() - t0
     s = design.seconds
-    floor_offline = offline_floor(case)
     steps = time_steps(design, case)
     default = steps["default_backend"]
     t1 = time.perf_counter()
@@ -320,8 +312,7 @@ def main(argv: list[str] | None = None) -> None:
     for k in ("algorithm1_s", "algorithm2_s", "certificate_s", "admissible_set_s"):
         print(f"{'  ' + k:<44}{s[k]:>14.2f}")
     f = floor_offline
-    print(f"{'  inside solvers (a second design, ' + format(f['total_s'], '.1f') + ' s) [s]':<44}"
-          f"{f['solvers_s']:>14.2f}")
+    print(f"{'  of which inside the solvers [s]':<44}{f['solvers_s']:>14.2f}")
     for k, n in (("clarabel", "solves"), ("qhull", "calls"), ("highs", "calls")):
         print(f"{'    ' + k + ' (' + str(f[k + '_' + n]) + ' ' + n + ')':<44}{f[k + '_s']:>14.2f}")
     for key, label, target in (("mpc_step", "closed loop", "mpc_step_median_us"),

@@ -322,8 +322,8 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
                  for k, v in o.items() if k in stages]
         inside = o.get("inside_solvers")
         if inside:
-            rows += [[f"a second design ({inside['total_s']:.1f} s): time inside the solvers "
-                      "[s]", f"{inside['solvers_s']:.1f}", f"{t['offline_total_s']:g}",
+            rows += [["of the offline design, time inside the solvers [s]",
+                      f"{inside['solvers_s']:.1f}", f"{t['offline_total_s']:g}",
                       met(inside["solvers_s"], t["offline_total_s"])]]
             rows += [[f"– {label}, {inside[key + '_' + n]} {n} [s]",
                       f"{inside[key + '_s']:.2f}", "", ""]
@@ -364,7 +364,7 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
             verdict = ("exceeds" if inside["solvers_s"] > t["offline_total_s"]
                        else "stays below")
             out += ["", f"The time inside Clarabel, Qhull and HiGHS alone "
-                    f"({inside['solvers_s']:.1f} s of {inside['total_s']:.1f} s) {verdict} the "
+                    f"({inside['solvers_s']:.1f} s of {o['total_s']:.1f} s) {verdict} the "
                     f"{t['offline_total_s']:g} s target of the offline design: a change to "
                     "softland's own Python cannot remove it, only fewer or smaller solver "
                     "calls can (Algorithm 1's SDPs, Algorithm 2's Pre in R^5)."]
