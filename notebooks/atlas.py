@@ -63,11 +63,10 @@ print("not varied:", atlas.NOT_VARIED)
 # claim out of the points that decide it (`atlas.verdicts`: a failed design counts
 # against the claim its failure disproves; the named rows near the baseline are not
 # counted), recomputed from the rows with the report's rules (`softland.study.claims`),
-# and the
-# dimensions ranked by the spread of the claim's measurement (`atlas.measurement`: the
-# fraction of trials behind it, or the flip fraction over the ledger's 'often') over the
-# quartiles of their scale (levels for a factor): a marginal measure that says what to
-# plot, not a model.
+# and the dimensions ranked by the spread of the claim's measurement
+# (`atlas.measurement`: the fraction of trials behind it, or the flip fraction over the
+# ledger's 'often') over the quartiles of their scale (levels for a factor): a marginal
+# measure that says what to plot, not a model.
 
 # %%
 assert data is None or atlas.holds_fraction(data["rows"]) == data["holds"], \

@@ -421,6 +421,20 @@ def _committed_rows() -> list[dict]:
     return [json.loads(p.read_text()) for p in stored if p.exists()]
 
 
+def test_the_committed_rows_decided_verdicts_are_recomputed_ones():
+    """atlas.json stores each row's decided claims and measurements (read by the report,
+    the figure and atlas.decided); they are what atlas.verdicts and atlas.measurement give
+    for the row now, so stored state cannot drift from the rules."""
+    committed = atlas.load()
+    if committed is None:
+        pytest.skip("no atlas.json committed")
+    for r in committed["rows"]:
+        bare = {k: v for k, v in r.items() if k not in ("decided", "measurements")}
+        assert r["decided"] == atlas.verdicts(bare), r["id"]
+        assert r["measurements"] == {c: atlas.measurement(bare, c) for c in r["decided"]}, \
+            r["id"]
+
+
 @pytest.mark.parametrize("kind", ["ok", "failed"])
 def test_a_committed_atlas_row_reproduces_at_this_code(kind):
     """The committed atlas is a result of this code, not only of the code version it was

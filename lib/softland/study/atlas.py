@@ -564,8 +564,7 @@ def distance(values: dict[str, object]) -> float:
             s += (d.unit(v) - d.unit(b)) ** 2
     # A named row's override of a ledger value that is not a dimension (``_rci_xq_max``)
     # counts as a factor.
-    ledger = CaseStudy()
-    s += sum(float(v != getattr(ledger, k[1:])) for k, v in values.items() if k.startswith("_"))
+    s += sum(float(v != getattr(_B, k[1:])) for k, v in values.items() if k.startswith("_"))
     return math.sqrt(s)
 
 
@@ -670,6 +669,11 @@ def verdicts(row: dict) -> dict[str, str]:
     return out
 
 
+def decided(row: dict) -> dict[str, str]:
+    """:func:`verdicts` of a row, read from the row where :func:`atlas_json` stored them."""
+    return row["decided"] if "decided" in row else verdicts(row)
+
+
 def is_sobol(row: dict) -> bool:
     """A point of the Sobol design (the sample of the space), not a named row."""
     return str(row.get("id", "")).startswith("sobol_")
@@ -685,11 +689,13 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     the Sobol points in all.
     """
     sobol = [r for r in rows if is_sobol(r)]
-    decided = [verdicts(r) for r in sobol]
-    names = next((list(v) for r, v in zip(sobol, decided) if r.get("claims")), [])
+    # verdicts, not the stored `decided`: the atlas notebook checks atlas.json's fractions
+    # by recomputing them from the rows.
+    by_row = [verdicts(r) for r in sobol]
+    names = next((list(v) for r, v in zip(sobol, by_row) if r.get("claims")), [])
     out = {}
     for c in names:
-        vs = [v[c] for v in decided if c in v]
+        vs = [v[c] for v in by_row if c in v]
         count = vs.count(claims.REPRODUCED)
         out[c] = {"reproduced": count / len(vs) if vs else 0.0,
                   "partly": vs.count(claims.PARTLY) / len(vs) if vs else 0.0,
@@ -725,7 +731,7 @@ def measurement(row: dict, claim: str) -> float:
             return min(1.0, flips / configure(row["values"]).often_fraction)
         frac = sum(r[key] for r in mine) / sum(r["trials"] for r in mine)
         return 1.0 - frac if claim.startswith("designed_") else frac
-    return float(verdicts(row)[claim] == claims.REPRODUCED)
+    return float(decided(row)[claim] == claims.REPRODUCED)
 
 
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:
@@ -742,7 +748,7 @@ def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[
     the quartile bins of the 2nd dimension, gamma_ratio, alternate with the halves of the
     8th, start_distance: a test shows it), so the plot, not the rank, is the evidence.
     """
-    ok = [r for r in rows if is_sobol(r) and claim in verdicts(r)]
+    ok = [r for r in rows if is_sobol(r) and claim in decided(r)]
     scores = [measurement(r, claim) for r in ok]
     out = []
     for d in DIMENSIONS:

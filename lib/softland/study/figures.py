@@ -12,7 +12,7 @@ import numpy as np
 from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
-from softland.study.atlas import is_sobol, measurement, verdicts
+from softland.study.atlas import decided, is_sobol, measurement
 from softland.study.cases import trial_field as _field
 
 
@@ -146,7 +146,7 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
 
         sc = ax.scatter(*xy(ok), s=18, c=[measurement(r, claim) for r in ok], cmap="RdYlGn",
                         vmin=0.0, vmax=1.0, edgecolors="none", zorder=2)
-        held = [r for r in ok if verdicts(r).get(claim) == "reproduced"]
+        held = [r for r in ok if decided(r).get(claim) == "reproduced"]
         ax.scatter(*xy(held), s=60, facecolors="none", edgecolors="k", linewidths=0.8,
                    label="reproduced", zorder=3)
         ax.scatter(*xy(failed), s=14, c="0.6", marker="x", label="not evaluated", zorder=1)
