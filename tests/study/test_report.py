@@ -94,3 +94,22 @@ def test_a_row_that_is_a_string_is_refused():
     with pytest.raises(ValueError, match="header's 2 cells"):
         _table(["a", "b"], [["x", "y", "z"]])
     assert _table(["a", "b"], [["x", "y|z"]]).splitlines()[-1] == "| x | y\\|z |"
+
+
+def test_the_solver_time_sentence_follows_the_bench():
+    """The timings' sentence on the time inside the solvers says what bench.json says:
+    above the target 'exceeds', at or below 'stays below', and nothing for a NaN (a
+    comparison that is false both ways must not read as 'below')."""
+    import copy
+
+    from softland.study.report import _timings, load
+
+    bench = load()["bench"]
+    target = bench["targets"]["offline_total_s"]
+    for value, word in ((target + 1.0, "exceeds"), (target, "stays below"),
+                        (float("nan"), None)):
+        b = copy.deepcopy(bench)
+        b["offline"]["inside_solvers"]["solvers_s"] = value
+        text = _timings(b, None)
+        assert ("exceeds" in text) == (word == "exceeds")
+        assert ("stays below" in text) == (word == "stays below")

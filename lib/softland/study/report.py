@@ -360,9 +360,11 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
         out += [f"Measured by `nox -s bench` (softland {bench['softland_version']}, Python "
                 f"{bench['python']}, {bench['machine']}); the targets are the issues':", "",
                 _table(["measure", "value", "target", ""], rows)]
-        if inside:
-            verdict = ("exceeds" if inside["solvers_s"] > t["offline_total_s"]
-                       else "stays below")
+        # A NaN (no such run) compares false both ways: no sentence rather than a wrong one.
+        verdict = None if not inside else (
+            "exceeds" if inside["solvers_s"] > t["offline_total_s"] else
+            "stays below" if inside["solvers_s"] <= t["offline_total_s"] else None)
+        if verdict:
             out += ["", f"The time inside Clarabel, Qhull and HiGHS alone "
                     f"({inside['solvers_s']:.1f} s of {o['total_s']:.1f} s) {verdict} the "
                     f"{t['offline_total_s']:g} s target of the offline design: a change to "
