@@ -47,6 +47,21 @@ print("atlas.json:", "missing: run `nox -s atlas`" if data is None else
       f"{data['engine']['name']} {data['engine']['version']} ({data['engine']['scheduler']})")
 
 # %% [markdown]
+# ## Which code computed the rows
+#
+# Each row records the code version that computed it (`softland.study.provenance`: the
+# code a row runs without its prose, and the values it reads). Rows of an older version
+# stand while a recomputation at the current code agrees with them within
+# `atlas.AGREEMENT` (a test checks a fixed sample); `nox -s atlas -- --refresh`
+# recomputes them.
+
+# %%
+if data is not None:
+    print("current code version:", atlas.version())
+    print("rows per version:", atlas.versions(data["rows"])["rows"])
+    print("agreement tolerances:", atlas.AGREEMENT)
+
+# %% [markdown]
 # ## The dimensions
 #
 # Every choice the paper leaves open that the atlas varies, with its range and scale; the

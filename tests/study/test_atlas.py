@@ -9,12 +9,12 @@ import json
 import math
 import re
 import signal
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from softland.study import atlas, claims
+from softland.study.atlas import runner, task
 from softland.study.case_study import CaseStudy
 
 
@@ -76,11 +76,12 @@ def test_named_rows_change_only_what_their_label_says(row_id, over, why):
 
 
 def test_row_key_changes_with_every_input():
+    """A row's name is its configuration and trial count; the code version is in the row."""
     v = dict(atlas.BASELINE)
-    k = atlas.row_key(v, 50, "abc")
-    assert k == atlas.row_key(dict(v), 50, "abc")
-    assert k != atlas.row_key({**v, "dt": 0.25}, 50, "abc")
-    assert k != atlas.row_key(v, 51, "abc") and k != atlas.row_key(v, 50, "abd")
+    k = atlas.row_key(v, 50)
+    assert k == atlas.row_key(dict(v), 50)
+    assert k != atlas.row_key({**v, "dt": 0.25}, 50)
+    assert k != atlas.row_key(v, 51)
 
 
 def _row(row_id, values, missed=()):
@@ -158,7 +159,8 @@ def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch
     again, _ = atlas.run_atlas(tasks, 2, workers=2, cache_dir=tmp_path, out=io.StringIO())
     assert again == rows
     monkeypatch.undo()
-    lost = tmp_path / f"{atlas.row_key(tasks[1][1], 2, atlas.code_version())}.json"
+    assert {r["version"] for r in rows} == {atlas.version()}  # each row says its version
+    lost = tmp_path / f"{atlas.row_key(tasks[1][1], 2)}.json"
     lost.unlink()
     out = io.StringIO()
     resumed, _ = atlas.run_atlas(tasks, 2, workers=1, cache_dir=tmp_path, out=out)
@@ -208,42 +210,18 @@ def test_dimension_effects_rank_by_the_measurement_where_no_verdict_differs():
     assert eff[1]["dimension"] == "gamma_ratio" and abs(eff[1]["effect"] - 0.4) <= 0.05
 
 
-def test_code_version_hashes_what_a_row_runs():
-    """The rows' code hash covers the design, closed loop, Monte Carlo and claims with every
-    softland module they import (the MPC, the invariance code, the exact recheck the design
-    runs), and not the baselines, plotting, report or this analysis: editing those keeps
-    the stored rows."""
-    names = {str(f.relative_to(f.parents[1] if f.parent.name == "study" else f.parent))
-             for f in atlas.task_files()}
-    assert {"mpc.py", "rounding.py", "invariance.py", "synthesis.py", "relaxed_input.py",
-            "simulation.py", "exact.py", "polyhedra.py", "tolerances.py", "study/design.py",
-            "study/closed_loop.py", "study/montecarlo.py", "study/claims.py",
-            "study/vehicle.py", "study/case_study.py"} <= names
-    assert not names & {"miqp.py", "plotting.py", "__init__.py", "study/baselines.py",
-                        "study/report.py", "study/atlas.py", "study/figures.py",
-                        "study/readings.py"}
-    # What is left out as documentation holds data only: no function or class to run.
-    import ast
-    import importlib
-
-    for name in atlas.DOCUMENTATION:
-        tree = ast.parse(Path(importlib.import_module(name).__file__).read_text())
-        assert all(isinstance(node, (ast.Expr, ast.Assign, ast.AnnAssign, ast.ImportFrom))
-                   for node in tree.body)
-
-
 def test_progress_line_says_done_total_and_time_left():
     """The progress line counts configurations and estimates the time left from the ones
     computed in this run (cached ones cost nothing); before the first, it says so."""
-    t0 = atlas.time.perf_counter() - 120.0  # two minutes ago
-    line = atlas._progress(10, 50, t0, cached=6)  # 4 computed in 2 min: 40 left, ~20 min
+    t0 = runner.time.perf_counter() - 120.0  # two minutes ago
+    line = runner._progress(10, 50, t0, cached=6)  # 4 computed in 2 min: 40 left, ~20 min
     assert "10/50 configurations done (6 from cache)" in line
     left = float(re.search(r"~([0-9.]+) min left", line).group(1))
     assert abs(left - 20.0) < 0.5
-    assert "after the first computed configuration" in atlas._progress(6, 50, t0, cached=6)
-    assert "nan" not in atlas._progress(6, 50, t0, cached=6)
+    assert "after the first computed configuration" in runner._progress(6, 50, t0, cached=6)
+    assert "nan" not in runner._progress(6, 50, t0, cached=6)
     # By expected cost: the 4 computed cost 40 of the 50 left before them, so 10 remain.
-    line = atlas._progress(10, 50, t0, cached=6, cost_done=40.0, cost_left=10.0)
+    line = runner._progress(10, 50, t0, cached=6, cost_done=40.0, cost_left=10.0)
     assert abs(float(re.search(r"~([0-9.]+) min left", line).group(1)) - 0.5) < 0.05
     assert "[####................] 10/50" in line
 
@@ -252,7 +230,7 @@ def test_a_worker_on_other_code_refuses_the_task(tmp_path):
     """A worker whose code version is not the driver's would cache a row of other code
     under the driver's key: it raises instead (a task error, which is not cached)."""
     with pytest.raises(RuntimeError, match="code version"):
-        atlas._cached_evaluate("x", dict(atlas.BASELINE), 2, "not-this-code", str(tmp_path))
+        runner._cached_evaluate("x", dict(atlas.BASELINE), 2, "not-this-code", str(tmp_path))
     assert not list(tmp_path.iterdir())
 
 
@@ -276,8 +254,8 @@ def test_an_interrupted_atlas_keeps_its_rows_and_stops_its_cluster(tmp_path):
              ("conv_q", named["sweep: U = conv(Q)"])]
     with pytest.raises(KeyboardInterrupt):
         atlas.run_atlas(tasks, 50, workers=1, cache_dir=tmp_path, out=_InterruptAfterFirstRow())
-    assert atlas._stored_of(tasks, 50, tmp_path) == (1, 2)
-    assert (tmp_path / f"{atlas.row_key(tasks[0][1], 50, atlas.code_version())}.json").exists()
+    assert runner._stored_of(tasks, 50, tmp_path) == (1, 2)
+    assert (tmp_path / f"{atlas.row_key(tasks[0][1], 50)}.json").exists()
     assert multiprocessing.active_children() == []
 
 
@@ -290,7 +268,7 @@ def test_the_cli_reports_an_interrupt_and_how_to_resume(tmp_path, monkeypatch, c
         os.kill(os.getpid(), signal.SIGTERM)  # delivered to main's handler
         raise AssertionError("SIGTERM did not interrupt the run")
 
-    monkeypatch.setattr(atlas, "run_atlas", terminated)
+    monkeypatch.setattr(runner, "run_atlas", terminated)
     before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(SystemExit) as stop:
         atlas.main(["--configurations", "2", "--cache", str(tmp_path),
@@ -403,22 +381,21 @@ def test_the_longest_configurations_run_first(tmp_path):
     bad = {**atlas.BASELINE, "gamma_ratio": 0.5}  # fails in < 1 s, whatever dt
     tasks = [("cheap", {**bad, "dt": 1.0}), ("dear", {**bad, "dt": 0.1})]
     atlas.run_atlas(tasks, 2, workers=1, cache_dir=tmp_path, out=io.StringIO())
-    written = {name: (tmp_path / f"{atlas.row_key(v, 2, atlas.code_version())}.json")
+    written = {name: (tmp_path / f"{atlas.row_key(v, 2)}.json")
                .stat().st_mtime_ns for name, v in tasks}
     assert written["dear"] < written["cheap"]
 
 
 def _committed_rows() -> list[dict]:
     """The committed atlas's rows: ``atlas.json`` once written, else the stored rows."""
-    from softland.study import paths
-
     committed = atlas.load()
     if committed is not None:
         return committed["rows"]
-    version = atlas.code_version()  # the stored rows of the run at this code version
-    stored = (paths.ATLAS_ROWS / f"{atlas.row_key(v, atlas.TRIALS, version)}.json"
+    from softland.study import paths
+
+    stored = (atlas.read_row(paths.ATLAS_ROWS / f"{atlas.row_key(v, atlas.TRIALS)}.json")
               for _, v in atlas.tasks_for(atlas.CONFIGURATIONS, atlas.SEED))
-    return [json.loads(p.read_text()) for p in stored if p.exists()]
+    return [r for r in stored if r is not None]
 
 
 def test_the_committed_rows_decided_verdicts_are_recomputed_ones():
@@ -435,32 +412,105 @@ def test_the_committed_rows_decided_verdicts_are_recomputed_ones():
             r["id"]
 
 
-@pytest.mark.parametrize("kind", ["ok", "failed"])
-def test_a_committed_atlas_row_reproduces_at_this_code(kind):
-    """The committed atlas is a result of this code, not only of the code version it was
-    computed at: the cheapest committed row of each kind (a design with its Monte Carlo, a
-    recorded failure), recomputed now from its values, gives the same row. Counts and
-    verdicts exactly; slacks and fractions to 1e-9 (LP and QP round-off, seeded trials)."""
+#: The sample of committed rows recomputed at every test run, by a rule fixed before
+#: looking at the recomputations: the cheapest committed row (by its task time) of each
+#: kind a reader relies on.
+SAMPLE_KINDS = {
+    "a designed row with its Monte Carlo": lambda r: r["design"] == "ok" and r["runs"],
+    "a failed design": lambda r: r["design"] == "failed",
+    "a row where W* flips in >= 10 % of a tuning's steps": lambda r: any(
+        run["rule"] == "designed" and run["sign_flip_fraction"] >= 0.10 for run in r["runs"]),
+}
+
+
+@pytest.mark.parametrize("kind", list(SAMPLE_KINDS))
+def test_a_committed_atlas_row_agrees_with_this_code(kind):
+    """The committed atlas stands at this code within the tolerances of
+    softland.study.atlas.agreement: the sampled row recomputed now from its values has the
+    same verdicts, design outcome, error type and Algorithm 1 k, counts within 2 of 50
+    trials, flip fractions within 0.02, certificate slacks of the same sign within the
+    margin (vertex counts are not compared). A change that moves a verdict fails here; the
+    stored rows of an older version are then refreshed (nox -s atlas -- --refresh)."""
     # A task error (a lost worker) is not a result of the code: never committed, skipped.
-    rows = [r for r in _committed_rows() if r["design"] == kind
+    rows = [r for r in _committed_rows() if SAMPLE_KINDS[kind](r)
             and not str(r.get("reason") or "").startswith(atlas.TASK_ERROR)]
-    assert rows, f"no committed atlas row with design {kind!r}"
+    assert rows, f"no committed atlas row of kind {kind!r}"
     row = min(rows, key=lambda r: (r.get("seconds", math.inf), r["id"]))
     again = atlas.evaluate(row["id"], row["values"], atlas.TRIALS)
-    assert again["design"] == row["design"] and again["reason"] == row["reason"]
-    assert again["claims"] == row["claims"]
-    if kind == "failed":
-        return
-    assert again["algorithm1_k"] == row["algorithm1_k"]
-    assert again["C_vertices"] == row["C_vertices"]
-    assert again["certificate_min_slack"] == pytest.approx(row["certificate_min_slack"],
-                                                           abs=1e-9)
-    for new, old in zip(again["runs"], row["runs"], strict=True):
-        for key, value in old.items():
-            if isinstance(value, float):
-                assert new[key] == pytest.approx(value, abs=1e-9), (new["rule"], key)
-            else:
-                assert new[key] == value, (new["rule"], new["tuning"], key)
+    assert again["version"] == atlas.version()
+    assert atlas.differences(row, again) == [], row["id"]
+    # A borderline verdict (a count within its tolerance across a threshold) is allowed
+    # but must be recorded: the committed row then says so, or a refresh will.
+    soft = atlas.borderline(row, again)
+    if soft:
+        print(f"{row['id']}: borderline verdicts {soft}")
+
+
+def test_differences_name_what_a_reader_would_see_change():
+    """The comparison itself: solver-precision moves pass, a verdict or a count past its
+    tolerance is named."""
+    runs = [{"rule": r, "tuning": t, "trials": 50, "violated_X": 0, "violated_X_visible": 0,
+             "left_C": 0, "reached_target": 50, "sign_flip_fraction": 0.10}
+            for t in ("fast", "slow") for r in ("designed", "naive")]
+    claims_ = {**{c: claims.REPRODUCED for c in atlas.PAPER_CLAIMS},
+               "naive_leaves_C": claims.NOT_REPRODUCED}
+    old = {"id": "x", "values": dict(atlas.BASELINE), "design": "ok", "algorithm1_k": 3,
+           "certificate_min_slack": 8.5e-4, "max_wWw": 0.86, "C_vertices": 96, "runs": runs,
+           "claims": claims_}
+    moved = {**old, "C_vertices": 97, "certificate_min_slack": 8.4e-4, "max_wWw": 0.8605,
+             "runs": [{**r, "sign_flip_fraction": 0.115} for r in runs]}
+    assert atlas.differences(old, moved) == [] and atlas.borderline(old, moved) == {}
+    # One naive trial of 100 leaving C: 'not reproduced' -> 'partly', a borderline change.
+    grazed = {**old, "runs": [{**r, "left_C": int(r["rule"] == "naive" and r["tuning"] ==
+                                                   "slow")} for r in runs],
+              "claims": {**claims_, "naive_leaves_C": claims.PARTLY}}
+    assert atlas.differences(old, grazed) == []
+    assert atlas.borderline(old, grazed) == {
+        "naive_leaves_C": [claims.NOT_REPRODUCED, claims.PARTLY]}
+    worse = {**moved, "runs": [{**r, "left_C": 3} for r in runs]}
+    assert any("left_C: 0 -> 3" in d for d in atlas.differences(old, worse))
+    assert any(d.startswith("verdict designed_stays_in_C")
+               for d in atlas.differences(old, worse))
+    flipped = {**old, "certificate_min_slack": -1e-5}
+    assert any("certificate_min_slack" in d for d in atlas.differences(old, flipped))
+    verdict = {**old, "claims": {**claims_, "sign_flips_often": claims.PARTLY}}
+    assert any(d.startswith("verdict sign_flips_often")
+               for d in atlas.differences(old, verdict))
+    failed = {"id": "x", "values": old["values"], "design": "failed", "runs": [],
+              "reason": "InvarianceError: y", "claims": {}}
+    typed = {**failed, "error": "InvarianceError", "reason": "InvarianceError: z"}
+    assert atlas.differences(failed, typed) == []  # legacy reason prefix = the typed error
+    with pytest.raises(ValueError, match="old, new"):
+        atlas.differences(old, {**old, "values": {}})
+
+
+def test_rows_of_another_version_are_kept_and_refreshed_on_request(tmp_path, capsys):
+    """A stored row of another code version is read as it is (no cluster, no recompute);
+    --refresh recomputes it, records which verdicts changed, and atlas.json lists the
+    versions and what the refresh changed."""
+    bad = {**atlas.BASELINE, "gamma_ratio": 0.5}  # fails in < 1 s
+    path = tmp_path / f"{atlas.row_key(bad, 2)}.json"
+    old = {"id": "bad", "values": bad, "version": "an-old-one", "design": "failed",
+           "reason": "InfeasibleDesignError: as it was", "runs": [], "claims": {}}
+    path.write_text(json.dumps(old))
+    rows, engine = atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path,
+                                   out=io.StringIO())
+    assert rows[0]["version"] == "an-old-one" and engine["code_version"] == atlas.version()
+    rows, engine = atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path,
+                                   out=io.StringIO(), refresh=True)
+    new = atlas.read_row(path)
+    assert new["version"] == atlas.version() == rows[0]["version"]
+    assert new["error"] == "ValueError" and new["replaced"]["version"] == "an-old-one"
+    # The old row decided "W in E(W*)" (its error); the new one's error decides nothing.
+    assert new["replaced"]["verdicts_changed"] == {
+        "weight_exists": [claims.NOT_REPRODUCED, None]}
+    data = atlas.atlas_json(rows, engine, 1)
+    assert data["versions"]["rows"] == {atlas.version(): 1}
+    assert data["refreshed"]["rows"] == 1 and data["refreshed"]["verdicts_changed"] == 1
+    # A second refresh finds every row current: nothing to compute, no cluster.
+    out = io.StringIO()
+    atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path, out=out, refresh=True)
+    assert "1/1 configurations done (1 from cache)" in out.getvalue()
 
 
 def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove():
@@ -529,7 +579,7 @@ def test_an_atlas_with_task_errors_is_not_written(tmp_path, monkeypatch, capsys)
     it, writes no atlas.json, and exits non-zero, so a rerun retries the task."""
     lost = {"id": "sobol_000", "values": {}, "design": "failed", "runs": [], "claims": {},
             "reason": f"{atlas.TASK_ERROR} KilledWorker: gone"}
-    monkeypatch.setattr(atlas, "run_atlas", lambda *a, **k: ([lost], {"trials": 1}))
+    monkeypatch.setattr(runner, "run_atlas", lambda *a, **k: ([lost], {"trials": 1}))
     out = tmp_path / "atlas.json"
     with pytest.raises(SystemExit) as exit_:
         atlas.main(["--configurations", "1", "--no-named", "--out", str(out)])
@@ -569,7 +619,7 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
     case = dataclasses.replace(CaseStudy(), trials=atlas.TRIALS)
     runs = run(load_design(paths.DESIGN), case)
     for r in row["runs"]:
-        ours = atlas._run_summary(runs[(r["rule"], r["tuning"])], r["rule"], r["tuning"],
+        ours = task._run_summary(runs[(r["rule"], r["tuning"])], r["rule"], r["tuning"],
                                   case.visible_violation)
         assert {k: ours[k] for k in r if k not in ("sign_flip_fraction", "max_violation")} == \
             {k: v for k, v in r.items() if k not in ("sign_flip_fraction", "max_violation")}

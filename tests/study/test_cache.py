@@ -9,7 +9,7 @@ import pytest
 
 import softland
 from softland.polyhedra import Polytope
-from softland.study import cache
+from softland.study import cache, provenance
 from softland.tolerances import DEFAULT
 
 CALLS: list[tuple] = []
@@ -60,20 +60,28 @@ def test_any_changed_argument_misses(store):
     assert len(CALLS) == 7
 
 
-def test_version_change_misses(store, monkeypatch):
+def test_a_release_bump_alone_keeps_the_entry(store, monkeypatch):
+    """The key is the code that runs, not the release number (provenance's one policy)."""
     x, P = _args()
     cache.cached(expensive, x, P, location=store)
     monkeypatch.setattr(softland, "__version__", softland.__version__ + ".post1")
-    assert not cache.is_cached(expensive, x, P, location=store)
-    cache.cached(expensive, x, P, location=store)
-    assert len(CALLS) == 2
+    assert cache.is_cached(expensive, x, P, location=store)
 
 
 def test_source_change_misses(store, monkeypatch):
     x, P = _args()
     k = cache.key(expensive, x, P)
-    monkeypatch.setattr(cache, "source_digest", lambda study=True: "edited")
+    monkeypatch.setattr(provenance, "function_version", lambda fn: "edited")
     assert cache.key(expensive, x, P) != k
+
+
+def test_a_library_function_is_keyed_by_its_modules_code():
+    """A softland function's key carries the code version of its module and imports."""
+    from softland.relaxed_input import algorithm1
+
+    assert provenance.function_version(algorithm1) == provenance.code_version(
+        ["softland.relaxed_input"])
+    assert provenance.function_version(expensive) != provenance.function_version(algorithm1)
 
 
 def test_function_identity_is_in_the_key():

@@ -10,12 +10,12 @@ the value, later calls with equal inputs load it. The key is the sha256 of
   exactly: numpy arrays by dtype, shape and bytes; floats by their hex form; dataclasses
   (Polytope, Tolerances, CaseStudy, Design, ...) by their class and fields; functions by
   module and qualified name; lists, tuples and dicts item by item,
-- ``softland.__version__`` and a digest of the source files the function can depend on
-  (the core ``softland/*.py``, plus ``softland/study/*.py`` for a function of the case
-  study; the core never imports the study): an edit of the library that is not (yet) a
-  version bump must not return a result of the old code.
+- the version of the code it runs, :func:`softland.study.provenance.function_version`:
+  the function's module and every softland module it imports, without their prose, so an
+  edit that changes what runs misses and a reworded docstring still loads.
 
-An argument of any other type raises TypeError rather than being keyed by a guess.
+An argument of any other type raises TypeError rather than being keyed by a guess (the
+serialization is :func:`softland.study.provenance.digest`, shared by every store).
 Storage is :class:`joblib.Memory` under ``paths.CACHE`` (``.cache/softland/``,
 git-ignored), keyed by the hash above instead of joblib's own argument hashing (which
 pickles objects, and pickles are not a stable serialization). Delete the directory to
@@ -24,92 +24,26 @@ start afresh.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-import hashlib
 import inspect
 import logging
 import time
 from pathlib import Path
 
-import numpy as np
 from joblib import Memory
 
-import softland
-from softland.study import paths
+from softland.study import paths, provenance
 
 log = logging.getLogger(__name__)
-
-#: The package whose source digest enters every key.
-_PACKAGE = Path(softland.__file__).resolve().parent
-
-
-def _feed(h, obj) -> None:
-    """Write a stable, type-tagged serialization of ``obj`` into the hash ``h``."""
-    if obj is None or isinstance(obj, (bool, str)):
-        h.update(f"{type(obj).__name__}:{obj!r};".encode())
-    elif isinstance(obj, (int, np.integer)):
-        h.update(f"int:{int(obj)};".encode())
-    elif isinstance(obj, (float, np.floating)):
-        h.update(f"float:{float(obj).hex()};".encode())
-    elif isinstance(obj, np.ndarray):
-        a = np.ascontiguousarray(obj)
-        if a.dtype == object:
-            raise TypeError("object arrays have no stable serialization")
-        h.update(f"ndarray:{a.dtype.str}:{a.shape};".encode())
-        h.update(a.tobytes())
-    elif dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        cls = type(obj)
-        h.update(f"dataclass:{cls.__module__}.{cls.__qualname__}(".encode())
-        for f in dataclasses.fields(obj):
-            h.update(f"{f.name}=".encode())
-            _feed(h, getattr(obj, f.name))
-        h.update(b");")
-    elif isinstance(obj, (list, tuple)):
-        h.update(f"{type(obj).__name__}[{len(obj)}](".encode())
-        for item in obj:
-            _feed(h, item)
-        h.update(b");")
-    elif isinstance(obj, dict):
-        items = sorted(((_digest(k), k, v) for k, v in obj.items()), key=lambda t: t[0])
-        h.update(f"dict[{len(obj)}](".encode())
-        for _, k, v in items:
-            _feed(h, k)
-            _feed(h, v)
-        h.update(b");")
-    elif inspect.isfunction(obj) or inspect.isclass(obj) or inspect.isbuiltin(obj):
-        h.update(f"callable:{obj.__module__}.{obj.__qualname__};".encode())
-    else:
-        raise TypeError(f"cannot key an argument of type {type(obj).__qualname__}: "
-                        "pass arrays, numbers, strings, dataclasses or containers of them")
-
-
-def _digest(obj) -> str:
-    h = hashlib.sha256()
-    _feed(h, obj)
-    return h.hexdigest()
-
-
-@functools.cache
-def source_digest(study: bool = True) -> str:
-    """sha256 of the core's ``.py`` files (path and text), and the study's if ``study``."""
-    h = hashlib.sha256()
-    files = sorted(_PACKAGE.glob("*.py"))
-    if study:
-        files += sorted((_PACKAGE / "study").glob("*.py"))
-    for path in files:
-        h.update(str(path.relative_to(_PACKAGE)).encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()
 
 
 def key(fn, *args, **kwargs) -> str:
     """The cache key of ``fn(*args, **kwargs)`` (a sha256 hex digest)."""
     bound = inspect.signature(fn).bind(*args, **kwargs)
     bound.apply_defaults()
-    return _digest({"function": f"{fn.__module__}.{fn.__qualname__}",
-                    "arguments": dict(bound.arguments),
-                    "version": softland.__version__,
-                    "source": source_digest(fn.__module__.startswith("softland.study"))})
+    return provenance.digest({"function": f"{fn.__module__}.{fn.__qualname__}",
+                              "arguments": dict(bound.arguments),
+                              "code": provenance.function_version(fn)})
 
 
 @functools.cache

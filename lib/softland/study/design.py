@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import hashlib
 import json
 import logging
 import time
@@ -30,7 +29,7 @@ from softland.invariance import RCISet, ReducedModel, admissible_set, algorithm2
 from softland.polyhedra import Polytope
 from softland.relaxed_input import RelaxedInputSet, algorithm1
 from softland.rounding import RoundingRule
-from softland.study import paths
+from softland.study import paths, provenance
 from softland.study.case_study import CaseStudy, ledger
 from softland.study.readings import READINGS
 from softland.study.vehicle import RATIO_BOX_CORNERS, nominal_model, polytopic_cover, ratio_box
@@ -42,11 +41,17 @@ log = logging.getLogger(__name__)
 DEFAULT_PATH = paths.DESIGN
 
 
+#: Imported by the design for the file's metadata only (documentation, no computation).
+NOT_CODE = ("softland.study.readings",)
+
+
 def input_hash(case: CaseStudy, tol: Tolerances) -> str:
-    """Hash of everything the design depends on (offline parameters and tolerances, version)."""
-    payload = json.dumps({"case": case.parameters("offline"), "tol": tolerances.offline(tol),
-                          "version": __version__}, sort_keys=True, default=list)
-    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+    """Hash of everything the design depends on: the offline parameters and tolerances
+    (values) and the code that computes it (:func:`softland.study.provenance.code_version`
+    of this module and its imports, prose left out)."""
+    return provenance.digest({
+        "case": case.parameters("offline"), "tol": tolerances.offline(tol),
+        "code": provenance.code_version([__name__], exclude=NOT_CODE)})[:16]
 
 
 def _jsonable(rows: list[dict[str, object]]) -> list[dict[str, object]]:

@@ -3,7 +3,7 @@ with its reason (the ledger's one place for them, beside the values in
 :class:`softland.study.case_study.CaseStudy`).
 
 Documentation only: no computation reads it, so the atlas's code version
-(:func:`softland.study.atlas.code_version`) does not hash this file, and a new reading
+(:func:`softland.study.atlas.version`) does not hash this file, and a new reading
 does not reset the atlas's stored rows.
 """
 

@@ -47,7 +47,7 @@ def load(data: Path = DATA) -> dict[str, dict | None]:
     """Every data file the report reads, by stem (None for a file not written yet)."""
     paths = {name: Path(data) / f"{name}.json" for name in FILES}
     out = {name: json.loads(p.read_text()) if p.exists() else None for name, p in paths.items()}
-    # The atlas's progress before atlas.json is written: rows stored at this code version.
+    # The atlas's progress before atlas.json is written: rows stored (of any code version).
     from softland.study import atlas
 
     out["atlas_progress"] = list(atlas.stored(Path(data) / "atlas_rows"))
@@ -385,18 +385,47 @@ def _worst_naive_violation(row: dict) -> float:
                default=math.nan)
 
 
+def _atlas_versions(atlas: dict) -> str:
+    """Which code computed the rows, and what refreshes changed (``atlas.json``'s
+    ``versions`` and ``refreshed``)."""
+    v = atlas.get("versions")
+    if not v:
+        return (f"All rows were computed at code version "
+                f"`{atlas['engine'].get('code_version', '?')}`.")
+    by = ", ".join(f"`{k}` ({n} rows)" for k, n in v["rows"].items())
+    older = len(atlas["rows"]) - v["current_rows"]
+    out = (f"The rows were computed by code version {by}; the current code is version "
+           f"`{v['current']}`" + (f", so {older} rows are of an older version. They stand "
+                                  "because a recomputation at the current code agrees with "
+                                  "them within the tolerances of "
+                                  "`softland.study.atlas.agreement` (same verdicts, counts "
+                                  "within 2 of 50 trials, flip fractions within 0.02, "
+                                  "certificate slacks of the same sign), which a test checks "
+                                  "on a fixed sample of rows at every run; `nox -s atlas -- "
+                                  "--refresh` recomputes them." if older else "."))
+    r = atlas.get("refreshed") or {}
+    if r.get("rows"):
+        out += (f" Refreshes recomputed {r['rows']} rows over rows of another version; "
+                f"{r['verdicts_changed']} verdicts changed, in "
+                f"{r['rows_with_changed_verdicts']} rows"
+                + (": " + "; ".join(f"`{i}` " + ", ".join(f"{c} {a} -> {b}"
+                                                         for c, (a, b) in ch.items())
+                                    for i, ch in list(r["changes"].items())[:10])
+                   if r["changes"] else "") + ".")
+    return out
+
+
 def _atlas(atlas: dict | None, progress: list[int] | None = None,
            paper_like_case: dict | None = None) -> str:
     """The claim atlas: the fraction of the space in which each claim holds, the dimensions
     that move each claim most, and the paper-like configuration; before the run has
-    completed, its progress (rows stored at the current code version, of the full run)."""
+    completed, its progress (rows stored, of the full run)."""
     if not atlas:
         done, total = progress or (0, 0)
         return ("The atlas (`python -m softland.study atlas`, `nox -s atlas`) has not been run "
                 "to completion yet; `figures/data/atlas.json` is missing, and no claim "
                 f"fraction is reported. {done} of its {total} configurations are stored in "
-                "`figures/data/atlas_rows/` for the current code version (the run resumes "
-                "from them).")
+                "`figures/data/atlas_rows/` (the run resumes from them).")
     from softland.study import cases
     from softland.study.atlas import is_baseline, is_sobol, named_rows
 
@@ -407,14 +436,13 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            f"{len(rows) - points} named rows), each a full design and "
            f"{atlas['engine']['trials']} paired trials per rule and tuning, on "
            f"{atlas['engine']['name']} {atlas['engine']['version']} "
-           f"({atlas['engine']['scheduler']}, code version "
-           f"`{atlas['engine'].get('code_version', '?')}`"
+           f"({atlas['engine']['scheduler']}"
            + (f", {atlas['engine']['task_seconds'] / 3600:.1f} h of task time"
               if "task_seconds" in atlas["engine"] else "")
            + f"); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
            f"initial state in C at the start positions; reasons in `atlas.json`), "
-           f"{len(ok)} evaluated.", "",
+           f"{len(ok)} evaluated.", "", _atlas_versions(atlas), "",
            "The fractions are of the space, the Sobol points only (the named rows, below, sit "
            "near the baseline). Each claim is out of the points that decide it "
            "(`atlas.verdicts`): a failed design counts against the claim its failure "

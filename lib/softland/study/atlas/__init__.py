@@ -1,0 +1,91 @@
+"""The claim atlas: where the paper's claims hold, over every choice the paper leaves open.
+
+The paper prints no parameters, so each verdict of the report holds for one point of a
+large space. The atlas samples that space and is four modules, one per concept:
+
+- :mod:`~softland.study.atlas.space`: the dimensions (every choice we vary, with its
+  range, scale and why), the seeded Sobol points and the named rows;
+- :mod:`~softland.study.atlas.task`: one configuration's design with its certificate,
+  paired Monte Carlo and claims (:func:`evaluate`, a pure function), and the code
+  :func:`version` a row records (the hashed unit, :mod:`softland.study.provenance`);
+- :mod:`~softland.study.atlas.runner`: the tasks on dask.distributed, the rows stored by
+  configuration in ``figures/data/atlas_rows/``, progress, ``--refresh``;
+- :mod:`~softland.study.atlas.analysis`: verdicts, fractions of the space, effects, the
+  nearest configurations, ``atlas.json``;
+
+and :mod:`~softland.study.atlas.agreement` says when two computations of a row agree
+(the tolerances a new code version's rows are held to).
+
+``python -m softland.study atlas`` runs it (``nox -s atlas``). This package re-exports
+the names its users read, so ``from softland.study import atlas; atlas.verdicts(row)``
+works as before the split.
+"""
+
+from softland.study.atlas.agreement import AGREEMENT, RowAgreement, borderline, differences
+from softland.study.atlas.analysis import (
+                                           FAILURE_DECIDES,
+                                           atlas_json,
+                                           claims_table,
+                                           decided,
+                                           dimension_effects,
+                                           dimensions_table,
+                                           distance,
+                                           error_type,
+                                           figure_choice,
+                                           holds_fraction,
+                                           is_baseline,
+                                           is_sobol,
+                                           load,
+                                           measurement,
+                                           nearest_reproducing,
+                                           paper_like,
+                                           refreshed,
+                                           verdicts,
+                                           versions,
+)
+from softland.study.atlas.runner import (
+                                           TASK_ERROR,
+                                           SchedulerUnreachableError,
+                                           expected_cost,
+                                           main,
+                                           read_row,
+                                           row_key,
+                                           run_atlas,
+                                           stored,
+                                           stored_versions,
+)
+from softland.study.atlas.space import (
+                                           BASELINE,
+                                           CONFIGURATIONS,
+                                           DIMENSIONS,
+                                           NOT_VARIED,
+                                           SEED,
+                                           TRIALS,
+                                           Dimension,
+                                           NamedRow,
+                                           named_rows,
+                                           sobol_points,
+                                           tasks_for,
+)
+from softland.study.atlas.task import (
+                                           HORIZON_S,
+                                           NOT_CODE,
+                                           PAPER_CLAIMS,
+                                           TASK_MODULES,
+                                           configure,
+                                           evaluate,
+                                           version,
+)
+
+__all__ = [
+    "AGREEMENT", "BASELINE", "CONFIGURATIONS", "DIMENSIONS", "FAILURE_DECIDES", "HORIZON_S",
+    "NOT_CODE", "NOT_VARIED", "PAPER_CLAIMS", "SEED", "TASK_ERROR", "TASK_MODULES", "TRIALS",
+    "Dimension", "NamedRow", "RowAgreement", "SchedulerUnreachableError", "atlas_json",
+    "borderline",
+    "claims_table", "configure", "decided", "differences", "dimension_effects",
+    "dimensions_table", "distance", "error_type", "evaluate", "expected_cost",
+    "figure_choice", "holds_fraction", "is_baseline", "is_sobol", "load", "main",
+    "measurement", "named_rows", "nearest_reproducing", "paper_like", "read_row",
+    "refreshed", "row_key", "run_atlas", "sobol_points", "stored", "stored_versions",
+    "tasks_for", "verdicts", "version", "versions",
+]
