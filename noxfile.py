@@ -174,8 +174,10 @@ def atlas(session: nox.Session) -> None:
     """The claim atlas on dask.distributed into figures/data/atlas.json (hours; not in CI).
 
     Extra arguments go to ``python -m softland.study atlas``, e.g.
-    ``nox -s atlas -- --scheduler tcp://host:8786`` for a running cluster. Rows are cached
-    per configuration (figures/data/atlas_rows/), so an interrupted run resumes.
+    ``nox -s atlas -- --scheduler tcp://host:8786`` for a running cluster. Rows are stored
+    per configuration (figures/data/atlas_rows/), so an interrupted run resumes; each
+    records its code version, and ``nox -s atlas -- --refresh`` recomputes the rows of
+    other versions (longest first).
     """
     t0 = time.perf_counter()
     install_s = _install(session)
