@@ -55,6 +55,7 @@ from softland.simulation import Trajectory, margin, simulate
 from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight
 from softland.systems import PolytopicSystem, zoh
 from softland.tolerances import DEFAULT, Tolerances
+from softland.vertex_enumeration import VertexEnumeration, enumerate_vertices
 
 __all__ = [
     "DEFAULT",
@@ -77,12 +78,14 @@ __all__ = [
     "Tolerances",
     "Trajectory",
     "Tuning",
+    "VertexEnumeration",
     "__version__",
     "admissible_set",
     "algorithm1",
     "algorithm2",
     "certify",
     "design_weight",
+    "enumerate_vertices",
     "exact_certificate",
     "margin",
     "predecessor",

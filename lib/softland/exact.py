@@ -53,7 +53,7 @@ from math import gcd
 
 import numpy as np
 
-from softland.invariance import ReducedModel, certify
+from softland.invariance import ReducedModel, vertex_lps
 from softland.polyhedra import Polytope
 from softland.systems import PolytopicSystem
 
@@ -257,8 +257,7 @@ def _closure(P: _ExactPolytope, start):
 def _float_inputs(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                   V: np.ndarray) -> np.ndarray:
     """The inputs of the float vertex LPs of :func:`~softland.invariance.certify` at V."""
-    none = Polytope(np.zeros((0, C.dim)), np.zeros(0))  # no C-in-X LPs
-    return certify(Polytope(C.A, C.b, V), model, U, W, none).inputs
+    return vertex_lps(C, V, model, U, W)[1]
 
 
 def _pull_into_U(u: np.ndarray, UA: np.ndarray, Ub: np.ndarray,

@@ -15,9 +15,11 @@ inputs Q by the box D (with D = 0 this is exactly (12)).
 Algorithm 2 iterates Omega_{k+1} = Pre(Omega_k) ∩ Omega_k from Omega_0 = X_rci. Every
 Pre row is tightened by ``tol.rci_margin``; this margin pays for Qhull's facet merging
 (which keeps the facet count bounded) and for stopping at a fixed point met only to
-``tol.rci_stop``. The returned set is then checked by an independent certificate: for
-every vertex v of C an LP finds u in U with H_C (A_i v + B_i u - B_i w) + h_D(H_C) <= K_C
-for every i and every vertex w of W; only certified sets are returned.
+``tol.rci_stop``. The returned set is then checked by an independent certificate: its
+vertices are enumerated from its rows in exact arithmetic (adjacency pivots,
+:mod:`softland.vertex_enumeration`: a list that cannot miss a vertex, unlike Qhull's),
+and for every vertex v an LP finds u in U with H_C (A_i v + B_i u - B_i w) + h_D(H_C)
+<= K_C for every i and every vertex w of W; only certified sets are returned.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from scipy.optimize import linprog
 from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
 from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
+from softland.vertex_enumeration import enumerate_vertices
 
 log = logging.getLogger(__name__)
 
@@ -167,10 +170,17 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
 class InvarianceCertificate:
     """Per-vertex slacks of the invariance LP and the containment C in X.
 
-    ``slack[j]`` is the largest s such that some u in U puts every successor of vertex j
-    (all vertex systems, all vertices of W, the box D) inside C with every row of C
-    satisfied with margin s (rows of unit norm). C is robust control invariant iff
-    ``min_slack >= 0``; ``X_slack`` is min over rows of X of (k - max over C of h'x).
+    ``slack[j]`` is the largest s such that some u in U puts every successor of vertex
+    ``points[j]`` (all vertex systems, all vertices of W, the box D) inside C with every
+    row of C satisfied with margin s (rows of unit norm). C is robust control invariant
+    iff ``min_slack >= 0``; ``X_slack`` is min over rows of X of (k - max over C of h'x).
+
+    ``points`` are all vertices of C's rows, found by an exact enumeration
+    (``enumeration``: method, count, degeneracy), so the verdict does not rest on a
+    floating-point vertex list. ``listing`` says, apart from the verdict, how the vertex
+    list C carried (Qhull's) compares with them: how many it missed or merged
+    (:meth:`~softland.vertex_enumeration.VertexEnumeration.compare`); None if C carried
+    no list.
     """
 
     slack: np.ndarray
@@ -179,6 +189,12 @@ class InvarianceCertificate:
     seconds: float
     #: The LP tolerance X_slack is judged with (``Tolerances.lp_roundoff`` of the run).
     roundoff: float = 0.0
+    #: The vertices the LPs were solved at (one row per entry of ``slack``).
+    points: np.ndarray | None = None
+    #: The vertex enumeration's summary (``VertexEnumeration.to_json``).
+    enumeration: dict = field(default_factory=dict)
+    #: C's own vertex list against the enumeration (``VertexEnumeration.compare``).
+    listing: dict | None = None
 
     @property
     def min_slack(self) -> float:
@@ -193,9 +209,14 @@ class InvarianceCertificate:
         return self.min_slack >= 0.0 and self.X_slack >= -self.roundoff
 
     def to_json(self) -> dict[str, object]:
-        """The certificate's slacks and timing as JSON."""
+        """The certificate's slacks, its vertex enumeration, the listing and timing as JSON.
+
+        ``vertices`` counts the vertices the LPs checked (all of them, by
+        ``vertex_enumeration``); ``listed_vertices`` compares C's own list with them.
+        """
         return {"min_slack": self.min_slack, "X_slack": self.X_slack,
-                "vertices": len(self.slack), "seconds": self.seconds}
+                "vertices": len(self.slack), "seconds": self.seconds,
+                "vertex_enumeration": self.enumeration, "listed_vertices": self.listing}
 
 
 def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
@@ -242,7 +263,10 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
             X: Polytope, tol: Tolerances = DEFAULT) -> InvarianceCertificate:
     """Independent check that C is robust control invariant and lies in X.
 
-    One LP per vertex v of C in (u, s): maximize s subject to
+    The vertices of C are enumerated from its rows ``C.A x <= C.b`` in exact arithmetic
+    (:func:`~softland.vertex_enumeration.enumerate_vertices`); ``C.vertices`` is not
+    used for the verdict, only compared with the enumeration (``listing``, matched
+    within ``tol.vertex_match``). Then one LP per vertex v in (u, s): maximize s subject to
     H_C B_i u + s <= K_C - h_W(-B_i' H_C') - h_D(H_C) - H_C A_i v for all i, and u in U.
     The LP has m + 1 variables and thousands of rows of which a handful are active, so
     it is solved by row generation: HiGHS solves it on a working set of rows (the
@@ -254,17 +278,42 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
     recomputed in numpy at u: a witness, not the LP's own s, which HiGHS enforces only
     to its feasibility tolerance (u itself meets U to that tolerance, as before). C in
     X: one LP per row of X.
+
+    Raises
+    ------
+    ValueError
+        If C's rows are not finite (named ``C.A`` or ``C.b``).
+    GeometryError
+        If C is empty or unbounded (its vertex enumeration fails).
     """
     t0 = time.perf_counter()
+    enum = enumerate_vertices(C.A, C.b, name="C")
+    listing = None if C.vertices is None else enum.compare(C.vertices, tol.vertex_match)
+    slack, inputs = vertex_lps(C, enum.vertices, model, U, W)
+    # C inside X: maximize each row of X over C (HiGHS), independent of C's vertices.
+    X_slack = np.inf
+    for hx, kx in zip(X.A, X.b):
+        res = linprog(-hx, A_ub=C.A, b_ub=C.b, bounds=[(None, None)] * C.dim, method="highs")
+        X_slack = min(X_slack, kx + res.fun if res.status == 0 else -np.inf)
+    return InvarianceCertificate(slack, inputs, float(X_slack), time.perf_counter() - t0,
+                                 tol.lp_roundoff, enum.vertices, enum.to_json(), listing)
+
+
+def vertex_lps(C: Polytope, V: np.ndarray, model: ReducedModel, U: Polytope,
+               W: Polytope | None) -> tuple[np.ndarray, np.ndarray]:
+    """The vertex LPs of :func:`certify` at the points V: (slack, input) per point.
+
+    A point without any input in U gets slack -inf and input nan.
+    """
     G, R0, RA = _invariance_rows(C, model, W)
     m = G.shape[1]
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")  # a few dozen rows: presolve costs more than it saves
     h.setOptionValue("threads", 1)  # likewise its thread pool: 0.13 vs 0.45 ms per solve
-    slack, inputs = np.empty(len(C.vertices)), np.empty((len(C.vertices), m))
+    slack, inputs = np.empty(len(V)), np.empty((len(V), m))
     u, first = np.zeros(m), min(_CERTIFY_ROWS, len(G) - 1)
-    for j, v in enumerate(C.vertices):
+    for j, v in enumerate(V):
         b = R0 - RA @ v
         rows = np.argpartition(b - G @ u, first)[:first + 1]
         while True:
@@ -284,13 +333,7 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
             u = np.zeros(m)
             continue
         slack[j], inputs[j] = float(res.min()), u
-    # C inside X: maximize each row of X over C (HiGHS), independent of C's vertices.
-    X_slack = np.inf
-    for hx, kx in zip(X.A, X.b):
-        res = linprog(-hx, A_ub=C.A, b_ub=C.b, bounds=[(None, None)] * C.dim, method="highs")
-        X_slack = min(X_slack, kx + res.fun if res.status == 0 else -np.inf)
-    return InvarianceCertificate(slack, inputs, float(X_slack), time.perf_counter() - t0,
-                                 tol.lp_roundoff)
+    return slack, inputs
 
 
 @dataclass(frozen=True, eq=False)
@@ -366,9 +409,14 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         else:
             raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
                                   f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
-        cert = certify(Omega, model, U, W, X_rci, tol)
-        log.info("Algorithm 2: %d iterations, %d facets, %d vertices, min slack %.2e",
-                 len(iterations), len(Omega.b), len(Omega.vertices), cert.min_slack)
+        try:
+            cert = certify(Omega, model, U, W, X_rci, tol)
+        except GeometryError as err:
+            raise InvarianceError(f"Algorithm 2: the certificate's exact vertex enumeration "
+                                  f"of C failed ({err})") from err
+        log.info("Algorithm 2: %d iterations, %d facets, %d vertices (%d listed by Qhull), "
+                 "min slack %.2e", len(iterations), len(Omega.b), len(cert.slack),
+                 len(Omega.vertices), cert.min_slack)
         if cert.holds:
             return RCISet(Omega, X_rci, cert, iterations, margin, time.perf_counter() - t0)
         log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack %.2e) with "

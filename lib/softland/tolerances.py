@@ -121,6 +121,16 @@ class Tolerances:
         "Error accepted in an LP optimum that is exactly zero in exact arithmetic (C in "
         "X, where C carries the rows of X): HiGHS's primal feasibility tolerance is "
         "1e-7, and optima off by -5e-15 to -7e-9 were seen.")
+    vertex_match: float = _offline(
+        1e-9,
+        "Distance, relative to max(1, max |x|), within which a vertex of Qhull's list is "
+        "taken for an exact vertex of C when the certificate states whether that list was "
+        "complete (VertexEnumeration.compare). Only that statement depends on it, not the "
+        "verdict: the certificate checks the exact enumeration's vertices. On the case "
+        "study's C (scale ~78) Qhull's vertices lie within 1.6e-11 of exact ones, and the "
+        "exact vertices it misses are either within 1e-14 of a listed one (a merged "
+        "near-duplicate, 9e-16 apart at the closest) or 0.6 m and more away (on a nearly "
+        "straight edge).")
     qp_primal: float = _online(
         1e-9,
         "DAQP primal feasibility tolerance for the online QP (11).")
