@@ -130,9 +130,11 @@ cert = rci.certificate
 print(" k | facets | vertices | gap      | s")
 print("\n".join(f"{it['k']:2d} | {it['facets']:6d} | {it['vertices']:8d} | {it['gap']:.2e} | "
                 f"{it['seconds']:.1f}" for it in rci.iterations))
-print(f"C: {len(rci.C.b)} facets, {len(rci.C.vertices)} vertices (margin {rci.margin:g}); "
-      f"certificate: smallest slack {cert.min_slack:.2e} over {len(cert.slack)} vertices, "
-      f"C in X slack {cert.X_slack:.1e}, holds: {cert.holds}")
+print(f"C: {len(rci.C.b)} facets, {len(rci.C.vertices)} vertices listed by Qhull (margin "
+      f"{rci.margin:g}); certificate: smallest slack {cert.min_slack:.2e} over all "
+      f"{len(cert.slack)} vertices ({cert.enumeration['method']}), C in X slack "
+      f"{cert.X_slack:.1e}, holds: {cert.holds}")
+print("Qhull's list against the exact vertex set:", cert.listing)
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), constrained_layout=True)
 draw_history(axes[0], rci.iterations, "k", ("facets", "vertices"),
              "Algorithm 2: size of Omega_k", log=True)
@@ -141,26 +143,27 @@ draw_histogram(axes[1], cert.slack, "slack of the vertex LP", 0.0,
 plt.show()
 
 # %% [markdown]
-# The certificate's LPs and its vertex list (Qhull's) are floating point.
+# The certificate's vertices come from an exact enumeration of $\mathcal{C}$'s rows, not
+# from Qhull's list, which misses vertices that nearly coincide or sit on a nearly
+# straight edge (`cert.listing`: `missed`, and `missed_apart` for those far from any
+# listed one). Its LPs are floating point.
 # `softland.exact.exact_certificate` redoes the check in exact rational arithmetic: every
-# number converted exactly, the vertex set of $\mathcal{C}$ enumerated exactly (adjacency
-# pivots), each vertex's input checked in $\mathcal{U}$ and for every successor. `holds`
-# says whether the float certificate's own list and inputs pass unchanged; `invariant`
-# whether $\mathcal{C}$ is proven robust control invariant (for the kept systems and $D$).
-# `invariant` is the one that matters. `holds` can be False for two benign reasons:
-# Qhull's float list misses degenerate vertices, where more than three facets meet
-# (`missing_vertices`; each is checked with the float vertex LP's input at it), and a
-# float LP input
-# meets $\mathcal{U}$ only to the LP's feasibility tolerance, ~1e-9, so it is moved
-# towards the centre of $\mathcal{U}$ by the least power of two that puts it exactly
-# inside (`inputs_pulled_into_U`; a relative move of at most 2^-k, k <= 52).
+# number converted exactly, the vertex set enumerated again (its own adjacency pivots),
+# each vertex's input checked in $\mathcal{U}$ and for every successor. `invariant` is
+# its verdict: $\mathcal{C}$ is proven robust control invariant (for the kept systems
+# and $D$), and `reason` says why not. Apart from it, `listed_complete` says whether the
+# certificate's vertex list is the exact vertex set, and `inputs_pulled_into_U` counts
+# the float LP inputs that meet $\mathcal{U}$ only to the LP's feasibility tolerance,
+# ~1e-9, and are moved towards the centre of $\mathcal{U}$ by the least power of two
+# that puts them exactly inside (a relative move of at most 2^-k, k <= 52).
 
 # %%
-exact = cached(exact_certificate, rci.C, reduced, alg1.U, alg1.error_set, cert.inputs,
+checked = Polytope(rci.C.A, rci.C.b, cert.points)  # the vertices the certificate checked
+exact = cached(exact_certificate, checked, reduced, alg1.U, alg1.error_set, cert.inputs,
                case.X_rci)
 print({k: v for k, v in exact.to_json().items() if k in (
-    "invariant", "holds", "min_slack", "vertices", "listed_vertices", "missing_vertices",
-    "inputs_pulled_into_U", "in_X", "reason")})
+    "invariant", "reason", "min_slack", "vertices", "listed_complete", "missing_vertices",
+    "inputs_pulled_into_U", "in_X", "notes")})
 
 # %% [markdown]
 # ## 4. The admissible set (13)
@@ -239,8 +242,8 @@ assert np.allclose(design.C.b, rci.C.b, rtol=0, atol=1e-8) and np.allclose(
     design.C.A, rci.C.A, rtol=0, atol=1e-8), "C differs from design.json"
 assert abs(cert.min_slack - d["algorithm2"]["certificate"]["min_slack"]) <= 1e-8
 assert len(rci.iterations) == d["algorithm2"]["iterations"]
-assert {k: exact.to_json()[k] for k in ("invariant", "holds", "vertices")} == {
-    k: d["exact_certificate"][k] for k in ("invariant", "holds", "vertices")}
+assert {k: exact.to_json()[k] for k in ("invariant", "listed_complete", "vertices")} == {
+    k: d["exact_certificate"][k] for k in ("invariant", "listed_complete", "vertices")}
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
 first = runs[("designed", "slow")][0]
 assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \

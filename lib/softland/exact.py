@@ -66,23 +66,28 @@ ACTIVE = 1e-9
 class ExactCertificate:
     """Result of the exact recheck of C's invariance certificate.
 
-    Two verdicts. ``invariant``: C (its rows) is robust control invariant (12) by an
+    One verdict, ``invariant``: C (its rows) is robust control invariant (12) by an
     exact proof: its exact vertex set is found, each vertex has an input in U exactly
     (the certificate's, pulled into U where the float LP overshot it, or the float LP's
     for a vertex the list misses) and every successor row has slack >= 0 (and C in X,
-    if X is given). ``holds``: in addition the float certificate's own data pass
-    unchanged: the listed vertices are exactly C's vertices (none unmatched, merged or
-    missing) and its inputs lie in U exactly. ``min_slack`` is the exact minimum slack
-    rounded to a float (rows of C as given: unit-norm up to rounding, as for
-    :class:`~softland.invariance.InvarianceCertificate`).
+    if X is given); ``reason`` says why not (empty when it is). ``min_slack`` is the
+    exact minimum slack rounded to a float (rows of C as given: unit-norm up to
+    rounding, as for :class:`~softland.invariance.InvarianceCertificate`).
+
+    Apart from the verdict, how the float certificate's own data compare with the exact
+    ones (they do not enter the proof, which uses the exact vertices and moves inputs
+    into U): ``listed_complete`` says whether the vertex list it was given is exactly
+    C's vertex set (``unmatched_listed``, ``merged_listed``, ``missing_vertices`` count
+    the differences), ``inputs_pulled_into_U`` how many of its inputs met U only to the
+    LP's feasibility tolerance; ``notes`` says both in words.
     """
 
-    holds: bool
     invariant: bool
     min_slack: float
     vertices: int
     seconds: float
     listed_vertices: int = 0
+    listed_complete: bool = False
     unmatched_listed: int = 0
     merged_listed: int = 0
     missing_vertices: int = 0
@@ -94,6 +99,7 @@ class ExactCertificate:
     cover_min_slack: float | None = None
     cover_systems: int = 0
     reason: str = ""
+    notes: str = ""
 
     def to_json(self) -> dict[str, object]:
         """The recheck's verdicts, counts and timing as JSON."""
@@ -328,7 +334,9 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     Parameters
     ----------
     C : Polytope
-        The 3-D set with its float vertices (``C.vertices``) and rows (``C.A x <= C.b``).
+        The 3-D set: its rows (``C.A x <= C.b``) and the vertex list the float
+        certificate checked (``C.vertices``: ``Polytope(C.A, C.b, cert.points)`` for a
+        certificate ``cert`` of :func:`~softland.invariance.certify`).
     model : ReducedModel
         The kept vertex systems and the additive box D, as given to ``certify``.
     U : Polytope
@@ -380,15 +388,14 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     # 2. closure under adjacency pivots.
     exact = _closure(P, matched[0]) if matched else None
     if exact is None:
-        return ExactCertificate(False, False, -np.inf, 0, time.perf_counter() - t0,
-                                len(listed), unmatched, merged, reason="; ".join(
-                                    [*reasons, "no vertex matched or C is unbounded"]))
+        return ExactCertificate(False, -np.inf, 0, time.perf_counter() - t0, len(listed),
+                                False, unmatched, merged,
+                                reason="no vertex matched or C is unbounded",
+                                notes="; ".join(reasons))
     missing = exact - set(matched)
     stray = set(matched) - exact  # impossible for exact vertices; kept as a guard
     if missing:
         reasons.append(f"{len(missing)} exact vertices are not listed")
-    if stray:  # cannot happen: a matched point is an exact vertex, hence in the closure
-        reasons.append(f"{len(stray)} matched points are not vertices")
     # 3. inputs: the listed vertex's, or the float LP's for a vertex the list misses.
     by_key = {}
     for k, u in zip(match, inputs):
@@ -403,7 +410,6 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     if lost:
         U_in[lost] = _float_inputs(C, model, U, W, np.array([_float_point(keys[j])
                                                                for j in lost]))
-    strict = True
     (UA, Ub), _ = _common(_dyadic(U.A), _dyadic(U.b))
     centre = np.mean(np.asarray(U.vertices, dtype=float), axis=0)
     pulled, no_input = 0, 0
@@ -424,9 +430,10 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
         else:
             U_in[j] = v
     if pulled:
-        strict = False
         reasons.append(f"{pulled} inputs are outside U (pulled into U)")
     proof = []
+    if stray:  # cannot happen: a matched point is an exact vertex, hence in the closure
+        proof.append(f"{len(stray)} matched points are outside the closure")
     if no_input:
         proof.append(f"{no_input} vertices have no input in U")
     Ud = _dyadic(U_in.T)
@@ -446,10 +453,12 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     if cover is not None:
         c_low, c_ok = _invariance_slack(P, keys, Ud, cover, np.zeros(C.dim), Wv)
         cover_holds, cover_low = bool(c_ok and not no_input), float(c_low)
-    invariant = not proof
-    holds = invariant and strict and not reasons
     return ExactCertificate(
-        holds, invariant, float(low), len(exact), time.perf_counter() - t0, len(listed),
-        unmatched, merged, len(missing), pulled, len(model.systems),
-        0 if Wv is None else len(Wv), in_X, cover_holds, cover_low,
-        0 if cover is None else len(cover), "; ".join([*proof, *reasons]))
+        invariant=not proof, min_slack=float(low), vertices=len(exact),
+        seconds=time.perf_counter() - t0, listed_vertices=len(listed),
+        listed_complete=not (unmatched or merged or missing or stray),
+        unmatched_listed=unmatched, merged_listed=merged, missing_vertices=len(missing),
+        inputs_pulled_into_U=pulled, systems=len(model.systems),
+        error_vertices=0 if Wv is None else len(Wv), in_X=in_X, cover_holds=cover_holds,
+        cover_min_slack=cover_low, cover_systems=0 if cover is None else len(cover),
+        reason="; ".join(proof), notes="; ".join(reasons))

@@ -39,9 +39,11 @@ def test_maximal_box_is_certified_with_zero_slack(plant):
     model, U, W = plant
     C = box(*C_STAR)
     cert = exact_certificate(C, model, U, W, bang_bang(C), X=box(1.0, 1.0, 1.0))
-    assert cert.holds and cert.invariant and cert.in_X
+    assert cert.invariant and cert.listed_complete and cert.in_X
+    assert cert.reason == "" and cert.notes == ""
     assert cert.min_slack == 0.0 and cert.vertices == 8 and cert.missing_vertices == 0
-    assert set(cert.to_json()) >= {"holds", "min_slack", "vertices", "seconds"}
+    assert set(cert.to_json()) >= {"invariant", "listed_complete", "min_slack", "vertices",
+                                   "seconds"}
 
 
 def test_enlarged_box_fails(plant):
@@ -50,7 +52,7 @@ def test_enlarged_box_fails(plant):
     C = box(*(C_STAR * 1.01))
     inputs = certify(C, model, U, W, box(1.0, 1.0, 1.0)).inputs
     cert = exact_certificate(C, model, U, W, inputs)
-    assert not cert.holds and not cert.invariant and cert.min_slack < 0.0
+    assert not cert.invariant and cert.min_slack < 0.0 and cert.reason
 
 
 def test_a_missing_vertex_is_found(plant):
@@ -58,9 +60,11 @@ def test_a_missing_vertex_is_found(plant):
     C = box(*C_STAR)
     short = Polytope(C.A, C.b, C.vertices[1:])
     cert = exact_certificate(short, model, U, W, bang_bang(C)[1:])
-    assert not cert.holds and cert.missing_vertices == 1 and cert.vertices == 8
-    # The missing vertex gets the float LP's input: C itself is still invariant.
-    assert cert.invariant
+    assert not cert.listed_complete and cert.missing_vertices == 1 and cert.vertices == 8
+    # The missing vertex gets the float LP's input: C itself is still invariant, and the
+    # verdict says so with no reason against it; the list's gap is a note apart from it.
+    assert cert.invariant and cert.reason == ""
+    assert cert.notes == "1 exact vertices are not listed"
 
 
 def test_perturbed_inputs_are_detected(plant):
@@ -69,11 +73,13 @@ def test_perturbed_inputs_are_detected(plant):
     outside = bang_bang(C)
     outside[0] *= 1.5  # outside U
     cert = exact_certificate(C, model, U, W, outside)
-    assert not cert.holds and cert.inputs_pulled_into_U == 1
+    assert cert.inputs_pulled_into_U == 1 and "pulled into U" in cert.notes
+    # Pulled towards U's centre, the input no longer reaches this zero-slack box's edge.
+    assert not cert.invariant and cert.reason == "some successor leaves C"
     inside = bang_bang(C)
     inside[3] = 0.0  # in U, but the successor of that vertex leaves C
     cert = exact_certificate(C, model, U, W, inside)
-    assert not cert.holds and not cert.invariant and cert.min_slack < 0.0
+    assert not cert.invariant and cert.min_slack < 0.0
 
 
 def test_degenerate_apex_and_containment_in_X():
@@ -85,12 +91,13 @@ def test_degenerate_apex_and_containment_in_X():
                                                np.zeros((1, 3, 1))))
     U = Polytope(np.array([[1.0], [-1.0]]), np.ones(2), np.array([[-1.0], [1.0]]))
     cert = exact_certificate(C, model, U, None, np.zeros((5, 1)), X=box(1.0, 1.0, 1.0))
-    assert cert.holds and cert.vertices == 5 and cert.min_slack == 0.5
+    assert cert.invariant and cert.listed_complete
+    assert cert.vertices == 5 and cert.min_slack == 0.5
     # Without the apex the closure still finds it.
     cert = exact_certificate(Polytope(A, np.ones(5), V[:4]), model, U, None, np.zeros((4, 1)))
     assert cert.vertices == 5 and cert.missing_vertices == 1
     cert = exact_certificate(C, model, U, None, np.zeros((5, 1)), X=box(1.0, 1.0, 0.5))
-    assert cert.in_X is False and not cert.holds
+    assert cert.in_X is False and not cert.invariant and "not inside X" in cert.reason
 
 
 @pytest.mark.parametrize("bad, match", [

@@ -7,6 +7,7 @@ import pytest
 
 from softland.exact import exact_certificate
 from softland.invariance import certify
+from softland.polyhedra import Polytope
 from softland.study import paths
 from softland.study.design import load_design
 
@@ -17,7 +18,9 @@ def committed():
         pytest.skip("no committed design.json")
     d = load_design(paths.DESIGN)
     cert = certify(d.C, d.reduced, d.U, d.error_set, d.X_rci)
-    return d, cert, exact_certificate(d.C, d.reduced, d.U, d.error_set, cert.inputs, X=d.X_rci)
+    checked = Polytope(d.C.A, d.C.b, cert.points)  # the vertices the certificate checked
+    return d, cert, exact_certificate(checked, d.reduced, d.U, d.error_set, cert.inputs,
+                                      X=d.X_rci)
 
 
 def test_committed_set_is_exactly_invariant(committed):
@@ -29,13 +32,17 @@ def test_committed_set_is_exactly_invariant(committed):
     assert exact.systems == len(d.reduced.systems) and exact.error_vertices == 8
 
 
-def test_every_listed_vertex_is_an_exact_vertex(committed):
+def test_the_certificate_checked_every_exact_vertex(committed):
+    """The float certificate's list is C's exact vertex set, by the recheck's own pivots."""
     d, cert, exact = committed
-    assert exact.listed_vertices == len(cert.slack) == len(d.C.vertices)
+    assert exact.listed_vertices == len(cert.slack) == exact.vertices
+    assert exact.listed_complete and exact.missing_vertices == 0
     assert exact.unmatched_listed == 0 and exact.merged_listed == 0
-    # The listing is a subset of the exact vertex set; the closure finds the rest.
-    assert exact.vertices == exact.listed_vertices + exact.missing_vertices
     assert np.isfinite(exact.seconds)
+    # Qhull's list (what the certificate checked before) is stated apart: it misses some.
+    listing = cert.listing
+    assert listing["listed"] == len(d.C.vertices) and listing["not_vertices"] == 0
+    assert listing["missed"] == exact.vertices - len(d.C.vertices) + listing["merged"]
 
 
 def test_design_json_records_the_recheck(committed):
@@ -44,7 +51,10 @@ def test_design_json_records_the_recheck(committed):
     rec = d.exact_certificate
     if rec is None:
         pytest.skip("design.json predates the exact recheck")
-    assert rec["invariant"] == exact.invariant and rec["holds"] == exact.holds
+    if "listed_complete" not in rec:
+        pytest.skip("design.json predates the certificate's exact vertex enumeration")
+    assert rec["invariant"] == exact.invariant
+    assert rec["listed_complete"] == exact.listed_complete
     assert rec["vertices"] == exact.vertices
     assert rec["missing_vertices"] == exact.missing_vertices
     assert rec["min_slack"] == pytest.approx(exact.min_slack, rel=1e-12)

@@ -87,8 +87,13 @@ def weight_exists(design: dict) -> Claim:
 def invariant_set_certified(design: dict) -> Claim:
     """Prop. 4: Algorithm 2's C is robust control invariant (its certificate's slack >= 0)."""
     a2 = design["algorithm2"]
-    slack = a2["certificate"]["min_slack"]
-    measurement = f"certificate smallest slack {slack:.2e} over {a2['vertices']} vertices"
+    cert = a2["certificate"]
+    slack = cert["min_slack"]
+    if cert.get("vertex_enumeration"):  # every vertex of C's rows, enumerated exactly
+        measurement = (f"certificate smallest slack {slack:.2e} over all {cert['vertices']} "
+                       "vertices (exact enumeration)")
+    else:  # a certificate over Qhull's vertex list (before softland.vertex_enumeration)
+        measurement = f"certificate smallest slack {slack:.2e} over {a2['vertices']} vertices"
     exact = design.get("exact_certificate")
     if exact:  # the rational recheck of softland.exact, over C's exact vertex set
         measurement += (f"; exact recheck: {'invariant' if exact['invariant'] else 'NOT invariant'}"

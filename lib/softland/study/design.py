@@ -204,8 +204,11 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
                    cache: bool = False, exact: bool = False) -> Design:
     """Run the offline design of a case study: cover (6), Algorithm 1, Algorithm 2, C_xu (13).
 
-    With ``exact`` the certificate of C is also rechecked in exact rational arithmetic
-    (:func:`softland.exact.exact_certificate`, ~20 s on the baseline: done for the designs
+    C's certificate (``raw["algorithm2"]["certificate"]``) checks every vertex of C's
+    rows, found by an exact enumeration (its ``vertex_enumeration``), and states apart
+    how Qhull's list compares (its ``listed_vertices``). With ``exact`` the certificate
+    is also rechecked in exact rational arithmetic
+    (:func:`softland.exact.exact_certificate`, ~25 s on the baseline: done for the designs
     written to ``design.json``, not for the atlas's or the benchmark's).
 
     With ``cache`` every stage goes through :func:`softland.study.cache.cached` with the
@@ -236,11 +239,14 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
     t3 = time.perf_counter()
     recheck = None
     if exact:
-        recheck = call(exact_certificate, rci.C, reduced, alg1.U, alg1.error_set,
+        # The vertices the float certificate checked (its exact enumeration), not Qhull's.
+        checked = Polytope(rci.C.A, rci.C.b, rci.certificate.points)
+        recheck = call(exact_certificate, checked, reduced, alg1.U, alg1.error_set,
                        rci.certificate.inputs, X_rci)
-        log.info("exact recheck of C: invariant %s, holds %s (%s), %d exact vertices, %.1f s",
-                 recheck.invariant, recheck.holds, recheck.reason or "all checks pass",
-                 recheck.vertices, recheck.seconds)
+        log.info("exact recheck of C: invariant %s%s; %d exact vertices, certificate's list "
+                 "complete %s (%s), %.1f s", recheck.invariant,
+                 f" ({recheck.reason})" if recheck.reason else "", recheck.vertices,
+                 recheck.listed_complete, recheck.notes or "no differences", recheck.seconds)
     t3x = time.perf_counter()
     C_xu = call(admissible_set, rci.C, reduced, alg1.U, alg1.error_set, tol)
     t4 = time.perf_counter()
