@@ -103,22 +103,51 @@ def _design(d: dict) -> str:
 
 def _invariant_set(d: dict) -> str:
     a2, red = d["algorithm2"], d["pre_model"]
+    cert = a2["certificate"]
+    enum = cert.get("vertex_enumeration")
+    if enum:  # the certificate's vertices: an exact enumeration of C's rows
+        size = f"{a2['facets']} facets"
+        where = (f" It is solved at all {enum['vertices']} vertices of C, enumerated from C's "
+                 "rows in exact rational arithmetic by adjacency pivots, a list that cannot "
+                 f"miss one{_listing(cert.get('listed_vertices'))}.")
+    else:  # a design.json from before the exact enumeration: Qhull's list
+        size, where = f"{a2['facets']} facets and {a2['vertices']} vertices", ""
     return (
-        f"Algorithm 2 converged in {a2['iterations']} iterations to a set C with "
-        f"{a2['facets']} facets and {a2['vertices']} vertices (Pre tightened by "
-        f"{a2['margin']:g}, stopping tolerance {a2['tolerance']:g}). The certificate is one "
-        "LP per vertex of C: find u ∈ U that keeps the successor in C for each of the "
-        f"{red['n_systems']} corner systems of the cover (the other "
+        f"Algorithm 2 converged in {a2['iterations']} iterations to a set C with {size} "
+        f"(Pre tightened by {a2['margin']:g}, stopping tolerance {a2['tolerance']:g}). The "
+        "certificate is one LP per vertex of C: find u ∈ U that keeps the successor in C for "
+        f"each of the {red['n_systems']} corner systems of the cover (the other "
         f"{len(d['vertex_systems']) - red['n_systems']} are bounded by the additive box "
         f"D = ({', '.join(f'{x:.1e}' for x in red['D'])})) and the worst rounding error in "
-        "𝒲, with the largest slack. Its smallest slack is "
-        f"{a2['certificate']['min_slack']:.2e} (positive: C is robust control invariant, "
+        f"𝒲, with the largest slack.{where} Its smallest slack is "
+        f"{cert['min_slack']:.2e} (positive: C is robust control invariant, "
         "since the vertices' inputs combine convexly for every state of C); "
         f"C_xu (13) has {len(d['C_xu']['b'])} rows." + _exact(d.get("exact_certificate")))
 
 
+def _listing(listing: dict | None) -> str:
+    """How Qhull's vertex list compares with the exact enumeration (not a verdict)."""
+    if not listing:
+        return ""
+    if listing["complete"]:
+        return f" (Qhull's floating-point list has the same {listing['listed']})"
+    near = listing["missed"] - listing["missed_apart"]
+    parts = [f"{n} {what}" for n, what in (
+        (near, "nearly coincide with a listed vertex"),
+        (listing["missed_apart"], "lie away from every listed one")) if n]
+    extra = "".join(f"; {listing[k]} {what}" for k, what in (
+        ("merged", "listed points repeat a vertex"),
+        ("not_vertices", "listed points are no vertex")) if listing[k])
+    return (f" (Qhull's floating-point list, which the certificate checked before, has "
+            f"{listing['listed']} and misses {listing['missed']}: {', '.join(parts)}{extra})")
+
+
 def _exact(e: dict | None) -> str:
-    """The exact rational recheck of the certificate (``softland.exact``), plainly."""
+    """The exact rational recheck of the certificate (``softland.exact``), plainly.
+
+    One sentence gives the verdict (``invariant``); the float certificate's own data (its
+    vertex list, its inputs) are stated after it, apart.
+    """
     if not e:
         return " (The exact recheck has not been run on this design.)"
     head = (f"\n\n**Exact recheck** (`softland.exact`, rational arithmetic, "
@@ -126,26 +155,30 @@ def _exact(e: dict | None) -> str:
             f"the {e['error_vertices']} vertices of the error set and the certificate's inputs "
             "were converted exactly to rationals and the vertex set of C enumerated exactly by "
             "adjacency pivots. ")
-    strict = ("The recheck passes every check of the float certificate. " if e["holds"] else
-              f"**As a check of the float certificate it fails**: {e['reason']}. ")
     if not e["invariant"]:
-        return head + strict + ("**C is not shown robust control invariant in exact "
-                                f"arithmetic**: {e['reason']}.")
-    scope = (f"for the {e['systems']} kept vertex systems plus the box D (D itself comes from "
-             "floating-point LPs in `reduce_cover`; that the cover (6) contains the plant and "
-             "that 𝒲 contains the rounding errors are not rechecked)")
-    return (head + strict + f"What it does prove: C is robust control invariant in exact "
-            f"arithmetic {scope}: all {e['vertices']} exact vertices"
-            + (f" ({e['listed_vertices']} in the float certificate's list, from Qhull; "
-               f"{e['missing_vertices']} more that Qhull's floating-point enumeration does not "
-               "list, so the float certificate never checked them: for each the vertex LP was "
-               "solved here and its input checked exactly)" if e["missing_vertices"] else "")
-            + " have an input in U whose successors, for every kept vertex system and error "
-            f"vertex, satisfy every row of C exactly (least slack {e['min_slack']:.3e})"
-            + (f"; {e['inputs_pulled_into_U']} of the LP's inputs lay outside U by HiGHS's "
-               "feasibility tolerance and were moved exactly into U first" if
-               e["inputs_pulled_into_U"] else "")
-            + (f". C lies in X exactly: {e['in_X']}." if e.get("in_X") is not None else "."))
+        verdict = ("**Verdict: C is not shown robust control invariant in exact "
+                   f"arithmetic**: {e['reason']}. ")
+    else:
+        scope = (f"for the {e['systems']} kept vertex systems plus the box D (D itself comes "
+                 "from floating-point LPs in `reduce_cover`; that the cover (6) contains the "
+                 "plant and that 𝒲 contains the rounding errors are not rechecked)")
+        verdict = (f"**Verdict: C is robust control invariant in exact arithmetic** {scope}: "
+                   f"all {e['vertices']} exact vertices have an input in U whose successors, "
+                   "for every kept vertex system and error vertex, satisfy every row of C "
+                   f"exactly (least slack {e['min_slack']:.3e})"
+                   + (f", and C lies in X exactly: {e['in_X']}. " if e.get("in_X") is not None
+                      else ". "))
+    missing, listed = e["missing_vertices"], e["listed_vertices"]
+    complete = e.get("listed_complete",  # design.json from before the field: its counts
+                     missing == e["unmatched_listed"] == e["merged_listed"] == 0)
+    data = ("Apart from the verdict, the float certificate's own data: its vertex list "
+            + (f"is C's exact vertex set ({listed} vertices)" if complete else
+               f"is not C's exact vertex set ({listed} listed, {missing} exact vertices not "
+               "listed: for each the vertex LP was solved here and its input checked exactly)"))
+    pulled = e["inputs_pulled_into_U"]
+    data += (f"; {pulled} of its LP inputs lay outside U by HiGHS's feasibility tolerance and "
+             "were moved exactly into U first." if pulled else "; its inputs lie in U exactly.")
+    return head + verdict + data
 
 
 def _mc_table(runs: list[dict]) -> str:
