@@ -49,6 +49,12 @@ METHOD = "exact adjacency pivots on the rows (rational arithmetic)"
 #: float; 2^-40 is far wider than that and still keeps the exact comparisons to a few.
 _RATIO_FILTER = 2.0 ** -40
 
+#: Relative error bound, per term, of a float dot product of converted integers: with
+#: n terms, |fl(K - H x) - (K - H x)| <= (n + 8) 2^-52 (|K| + |H| |x|) covers the
+#: conversions of H, K and x to floats (2^-53 each) and the n + 1 roundings of the sum
+#: (Higham's gamma_{n+1}), with room for the rounding of the bound itself.
+_FLOAT_BOUND = 2.0 ** -52
+
 #: Rows tried for the start vertex: the n + k smallest residuals at the LP optimum, for
 #: k = 3, 6, 12, 24 (only a search order: every candidate is checked exactly).
 _START_WINDOWS = (3, 6, 12, 24)
@@ -203,16 +209,36 @@ def _argmin_ratio(s: np.ndarray, g: np.ndarray) -> int:
 
 
 class _Rows:
-    """The integer rows H x <= K and the exact operations of the pivoting."""
+    """The integer rows H x <= K and the exact operations of the pivoting.
 
-    def __init__(self, A: np.ndarray, b: np.ndarray):
+    With ``filtered`` (the default), the row-wide products H x and H d are first
+    evaluated in floats with a rigorous error bound (:data:`_FLOAT_BOUND`); exact integer
+    arithmetic is then needed only for the rows the bound cannot decide (the active
+    ones, nearly active ones and the few candidates of a ratio test). Without it every
+    row is evaluated exactly (the reference the tests compare with).
+    """
+
+    def __init__(self, A: np.ndarray, b: np.ndarray, filtered: bool = True):
         self.H, self.K = _integer_rows(A, b)
         self.n = A.shape[1]
         self.Hlist = [list(r) for r in self.H]
+        try:
+            self.Hf = self.H.astype(float)
+            self.Kf = self.K.astype(float)
+        except OverflowError:  # integers beyond the float range: exact rows only
+            filtered = False
+        self.filtered = filtered and bool(np.all(np.isfinite(self.Hf))
+                                          and np.all(np.isfinite(self.Kf)))
+        if self.filtered:
+            self.Habs, self.Kabs = np.abs(self.Hf), np.abs(self.Kf)
+            self.eps = (self.n + 8) * _FLOAT_BOUND
 
     def slack(self, key) -> np.ndarray:
         """K d - H N at the point N / d: sign of K - H x, exactly."""
         return self.K * key[-1] - self.H.dot(np.array(key[:-1], dtype=object))
+
+    def _slack_rows(self, key, rows) -> np.ndarray:
+        return self.K[rows] * key[-1] - self.H[rows].dot(np.array(key[:-1], dtype=object))
 
     def solve(self, rows) -> tuple[int, ...] | None:
         """The point where the n rows ``rows`` are active, or None if they are dependent."""
@@ -226,13 +252,10 @@ class _Rows:
             N.append(_det(M))
         return _key(N, det)
 
-    def neighbours(self, key) -> tuple[list, int]:
-        """Vertices adjacent to ``key`` and the number of rows active there."""
-        s = self.slack(key)
-        act = np.flatnonzero(s == 0)
-        HI = self.H[act]
-        out, seen = [], set()
-        for sub in itertools.combinations(range(len(act)), self.n - 1):
+    def _edges(self, HI: np.ndarray):
+        """Edge directions at a vertex with active rows HI (extreme rays of H_I d <= 0)."""
+        seen = set()
+        for sub in itertools.combinations(range(len(HI)), self.n - 1):
             d = np.array(_cross(HI[list(sub)]), dtype=object)
             if not any(d):
                 continue
@@ -244,17 +267,69 @@ class _Rows:
             else:
                 continue  # not an edge: the ray leaves C through another active row
             dk = _direction(d)
-            if dk in seen:
-                continue
-            seen.add(dk)
+            if dk not in seen:
+                seen.add(dk)
+                yield d
+
+    @staticmethod
+    def _step(key, d, s_r, g_r) -> tuple[int, ...]:
+        # v + t d with t = s_r / (den g_r): (g_r N + s_r d) / (g_r den).
+        N, den = key[:-1], key[-1]
+        return _key([g_r * N[c] + s_r * d[c] for c in range(len(d))], g_r * den)
+
+    def neighbours(self, key) -> tuple[list, int]:
+        """Vertices adjacent to ``key`` and the number of rows active there."""
+        if not self.filtered:
+            return self._neighbours_exact(key)
+        x = np.array(_float(key))
+        # Float slack per unit of d, and a bound on its error: rows above it are inactive.
+        sf = self.Kf - self.Hf @ x
+        sb = self.eps * (self.Kabs + self.Habs @ np.abs(x))
+        near = np.flatnonzero(sf <= sb)
+        s_near = self._slack_rows(key, near)
+        act = near[s_near == 0]
+        # Nearly active rows: their exact slack, rounded (int / int is correctly rounded).
+        s_lo, s_hi = sf - sb, sf + sb
+        for r, v in zip(near.tolist(), s_near.tolist()):
+            v = v / key[-1]
+            s_lo[r], s_hi[r] = v * (1 - 2.0 ** -51), v * (1 + 2.0 ** -51)
+        out = []
+        for d in self._edges(self.H[act]):
+            df = d.astype(float)
+            gf = self.Hf @ df
+            gb = self.eps * (self.Habs @ np.abs(df))
+            g_lo, g_hi = gf - gb, gf + gb
+            positive = g_lo > 0
+            unsure = np.flatnonzero(~positive & (g_hi >= 0))
+            for r, v in zip(unsure.tolist(), self.H[unsure].dot(d).tolist()):
+                v = float(v)
+                positive[r] = v > 0
+                g_lo[r], g_hi[r] = v * (1 - 2.0 ** -51), v * (1 + 2.0 ** -51)
+            up = np.flatnonzero(positive)
+            if len(up) == 0:
+                raise GeometryError("the polyhedron is unbounded (an edge has no end)")
+            # Bounds of the step t_r = s_r / g_r (s per unit of d), widened by 2^-50 for
+            # the rounding of the bounds themselves.
+            t_lo = s_lo[up] / g_hi[up] * (1 - 2.0 ** -50)
+            t_hi = s_hi[up] / g_lo[up] * (1 + 2.0 ** -50)
+            cand = up[t_lo <= np.min(t_hi)]
+            s_c = self._slack_rows(key, cand)
+            g_c = self.H[cand].dot(d)
+            j = _argmin_ratio(s_c, g_c)
+            out.append(self._step(key, d, s_c[j], g_c[j]))
+        return out, len(act)
+
+    def _neighbours_exact(self, key) -> tuple[list, int]:
+        s = self.slack(key)
+        act = np.flatnonzero(s == 0)
+        out = []
+        for d in self._edges(self.H[act]):
             g = self.H.dot(d)
             up = np.flatnonzero(g > 0)
             if len(up) == 0:
                 raise GeometryError("the polyhedron is unbounded (an edge has no end)")
             r = up[_argmin_ratio(s[up], g[up])]
-            N, den = key[:-1], key[-1]
-            # v + t d with t = s_r / (den g_r): (g_r N + s_r d) / (g_r den).
-            out.append(_key([g[r] * N[c] + s[r] * d[c] for c in range(self.n)], g[r] * den))
+            out.append(self._step(key, d, s[r], g[r]))
         return out, len(act)
 
     def start(self, A: np.ndarray, b: np.ndarray) -> tuple[int, ...]:
@@ -289,7 +364,8 @@ def _float(key) -> list[float]:
     return [x / key[-1] for x in key[:-1]]  # int / int is correctly rounded
 
 
-def enumerate_vertices(A, b, name: str = "the polyhedron") -> VertexEnumeration:
+def enumerate_vertices(A, b, name: str = "the polyhedron", *,
+                       filtered: bool = True) -> VertexEnumeration:
     """Every vertex of the bounded polyhedron {x : A x <= b}, exactly.
 
     Parameters
@@ -301,6 +377,10 @@ def enumerate_vertices(A, b, name: str = "the polyhedron") -> VertexEnumeration:
     name : str
         What the rows describe, for error messages (``A`` and ``b`` are named
         ``{name}.A`` and ``{name}.b``).
+    filtered : bool
+        Decide in floats, with a rigorous error bound, what the bound decides (the
+        default; the result is the same, see :class:`_Rows`); False evaluates every row
+        exactly at every pivot (slower by ~2x to ~10x).
 
     Returns
     -------
@@ -337,7 +417,7 @@ def enumerate_vertices(A, b, name: str = "the polyhedron") -> VertexEnumeration:
             raise ValueError(f"{name}.{label} must be finite ({bad} entries are inf or nan)")
     if np.any(np.all(A == 0.0, axis=1)):
         raise ValueError(f"{name}.A has a zero row")
-    P = _Rows(A, b)
+    P = _Rows(A, b, filtered)
     start = P.start(A, b)
     found, todo = {start}, [start]
     degenerate, max_active = 0, 0

@@ -71,6 +71,15 @@ def cube_with_cut_corner(delta: float):
     return A, np.r_[np.ones(6), 3.0 - delta]
 
 
+def generic_3d_set(n_rows: int, seed: int):
+    """[-1, 1]^3 cut by planes tangent to the ellipsoid with semi-axes (1.3, 1.2, 1.1)
+    at seeded directions (its corners, at distance sqrt(3), stick out of it)."""
+    d = np.random.default_rng(seed).standard_normal((n_rows, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    support = np.sqrt(np.sum((d * np.array([1.3, 1.2, 1.1])) ** 2, axis=1))
+    return np.vstack([np.eye(3), -np.eye(3), d]), np.r_[np.ones(6), support]
+
+
 # A square pyramid whose apex is a vertex of 4 rows (more than n = 3 meet there), with a
 # second row through the apex tilted by 1e-12 (two nearly coincident facets).
 PYRAMID = (np.array([[0, 0, -1], [2, 0, 1], [-2, 0, 1], [0, 2, 1], [0, -2, 1],
@@ -99,20 +108,18 @@ def test_degenerate_sets_match_the_definition(A, b):
         tuple(float(c) for c in v) for v in brute_force_vertices(A, b)}
 
 
+@pytest.mark.parametrize("A, b", [generic_3d_set(40, 5), cube_with_cut_corner(1e-14),
+                                  PYRAMID])
+def test_the_float_filter_changes_nothing(A, b):
+    """The filtered pivots (floats with an error bound) give the all-exact pivots' set."""
+    assert enumerate_vertices(A, b).exact == enumerate_vertices(A, b, filtered=False).exact
+
+
 def test_the_pyramid_apex_is_one_degenerate_vertex():
     A, b = PYRAMID
     enum = enumerate_vertices(A, b)
     assert enum.max_active == 5 and enum.degenerate == 1  # the apex: 5 rows meet there
     assert (0, 0, 1, 1) in enum.exact  # the apex (0, 0, 1) exactly
-
-
-def generic_3d_set(n_rows: int, seed: int):
-    """[-1, 1]^3 cut by planes tangent to the ellipsoid with semi-axes (1.3, 1.2, 1.1)
-    at seeded directions (its corners, at distance sqrt(3), stick out of it)."""
-    d = np.random.default_rng(seed).standard_normal((n_rows, 3))
-    d /= np.linalg.norm(d, axis=1)[:, None]
-    support = np.sqrt(np.sum((d * np.array([1.3, 1.2, 1.1])) ** 2, axis=1))
-    return np.vstack([np.eye(3), -np.eye(3), d]), np.r_[np.ones(6), support]
 
 
 def test_a_generic_3d_set_agrees_with_the_definition_and_with_softland_exact():
