@@ -25,7 +25,7 @@ def test_core_modules_are_the_expected_objects():
     # One module per mathematical object (issue 9); a new module must be placed on purpose.
     assert set(CORE) == {"exact", "invariance", "miqp", "mpc", "plotting", "polyhedra",
                          "relaxed_input", "rounding", "simulation", "synthesis", "systems",
-                         "tolerances"}
+                         "tolerances", "vertex_enumeration"}
 
 
 def test_no_core_module_loads_the_study():

@@ -17,6 +17,7 @@ from softland.invariance import (
     certify,
     predecessor,
     predecessor_lifted,
+    vertex_lps,
 )
 from softland.polyhedra import Polytope
 from softland.study.case_study import CaseStudy
@@ -63,9 +64,10 @@ def test_certificate_is_independent_of_the_reduction(offline):
     """Re-certify C directly against all vertex systems of the cover (D = 0)."""
     full = ReducedModel.exact(offline.systems)
     C = offline.rci.C
-    sub = Polytope(C.A, C.b, C.vertices[::7])  # every 7th vertex keeps this under ~10 s
-    cert = certify(sub, full, offline.algorithm1.U, offline.algorithm1.error_set, offline.X)
-    assert cert.min_slack >= 0.0
+    # Every 7th of the certificate's (exactly enumerated) vertices keeps this under ~10 s.
+    points = offline.rci.certificate.points[::7]
+    slack, _ = vertex_lps(C, points, full, offline.algorithm1.U, offline.algorithm1.error_set)
+    assert np.min(slack) >= 0.0
 
 
 @settings(max_examples=40)
@@ -219,9 +221,9 @@ def test_certificate_row_generation_matches_the_full_vertex_lps():
     assert cert.holds
     G, R0, RA = _invariance_rows(d.C, d.reduced, d.error_set)
     A_ub = np.block([[G, np.ones((len(G), 1))], [d.U.A, np.zeros((len(d.U.b), 1))]])
-    picks = np.r_[np.argmin(cert.slack), np.linspace(0, len(d.C.vertices) - 1, 7, dtype=int)]
+    picks = np.r_[np.argmin(cert.slack), np.linspace(0, len(cert.points) - 1, 7, dtype=int)]
     for j in picks:
-        b = R0 - RA @ d.C.vertices[j]
+        b = R0 - RA @ cert.points[j]  # the certificate's vertices: its exact enumeration
         res = linprog(np.r_[0.0, 0.0, -1.0], A_ub=A_ub, b_ub=np.r_[b, d.U.b],
                       bounds=[(None, None)] * 3, method="highs")
         assert res.status == 0
