@@ -151,7 +151,8 @@ rci = algorithm2(model, X, result.U, E, tol)
 cert = rci.certificate
 distinct = len(np.unique(np.c_[rci.C.A, rci.C.b].round(12), axis=0))
 print(f"{len(rci.iterations)} iterations; C: {len(rci.C.b)} rows ({distinct} distinct), "
-      f"{len(rci.C.vertices)} vertices; certificate smallest slack {cert.min_slack:.2e} "
+      f"{len(cert.slack)} vertices (enumerated exactly from its rows; Qhull listed "
+      f"{len(rci.C.vertices)}); certificate smallest slack {cert.min_slack:.2e} "
       f"(tol.rci_margin = {tol.rci_margin:g}), holds: {cert.holds}")
 fig, ax = plt.subplots(figsize=(6, 3.0), constrained_layout=True)
 draw_histogram(ax, cert.slack, "slack of the vertex LP", 0.0, "certificate of C", bins=20)
