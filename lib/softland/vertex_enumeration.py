@@ -248,7 +248,7 @@ class _Rows:
             return None
         N = []
         for c in range(self.n):
-            M = [h[:c] + [self.K[r]] + h[c + 1:] for h, r in zip(Hs, rows)]
+            M = [[*h[:c], self.K[r], *h[c + 1:]] for h, r in zip(Hs, rows)]
             N.append(_det(M))
         return _key(N, det)
 

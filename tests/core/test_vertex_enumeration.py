@@ -47,7 +47,7 @@ def brute_force_vertices(A, b) -> set[tuple[Fraction, ...]]:
 
 def _solve(M, rhs):
     """Gaussian elimination in Fractions; None if M is singular."""
-    M = [row[:] + [r] for row, r in zip(M, rhs)]
+    M = [[*row, r] for row, r in zip(M, rhs)]
     n = len(M)
     for k in range(n):
         p = next((i for i in range(k, n) if M[i][k] != 0), None)
