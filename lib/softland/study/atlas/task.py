@@ -151,6 +151,11 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, o
             "min_slack"], algorithm1_k=raw["algorithm1_chosen_k"],
             algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
             C_vertices=raw["algorithm2"]["vertices"], design_s=raw["seconds"]["total_s"])
+        # "C certified" rests on every vertex of an exact enumeration of C's rows, not on
+        # Qhull's list (C_vertices above, which may miss degenerate vertices).
+        cert = raw["algorithm2"]["certificate"]
+        row.update(certificate_vertices=cert.get("vertices"),
+                   certificate_enumeration=cert.get("vertex_enumeration"))
         mc_case = dataclasses.replace(case, trials=trials)
         trajs = run(design, mc_case, trials, time_varying=bool(values.get(
             "time_varying", False)))
