@@ -45,6 +45,7 @@ from softland.mpc import (
     InfeasibleStateError,
     QuantizedMPC,
     SoftLandingMPC,
+    SolverError,
     StepResult,
     Tuning,
 )
@@ -73,6 +74,7 @@ __all__ = [
     "RelaxedInputSet",
     "RoundingRule",
     "SoftLandingMPC",
+    "SolverError",
     "StepResult",
     "Tolerances",
     "Trajectory",

@@ -33,7 +33,15 @@ import time
 import daqp
 import numpy as np
 
-from softland.mpc import INF, InfeasibleStateError, QuantizedMPC, StepResult, Tuning
+from softland.mpc import (
+    INF,
+    InfeasibleStateError,
+    QuantizedMPC,
+    SolverError,
+    StepResult,
+    Tuning,
+    daqp_failure,
+)
 from softland.polyhedra import Polytope
 from softland.rounding import validate_input_set
 from softland.tolerances import DEFAULT, Tolerances
@@ -116,11 +124,12 @@ class MixedIntegerMPC:
         ValueError
             If x0 is not a finite vector of length n.
         InfeasibleStateError
-            If no q in Q puts (x0, q) in C_xq (x0 outside C), or DAQP finds (M)
-            infeasible (exit flag -1).
-        RuntimeError
-            If DAQP fails otherwise (any other exit flag than 1) or returns a selection
-            that is not binary or violates a row: a solver failure, not the state's.
+            If no q in Q puts (x0, q) in C_xq (x0 outside C), or DAQP's branch and bound
+            finds (M) infeasible (exit flag -1: every node infeasible, no node failed).
+        SolverError
+            If DAQP fails otherwise (any other exit flag than 1, named in the message) or
+            returns a selection that is not binary or violates a row: a solver failure,
+            which says nothing about the state.
         """
         t0 = time.perf_counter()
         x0 = self.qp._state(x0)
@@ -130,22 +139,26 @@ class MixedIntegerMPC:
         H, f, A, bu, bl, sense = self._data(x0, J)
         v, _, flag, info = daqp.solve(H, f, A, bu, bl, sense, primal_tol=self.tol.qp_primal)
         v = np.asarray(v, dtype=float)
-        if flag == -1:  # DAQP_INFEASIBLE
+        # DAQP's branch and bound returns -1 only when every node is infeasible; a node
+        # that failed otherwise (iteration limit, ...) ends the search with that flag.
+        if flag == -1:
             raise InfeasibleStateError(f"the MIQP (M) has no solution at x0 = {x0}")
-        if flag != 1 or not np.isfinite(v).all():
-            raise RuntimeError(f"DAQP failed on the MIQP (M) at x0 = {x0} (exit flag {flag})")
+        if flag != 1:
+            raise daqp_failure(flag, f"the MIQP (M) at x0 = {x0}")
+        if not np.isfinite(v).all():
+            raise SolverError(f"DAQP returned a non-finite solution of (M) at x0 = {x0}")
         p = len(J)
         lam = v[:p]
         j = int(np.argmax(lam))
         # Checked, not trusted: lam is a vertex of the simplex and the rows hold.
         others = np.delete(lam, j)
         if abs(lam[j] - 1.0) > 1e-6 or (others.size and np.max(np.abs(others)) > 1e-6):
-            raise RuntimeError(f"DAQP returned a non-binary selection {lam} at x0 = {x0}")
+            raise SolverError(f"DAQP returned a non-binary selection {lam} at x0 = {x0}")
         q0 = self.Q[J[j]].copy()
         z = np.r_[q0, v[p:]]
         viol = np.max(self._G @ z - self._g - self._S @ x0)
         if viol > math.sqrt(self.tol.qp_check):
-            raise RuntimeError(f"DAQP's MIQP solution violates a row by {viol:.3g} at {x0}")
+            raise SolverError(f"DAQP's MIQP solution violates a row by {viol:.3g} at {x0}")
         return StepResult(q0, "optimal", time.perf_counter() - t0,
                           int(info.get("nodes", info.get("iterations", 0))), z, 1)
 
@@ -159,6 +172,14 @@ class MixedIntegerMPC:
 
         Returns the best q_0 and its objective; an independent computation of what
         :meth:`step` returns (every candidate is solved, nothing is pruned).
+
+        Raises
+        ------
+        InfeasibleStateError
+            If DAQP finds every candidate's QP infeasible (exit flag -1).
+        SolverError
+            If DAQP fails on some candidate otherwise: that candidate is undecided, so
+            neither the optimum nor infeasibility is known.
         """
         x0 = self.qp._state(x0)
         f, m = self.qp.F @ x0, self.m
@@ -170,8 +191,10 @@ class MixedIntegerMPC:
             b = self._g + self._S @ x0 - self._G[:, :m] @ q
             zr, _, flag, _ = daqp.solve(self._Hrr, fr, self._Gr, b, np.full(len(b), -INF),
                                         np.zeros(len(b), dtype=np.intc))
-            if flag != 1:
+            if flag == -1:  # this q_0 admits no later inputs
                 continue
+            if flag != 1:
+                raise daqp_failure(flag, f"the QP with u_0 = {q} at x0 = {x0}")
             z = np.r_[q, zr]
             val = self.cost(x0, z)
             if val < best_val:

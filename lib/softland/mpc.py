@@ -149,6 +149,25 @@ class InfeasibleStateError(RuntimeError):
     """The QP (11) has no solution at this state (x0 outside the feasible set of C_xu)."""
 
 
+class SolverError(RuntimeError):
+    """A solver failed without deciding the problem (an iteration limit, cycling, a wrong
+    answer): nothing is known about the state, so unlike :class:`InfeasibleStateError` the
+    closed loop does not answer it with a fallback."""
+
+
+#: DAQP's exit flags (DAQP's docs, settings.md "Exit flags"; include/constants.h).
+DAQP_EXIT_FLAGS = {2: "soft optimal", 1: "optimal", -1: "infeasible", -2: "cycling detected",
+                   -3: "unbounded problem", -4: "iteration limit reached",
+                   -5: "nonconvex problem", -6: "initial working set overdetermined",
+                   -7: "time limit reached", -8: "unsupported problem"}
+
+
+def daqp_failure(flag: int, what: str) -> SolverError:
+    """The SolverError for DAQP's exit ``flag`` on ``what``, naming the flag's meaning."""
+    meaning = DAQP_EXIT_FLAGS.get(int(flag), "an exit flag DAQP does not document")
+    return SolverError(f"DAQP failed on {what} (exit flag {int(flag)}: {meaning})")
+
+
 def _polytope(P, name: str) -> Polytope:
     if not isinstance(P, Polytope):
         raise ValueError(f"{name} must be a Polytope, got {type(P).__name__}")

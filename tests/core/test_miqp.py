@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from softland.miqp import MixedIntegerMPC
-from softland.mpc import InfeasibleStateError, Tuning
+from softland.mpc import InfeasibleStateError, SolverError, Tuning
 from softland.polyhedra import Polytope
 from softland.rounding import hessian_weight
 
@@ -84,26 +84,49 @@ def test_outside_every_candidate_raises():
         mpc().step([np.nan, 0.0])
 
 
-@pytest.mark.parametrize("flag, error", [(-1, InfeasibleStateError), (-4, RuntimeError),
-                                         (-2, RuntimeError)])
-def test_solver_failure_is_not_called_infeasible(monkeypatch, flag, error):
-    """DAQP's infeasible flag (-1) means the state has no (M); any other failure (iteration
-    limit -4, cycling -2) is the solver's, raised as RuntimeError, not InfeasibleStateError
-    (which the closed loop answers with its fallback)."""
-    import softland.miqp
-
-    M, x = mpc(), np.array([1.0, 0.5])
-    M.step(x)  # feasible here
+def _failing_daqp(flag):
+    """A stand-in for the daqp module whose every solve returns exit flag ``flag``."""
 
     class Failing:
         @staticmethod
         def solve(H, f, *args, **kw):
             return np.zeros(len(f)), 0.0, flag, {"iterations": 0, "lam": np.zeros(0)}
 
-    monkeypatch.setattr(softland.miqp, "daqp", Failing)
-    with pytest.raises(error) as info:
+    return Failing
+
+
+@pytest.mark.parametrize("flag, error, says", [
+    (-1, InfeasibleStateError, "no solution"), (-4, SolverError, "iteration limit"),
+    (-2, SolverError, "cycling"), (-7, SolverError, "time limit")])
+def test_solver_failure_is_not_called_infeasible(monkeypatch, flag, error, says):
+    """DAQP's infeasible flag (-1) means the state has no (M); any other failure (iteration
+    limit -4, cycling -2, time limit -7: DAQP's docs, settings.md "Exit flags") is the
+    solver's, raised as SolverError naming the flag, never as InfeasibleStateError (which
+    the closed loop answers with its fallback)."""
+    import softland.miqp
+
+    M, x = mpc(), np.array([1.0, 0.5])
+    M.step(x)  # feasible here
+    monkeypatch.setattr(softland.miqp, "daqp", _failing_daqp(flag))
+    with pytest.raises(error, match=says) as info:
         M.step(x)
     assert type(info.value) is error
+
+
+@pytest.mark.parametrize("flag", [-4, -2])
+def test_enumeration_does_not_call_a_solver_failure_infeasible(monkeypatch, flag):
+    """by_enumeration skips a candidate DAQP finds infeasible (-1), but a failed solve of a
+    candidate leaves (M) undecided: SolverError, not InfeasibleStateError."""
+    import softland.miqp
+
+    M, x = mpc(), np.array([1.0, 0.5])
+    assert len(M.candidates(x))  # so every candidate is solved, and fails
+    monkeypatch.setattr(softland.miqp, "daqp", _failing_daqp(flag))
+    with pytest.raises(SolverError, match=f"exit flag {flag}"):
+        M.by_enumeration(x)
+    monkeypatch.setattr(softland.miqp, "daqp", _failing_daqp(-1))
+    with pytest.raises(InfeasibleStateError, match="no candidate"):
+        M.by_enumeration(x)
 
 
 def test_q_of_wrong_dimension_is_refused():
