@@ -46,6 +46,7 @@ from softland.mpc import (
     QuantizedMPC,
     SoftLandingMPC,
     SolverError,
+    Status,
     StepResult,
     Tuning,
 )
@@ -75,6 +76,7 @@ __all__ = [
     "RoundingRule",
     "SoftLandingMPC",
     "SolverError",
+    "Status",
     "StepResult",
     "Tolerances",
     "Trajectory",

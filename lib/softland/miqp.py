@@ -38,6 +38,7 @@ from softland.mpc import (
     InfeasibleStateError,
     QuantizedMPC,
     SolverError,
+    Status,
     StepResult,
     Tuning,
     daqp_failure,
@@ -159,7 +160,7 @@ class MixedIntegerMPC:
         viol = np.max(self._G @ z - self._g - self._S @ x0)
         if viol > math.sqrt(self.tol.qp_check):
             raise SolverError(f"DAQP's MIQP solution violates a row by {viol:.3g} at {x0}")
-        return StepResult(q0, "optimal", time.perf_counter() - t0,
+        return StepResult(q0, Status.OPTIMAL, time.perf_counter() - t0,
                           int(info.get("nodes", info.get("iterations", 0))), z, 1)
 
     def cost(self, x0, z) -> float:

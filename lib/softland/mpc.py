@@ -43,6 +43,7 @@ import math
 import numbers
 import time
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import NamedTuple
 
 import daqp
@@ -126,19 +127,38 @@ class Tuning:
         return np.diag(self.Q), np.diag(self.R)
 
 
+class Status(StrEnum):
+    """How a step's u0 was obtained. A str: the values are those the JSON summaries store.
+
+    OPTIMAL: u0 is the verified optimum of (11). CORRECTED: the solver gave no verified
+    optimum at a feasible state; u0 is admissible but not optimal. FALLBACK: (11) is
+    infeasible, u0 is the soft QP of :meth:`QuantizedMPC.fallback`. HELD: (11) is
+    infeasible and the controller holds its last input instead (a controller without a
+    soft fallback, the case study's ``after_exit = "hold"``).
+    """
+
+    OPTIMAL = "optimal"
+    CORRECTED = "corrected"
+    FALLBACK = "fallback"
+    HELD = "held"
+
+
+#: The statuses of a step where (11) was infeasible and something else answered.
+FALLBACK_STATUSES = frozenset({Status.FALLBACK, Status.HELD})
+
+
 class StepResult(NamedTuple):
     """One MPC step: the requested input u0 and how it was obtained (immutable).
 
-    ``status`` is "optimal" (u0 is the verified optimum of (11)), "corrected" (the solver
-    gave no verified optimum at a feasible state; u0 is admissible but not optimal) or
-    "fallback" (the soft QP of :meth:`QuantizedMPC.fallback`). ``iterations`` are DAQP's
+    ``status`` is a :class:`Status` (or its string value: "optimal", "corrected",
+    "fallback", "held"). ``iterations`` are DAQP's
     (summed over the rounds of constraint generation) or OSQP's, ``rounds`` the number of
     restricted QPs solved. A named tuple: built in every online step, where a frozen
     dataclass's construction was measured at a few microseconds.
     """
 
     u0: np.ndarray
-    status: str
+    status: Status | str
     seconds: float
     iterations: int = 0
     z: np.ndarray | None = None  # the stacked inputs u_0..u_{N-1} of the QP
@@ -491,7 +511,7 @@ class QuantizedMPC:
                 if not self._kkt(z, f, lam, Gw, bw, eps):
                     break
                 self._ready = self._remember(rows, Gw, Bw, lam)
-                return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
+                return StepResult(z[: self.m].copy(), Status.OPTIMAL, time.perf_counter() - t0,
                                   its, z, k)
             new = self._new_rows(v_xu, v_c)
             if not new.size:
@@ -528,7 +548,7 @@ class QuantizedMPC:
                     and self._kkt(z, f, lam, Gw, bw, eps)):
                 active = lam != 0.0
                 self._remember(rows[active], Gw[active], self._B[rows[active]], lam[active])
-                return StepResult(z[: self.m].copy(), "optimal", time.perf_counter() - t0,
+                return StepResult(z[: self.m].copy(), Status.OPTIMAL, time.perf_counter() - t0,
                                   its, z, tol.qp_rounds + 1)
         return self._certified(x0, upper, t0, its)
 
@@ -536,7 +556,7 @@ class QuantizedMPC:
         """Raise if (11) is certified infeasible at x0, else return a corrected input."""
         z = self.certify_infeasible(x0, upper)
         u0 = self.project_admissible(x0, z[: self.m])
-        return StepResult(u0, "corrected", time.perf_counter() - t0, its, z, 0)
+        return StepResult(u0, Status.CORRECTED, time.perf_counter() - t0, its, z, 0)
 
     def certify_infeasible(self, x0, upper=None) -> np.ndarray:
         """A point of the QP's feasible set at x0, or InfeasibleStateError with a certificate.
@@ -599,8 +619,8 @@ class QuantizedMPC:
         z = np.asarray(z, dtype=float)
         u0 = z[: self.m].copy()
         if self.violation(x0, u0) <= self.tol.qp_check:
-            return StepResult(u0, "optimal", time.perf_counter() - t0, it, z, 1)
-        return StepResult(self.project_admissible(x0, u0), "corrected",
+            return StepResult(u0, Status.OPTIMAL, time.perf_counter() - t0, it, z, 1)
+        return StepResult(self.project_admissible(x0, u0), Status.CORRECTED,
                           time.perf_counter() - t0, it, z, 1)
 
     def violation(self, x0, u0) -> float:
@@ -669,7 +689,7 @@ class QuantizedMPC:
             u0 = np.asarray(u0, dtype=float)
             if flag < 0 or np.max(self.U.A @ u0 - self.U.b) > self.tol.qp_check:
                 u0 = np.zeros(self.m)  # 0 is interior to U (checked at construction)
-        return StepResult(u0, "fallback", time.perf_counter() - t0, 0, z)
+        return StepResult(u0, Status.FALLBACK, time.perf_counter() - t0, 0, z)
 
 
 #: The paper's name for :class:`QuantizedMPC` (the soft-landing MPC (11)).

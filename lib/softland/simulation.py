@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from softland.mpc import InfeasibleStateError
+from softland.mpc import FALLBACK_STATUSES, InfeasibleStateError
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 
@@ -72,8 +72,9 @@ class Trajectory:
 
     @property
     def fallback_steps(self) -> int:
-        """Steps at which the MPC used its soft fallback."""
-        return sum(s == "fallback" for s in self.status)
+        """Steps at which (11) was infeasible and the controller's fallback answered: the
+        soft QP ("fallback") or the held last input ("held")."""
+        return sum(s in FALLBACK_STATUSES for s in self.status)
 
 
 def margin(P: Polytope | None, x: np.ndarray) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -105,6 +106,22 @@ def test_fallback_outside_C(design, case):
                   np.random.default_rng(0), 5)
     assert tr.status[0] == "fallback" and tr.fallback_steps >= 1
     assert np.all(design.U.contains(tr.u, tol=FEAS))
+
+
+def test_held_steps_are_counted_as_fallback_steps(design, case):
+    """after_exit = 'hold': where (11) is infeasible the last input is held (status 'held'),
+    that controller's fallback, so Trajectory.fallback_steps and the Monte Carlo summary
+    count it (they read 0 for every held step before)."""
+    A, B = nominal_model(case)
+    m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
+    x0 = np.array([-10.0, 6.5, 0.0])  # in X, outside C: see test_fallback_outside_C
+    tr = simulate(m, RoundingRule(design.Q, design.W_star),
+                  dataclasses.replace(case, after_exit="hold"), case.X, design.C, x0,
+                  np.random.default_rng(0), 5)
+    held = sum(s == "held" for s in tr.status)
+    assert tr.status[0] == "held" and held >= 1
+    assert tr.fallback_steps == held + sum(s == "fallback" for s in tr.status)
+    assert summarize({("designed", "fast"): [tr]})[0]["fallback_steps"] == tr.fallback_steps
 
 
 def test_bad_input_is_refused_clearly(design, case):

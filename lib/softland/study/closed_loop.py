@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from softland.mpc import QuantizedMPC, StepResult
+from softland.mpc import QuantizedMPC, Status, StepResult
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.simulation import Trajectory, margin, simulate
@@ -66,7 +66,7 @@ class HoldLast:
         return res
 
     def fallback(self, x):
-        return StepResult(self.last.copy(), "held", 0.0)
+        return StepResult(self.last.copy(), Status.HELD, 0.0)
 
 
 def simulate_vehicle(mpc: QuantizedMPC, rule: RoundingRule, case: CaseStudy, X: Polytope,
