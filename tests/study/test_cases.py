@@ -15,6 +15,7 @@ import pytest
 
 from softland.study import atlas, cases, paths, pipeline
 from softland.study.case_study import CaseStudy
+from softland.tolerances import DEFAULT
 
 ROOT = Path(__file__).resolve().parents[2]
 FIGURE_NOTEBOOKS = ("fig1_rounding.py", "fig2_closed_loop.py", "fig3_inputs.py")
@@ -215,6 +216,33 @@ def test_paper_like_fig3_picks_the_designed_fast_median(tree):
     assert chosen.fig3_trial(runs) == ("designed", "fast", 2)
     with pytest.raises(KeyError, match="designed, fast"):
         chosen.fig3_trial({("designed", "slow"): runs[("designed", "slow")]})
+
+
+def test_fig3_rules_reason_is_true_of_the_committed_monte_carlo(case):
+    """The ledger's reason for fig3_rule against the baseline's data: the slow tuning does
+    request u_a outside conv(Q) (728 of its 5,417 steps when this was written; the claim is
+    only 'some'), and none of its designed-rule trials flips q_e (montecarlo.json). The
+    trials are recomputed from the committed design with the pipeline's seeds (no
+    trajectories.npz is committed) and must be the committed ones: same steps and flips."""
+    from softland.study import montecarlo
+    from softland.study.case_study import ledger
+    from softland.study.design import load_design
+
+    reason = {r["name"]: r["reason"] for r in ledger(case)}["fig3_rule"]
+    design = load_design(paths.DESIGN)
+    stored = {(r["rule"], r["tuning"]): r
+              for r in json.loads(paths.MONTECARLO.read_text())["runs"]}
+    slow = montecarlo.run(design, case, rules=("designed",))[("designed", "slow")]
+    again = montecarlo.summarize({("designed", "slow"): slow})[0]
+    assert again["steps"] == stored[("designed", "slow")]["steps"]
+    assert again["electric_sign_flips"] == stored[("designed", "slow")]["electric_sign_flips"]
+    u_a = np.concatenate([t.u for t in slow])[:, 1]  # u = [u_e, u_a]
+    # conv(Q)'s u_a range, widened by the QP's accepted violation.
+    beyond = np.abs(u_a) > np.max(np.abs(design.Q[:, 1])) + DEFAULT.qp_check
+    assert beyond.mean() > 0.0 and "requests u_a outside conv(Q) too" in reason
+    assert "never" not in reason
+    assert stored[("designed", "slow")]["electric_sign_flips"] == 0.0
+    assert "none of its designed-rule trials in the baseline Monte Carlo flips" in reason
 
 
 # -- the pipeline's wiring (expensive stages faked) -------------------------------------

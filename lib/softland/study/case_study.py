@@ -150,8 +150,9 @@ class CaseStudy:
         "median_flip_fast", "(rule)", "Fig. 3",
         "which trial a paper-like case's Fig. 3 shows: the designed-rule trial of the fast "
         "tuning whose sign-flip rate is the median over its trials (lower median on ties, "
-        "then the lowest index); the slow tuning never requests u_a outside conv(Q), so "
-        "its trials have no flips by construction. The baseline keeps fig3_trial")
+        "then the lowest index). Not the slow tuning: it requests u_a outside conv(Q) too "
+        "(|u_a| > 1), but none of its designed-rule trials in the baseline Monte Carlo flips "
+        "q_e, so its median trial would show no flip. The baseline keeps fig3_trial")
 
     def __post_init__(self) -> None:
         choices = {"relaxed_input": ("last_passing", "conv_q", "first_failing"),
