@@ -141,16 +141,13 @@ print("w (8) :", result.rule.error(u).ravel().round(3).tolist())
 # Here the arguments keep both vertex systems (indices `[0, 1]`) and bound the rest (none)
 # over $\mathcal{X} \times \operatorname{conv}(\mathcal{Q})$. The smallest slack is about
 # `tol.rci_margin` = 1e-3: Algorithm 2 tightens every row by it, so that is the margin by
-# design. The row count exceeds the vertex count of this polygon because rows of
-# $\mathcal{X}$ appear twice ($\mathcal{C}$ carries them, and $\Omega_0 = \mathcal{X}$
-# adds them again); the distinct rows are printed too.
+# design. $\mathcal{C}$ is a polygon: as many rows (edges) as vertices.
 
 # %%
 model = reduce_cover(systems, [0, 1], X, Polytope.from_vertices(Q))
 rci = algorithm2(model, X, result.U, E, tol)
 cert = rci.certificate
-distinct = len(np.unique(np.c_[rci.C.A, rci.C.b].round(12), axis=0))
-print(f"{len(rci.iterations)} iterations; C: {len(rci.C.b)} rows ({distinct} distinct), "
+print(f"{len(rci.iterations)} iterations; C: {len(rci.C.b)} rows, "
       f"{len(rci.C.vertices)} vertices; certificate smallest slack {cert.min_slack:.2e} "
       f"(tol.rci_margin = {tol.rci_margin:g}), holds: {cert.holds}")
 fig, ax = plt.subplots(figsize=(6, 3.0), constrained_layout=True)

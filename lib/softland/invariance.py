@@ -30,7 +30,13 @@ import highspy
 import numpy as np
 from scipy.optimize import linprog
 
-from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
+from softland.polyhedra import (
+    GeometryError,
+    Polytope,
+    distinct_rows,
+    hull_of_points,
+    intersect_halfspaces,
+)
 from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 
@@ -146,7 +152,8 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
 
     The lifted polytope's vertices (Qhull halfspace intersection) are projected onto x
     and their hull taken with facet merging ``tol.rci_merge``; the rows of X are then
-    appended exactly, so the result lies in X whatever the merging did.
+    appended exactly, so the result lies in X whatever the merging did (a hull facet
+    that reproduces a row of X is then there twice; :func:`algorithm2` keeps one).
     """
     margin = tol.rci_margin if margin is None else margin
     n = model.systems.n
@@ -312,6 +319,18 @@ class RCISet:
                 "certificate": self.certificate.to_json()}
 
 
+def _one_copy(P: Polytope, X: Polytope, tol: Tolerances = DEFAULT) -> Polytope:
+    """P without repeated rows (:func:`softland.polyhedra.distinct_rows`), the same set.
+
+    Of the copies of a row of X the one nearest X's own row is kept (X's appended row
+    itself, so C still lies in X exactly); the rows keep their order and P its vertices.
+    """
+    M, MX = np.c_[P.A, P.b], np.c_[X.A, X.b]
+    to_X = np.min(np.max(np.abs(M[:, None, :] - MX[None, :, :]), axis=2), axis=1)
+    keep = distinct_rows(P.A, P.b, np.argsort(to_X, kind="stable"), tol)
+    return Polytope(P.A[keep], P.b[keep], P.vertices)
+
+
 def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
                tol: Tolerances = DEFAULT) -> RCISet:
     """Algorithm 2 from Omega_0 = X_rci, stopped at a certified fixed point.
@@ -366,6 +385,10 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         else:
             raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
                                   f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
+        # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside the copy
+        # predecessor() appends; C carries each row once (the iterates are left as they
+        # were, so C is the same set with the same vertices).
+        Omega = _one_copy(Omega, X_rci, tol)
         cert = certify(Omega, model, U, W, X_rci, tol)
         log.info("Algorithm 2: %d iterations, %d facets, %d vertices, min slack %.2e",
                  len(iterations), len(Omega.b), len(Omega.vertices), cert.min_slack)

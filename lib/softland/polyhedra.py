@@ -169,6 +169,25 @@ def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
     return V[np.sort(idx)]
 
 
+def distinct_rows(A: np.ndarray, b: np.ndarray, order=None,
+                  tol: Tolerances = DEFAULT) -> np.ndarray:
+    """Indices (sorted) of the rows of ``A x <= b`` (unit rows) left after dropping copies.
+
+    Two rows are one inequality when [a_i, b_i] and [a_j, b_j] differ by at most
+    ``tol.duplicate_row`` (max-norm, relative to max(1, max |b|)). Rows are taken in
+    ``order`` (default: their index): of a group of copies, the first one in it is kept.
+    Dropping a copy leaves the set unchanged up to that tolerance.
+    """
+    order = np.arange(len(b)) if order is None else np.asarray(order)
+    M = np.c_[A, b][order]
+    eps = tol.duplicate_row * max(1.0, float(np.max(np.abs(b)))) if len(b) else 0.0
+    keep = np.ones(len(M), dtype=bool)
+    for i in range(1, len(M)):
+        earlier = M[:i][keep[:i]]
+        keep[i] = not np.any(np.max(np.abs(earlier - M[i]), axis=1) <= eps)
+    return np.sort(order[keep])
+
+
 def _interval(a: np.ndarray, b: np.ndarray, rows: bool):
     """Vertices and irredundant rows of {x in R : a x <= b} (a bounded interval)."""
     up, down = np.flatnonzero(a > 0), np.flatnonzero(a < 0)

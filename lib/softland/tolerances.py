@@ -36,6 +36,13 @@ class Tolerances:
     duplicate: float = _offline(
         1e-11,
         "Relative distance below which two vertices reported by Qhull are one point.")
+    duplicate_row: float = _offline(
+        1e-11,
+        "Distance (max-norm of [a, b], unit-norm a, relative to max(1, |b|)) below which two "
+        "rows of an H-representation are one inequality and one is dropped. Algorithm 2 "
+        "appends X's rows to a hull that reproduces some of them: the copies agree to "
+        "7e-16 (tutorial) and 3e-15 (case study), distinct rows of the case study's C differ "
+        "by 2e-4 or more.")
     interior: float = _offline(
         1e-9,
         "Minimum Chebyshev radius for '0 lies in the interior of conv(Q)'.")

@@ -14,7 +14,8 @@ from hypothesis.extra import numpy as hnp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-from softland.polyhedra import GeometryError, Polytope, vertices_of
+from softland.polyhedra import GeometryError, Polytope, distinct_rows, vertices_of
+from softland.tolerances import DEFAULT
 
 # Coordinates of the random clouds are in [-1, 1]; Qhull's equations are accurate to
 # ~1e-15 there and float vertices (Qhull or cdd) to ~1e-12 (tolerances.py). 1e-9 is the
@@ -511,3 +512,12 @@ def test_sliver_triangle():
     assert hyp[0] == pytest.approx(h, rel=1e-6)
     assert _same_point_sets(poly.vertices, P, 0.0)
     _check_hull_by_lp(P, poly)
+
+
+def test_distinct_rows_keeps_the_first_copy_in_the_given_order():
+    """Rows equal to tolerances.duplicate_row are one inequality; the one first in
+    ``order`` stays, a row farther away than the tolerance is kept."""
+    A = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    b = np.array([1.0, 1.0 + 0.1 * DEFAULT.duplicate_row, 2.0, 2.0 + 1e3 * DEFAULT.duplicate_row])
+    assert distinct_rows(A, b).tolist() == [0, 2, 3]
+    assert distinct_rows(A, b, order=[1, 0, 3, 2]).tolist() == [1, 2, 3]

@@ -132,3 +132,61 @@ def test_admissible_inputs_at_the_origin_and_at_a_vertex(decoupled):
     hi, lo = u_range(np.array([C_REF[0], 0.0]), 0)
     assert hi == pytest.approx(-U_MAX[0] + TOL.rci_margin / B[0, 0], abs=1e-9)
     assert lo == pytest.approx(-U_MAX[0], abs=1e-9)
+
+
+# -- Algorithm 2 on the tutorial's plant (notebooks/00_your_plant.py) -------------------
+#
+# The double integrator with the input gain known to +-10 %, |x_i| <= 1 and five
+# commands. Omega_0 = X, so the hull of the projected vertices reproduces rows of X that
+# predecessor() then appends again: C carried 3 of its 29 rows twice.
+
+@pytest.fixture(scope="module")
+def tutorial():
+    from softland import algorithm1, reduce_cover
+
+    A, b = np.array([[1.0, 0.1], [0.0, 1.0]]), np.array([[0.005], [0.1]])
+    systems = PolytopicSystem(np.stack([A, A]), np.stack([0.9 * b, 1.1 * b]))
+    X, Q = box(1.0, 1.0), np.array([[-1.0], [-0.5], [0.0], [0.5], [1.0]])
+    result = algorithm1(Q, systems, X)
+    model = reduce_cover(systems, [0, 1], X, Polytope.from_vertices(Q))
+    return X, algorithm2(model, X, result.U, result.error_set)
+
+
+def _row_distances(A, b):
+    """Max-norm distances between the rows [a_i, b_i] (unit a_i), the diagonal at inf."""
+    M = np.c_[A, b]
+    D = np.max(np.abs(M[:, None, :] - M[None, :, :]), axis=2)
+    np.fill_diagonal(D, np.inf)
+    return D
+
+
+def test_rows_of_C_are_distinct_on_the_tutorial_plant(tutorial):
+    """No two rows of C are the same inequality (to tolerances.duplicate_row); each row of
+    X is still one row of C (C lies in X exactly)."""
+    X, rci = tutorial
+    C, tol = rci.C, DEFAULT.duplicate_row * max(1.0, float(np.max(np.abs(rci.C.b))))
+    assert np.min(_row_distances(C.A, C.b)) > tol
+    assert len(C.b) == len(C.vertices)  # a polygon: one edge per vertex, no spare row
+    for a, k in zip(X.A, X.b):
+        assert np.sum(np.max(np.abs(np.c_[C.A, C.b] - np.r_[a, k]), axis=1) <= tol) == 1
+
+
+def test_removing_duplicate_rows_leaves_C_unchanged_as_a_set(tutorial):
+    """C's rows with X's rows appended again (what C carried before) describe the same
+    polygon: the same vertices (cdd, independent of Qhull) to tolerances.geometry, and they
+    are the vertices stored with C; the certificate holds on it."""
+    from softland.polyhedra import vertices_of
+
+    X, rci = tutorial
+    C = rci.C
+    before = vertices_of(np.vstack([C.A, X.A]), np.r_[C.b, X.b])
+    after = vertices_of(C.A, C.b)
+
+    def same(P, V):  # every point of P is one of V, and back
+        d = np.max(np.abs(P[:, None, :] - V[None, :, :]), axis=2)
+        return np.all(d.min(axis=1) <= DEFAULT.geometry) and np.all(
+            d.min(axis=0) <= DEFAULT.geometry)
+
+    assert len(before) == len(after) == len(C.vertices)
+    assert same(before, after) and same(after, C.vertices)
+    assert rci.certificate.holds
