@@ -221,6 +221,27 @@ def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
 _CERTIFY_ROWS = 12
 
 
+class _QuietHighs(highspy.Highs):
+    """highspy.Highs with its log off before HiGHS is first called.
+
+    highspy's constructor calls ``enableCallbacks``, the first HiGHS method, which prints
+    HiGHS's banner while ``output_flag`` still has its default (true): set after the
+    constructor the flag comes too late, and the banner landed in the notebooks' outputs
+    and the dask workers' logs. Here it is set first.
+    """
+
+    def enableCallbacks(self):
+        self.setOptionValue("output_flag", False)
+        return super().enableCallbacks()
+
+
+def _highs() -> highspy.Highs:
+    """A silent HiGHS instance (also for a highspy whose constructor calls no method)."""
+    h = _QuietHighs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def _vertex_lp(h: highspy.Highs, G: np.ndarray, b: np.ndarray, U: Polytope
                ) -> tuple[np.ndarray, float] | None:
     """max s s.t. G u + s <= b, U.A u <= U.b in (u, s); (u, s) or None if not optimal."""
@@ -265,8 +286,7 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
     t0 = time.perf_counter()
     G, R0, RA = _invariance_rows(C, model, W)
     m = G.shape[1]
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = _highs()
     h.setOptionValue("presolve", "off")  # a few dozen rows: presolve costs more than it saves
     h.setOptionValue("threads", 1)  # likewise its thread pool: 0.13 vs 0.45 ms per solve
     slack, inputs = np.empty(len(C.vertices)), np.empty((len(C.vertices), m))

@@ -8,6 +8,8 @@ set of a decoupled pair of scalar plants, and its admissible set (13).
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -190,3 +192,23 @@ def test_removing_duplicate_rows_leaves_C_unchanged_as_a_set(tutorial):
     assert len(before) == len(after) == len(C.vertices)
     assert same(before, after) and same(after, C.vertices)
     assert rci.certificate.holds
+
+
+def test_the_highs_backed_certificate_prints_nothing():
+    """Algorithm 2 and its certificate (HiGHS through highspy and scipy) write nothing to
+    stdout or stderr: no HiGHS banner in a notebook's output or a dask worker's log. In a
+    fresh interpreter, since HiGHS prints its banner once per process (a capfd test in this
+    one would miss it once any earlier test had printed it)."""
+    code = ("import numpy as np\n"
+            "from softland import PolytopicSystem, Polytope, ReducedModel, algorithm2\n"
+            "def box(*h):\n"
+            "    return Polytope.from_halfspaces(np.vstack([np.eye(len(h)), -np.eye(len(h))]),"
+            " np.r_[h, h])\n"
+            "B = np.diag([1.0, 0.5])\n"
+            "s = PolytopicSystem(np.array([np.diag([1.5, 2.0]), np.diag([2.0, 2.0])]),"
+            " np.array([B, B]))\n"
+            "rci = algorithm2(ReducedModel.exact(s), box(1.0, 1.0), box(0.5, 0.8), box(0.1, 0.2))\n"
+            "assert rci.certificate.holds\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr.decode()[-500:]
+    assert proc.stdout.decode() == "" and proc.stderr.decode() == ""
