@@ -27,7 +27,7 @@ Examples
 [0.0, -1.0]
 """
 
-__version__ = "0.1.0"  # also in CITATION.cff (tests/test_readme.py checks)
+__version__ = "0.2.0"  # also in CITATION.cff (tests/test_readme.py checks)
 
 from softland.exact import ExactCertificate, exact_certificate
 from softland.invariance import (

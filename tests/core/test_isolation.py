@@ -1,12 +1,20 @@
-"""The core never imports the case study, and importing it pulls in no plotting or viewer."""
+"""The core never imports the case study, and importing it pulls in no plotting or viewer;
+every third-party package the code imports is declared."""
 
 from __future__ import annotations
 
+import ast
+import importlib.metadata
 import pkgutil
+import re
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import softland
+
+ROOT = Path(__file__).resolve().parents[2]
 
 CORE = sorted(m.name for m in pkgutil.iter_modules(softland.__path__)
               if m.name != "study" and not m.ispkg)
@@ -44,3 +52,45 @@ def test_public_api_is_exported():
     for name in softland.__all__:
         assert hasattr(softland, name), name
     assert softland.SoftLandingMPC is softland.QuantizedMPC
+
+
+def _canonical(name: str) -> str:
+    """A distribution name as pip compares them (PEP 503)."""
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def _requirement_names(requirements: list[str]) -> set[str]:
+    return {_canonical(re.match(r"[A-Za-z0-9_.-]+", r).group(0)) for r in requirements}
+
+
+def test_every_third_party_import_is_declared():
+    """Each top-level import in lib/softland outside the standard library maps (through the
+    installed distributions' top-level names) to a distribution pyproject.toml declares:
+    a core module's in ``dependencies``, plotting's there or in the ``plot`` extra, the
+    study's there or in the ``study`` extra (joblib was imported by study/cache.py and
+    declared nowhere)."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    base = _requirement_names(project["dependencies"])
+    extras = {k: _requirement_names(v) for k, v in project["optional-dependencies"].items()}
+    allowed = {"plotting.py": base | extras["plot"]}
+    distributions = importlib.metadata.packages_distributions()
+    package = Path(softland.__file__).parent
+    missing = []
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package).as_posix()
+        ok = allowed.get(rel, (base | extras["study"]) if rel.startswith("study/") else base)
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module]
+            else:
+                continue
+            for top in {n.split(".")[0] for n in names}:
+                if top in sys.stdlib_module_names or top in ("__future__", "softland"):
+                    continue
+                dists = {_canonical(d) for d in distributions.get(top, [])}
+                assert dists, f"{rel} imports {top}, which no installed distribution provides"
+                if not dists & ok:
+                    missing.append(f"{rel}: {top} ({', '.join(sorted(dists))})")
+    assert not missing, "imported but not declared in pyproject.toml: " + "; ".join(missing)
