@@ -28,7 +28,10 @@ def test_the_baseline_point_is_the_ledger():
 def test_dimension_maps_the_unit_interval_onto_its_range(dim):
     values = [dim.value(t) for t in (0.0, 0.25, 0.5, 0.75, 0.999999)]
     if dim.scale == "factor":
-        assert set(values) == set(dim.levels) or len(dim.levels) < 4
+        assert set(values) == set(dim.levels)  # [0, 1) reaches every level (2 or 3 here)
+        # ... and so do the atlas's own Sobol points: no level goes unsampled.
+        used = {p[dim.name] for p in atlas.sobol_points(atlas.CONFIGURATIONS, atlas.SEED)}
+        assert used == set(dim.levels)
         assert dim.baseline in dim.levels
         return
     assert all(dim.low <= v <= dim.high for v in values)
@@ -52,6 +55,8 @@ NAMED_CHANGES = {  # the case-study fields each named row may change
     "sweep: gamma_max = 0.4": {"gamma_max"}, "sweep: gamma_min = 0.25": {"gamma_min"},
     "sweep: intervals x 0.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
                                "k_e_min", "k_e_max"},
+    "sweep: intervals x 1.5": {"m_min", "m_max", "b_min", "b_max", "k_a_min", "k_a_max",
+                               "k_e_min", "k_e_max"},
     "sweep: dt = 0.25 s": {"dt", "max_steps"}, "sweep: dt = 1 s": {"dt", "max_steps"},
     "gamma_max = 0.2": {"gamma_max"}, "|x_q| <= 1.0": {"rci_xq_max"},
 }
@@ -66,13 +71,13 @@ def test_named_rows_change_only_what_their_label_says(row_id, over, why):
     case = atlas.configure(over)
     changed = {f.name for f in dataclasses.fields(CaseStudy)
                if getattr(case, f.name) != getattr(CaseStudy(), f.name)}
-    expected = NAMED_CHANGES.get(row_id, changed)
-    assert changed == expected
-    if row_id == "sweep: intervals x 0.5":  # each half-width halved around its own centre
-        b = CaseStudy()
+    assert row_id in NAMED_CHANGES, f"named row {row_id!r} has no entry in NAMED_CHANGES"
+    assert changed == NAMED_CHANGES[row_id]
+    if row_id.startswith("sweep: intervals x"):  # each half-width scaled around its centre
+        b, factor = CaseStudy(), float(row_id.rsplit("x ", 1)[1])
         for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_e_min", "k_e_max")):
             assert getattr(case, hi) - getattr(case, lo) == pytest.approx(
-                0.5 * (getattr(b, hi) - getattr(b, lo)), rel=1e-12)
+                factor * (getattr(b, hi) - getattr(b, lo)), rel=1e-12)
 
 
 def test_row_key_changes_with_every_input():
