@@ -27,7 +27,7 @@ Examples
 [0.0, -1.0]
 """
 
-__version__ = "0.1.0"  # also in CITATION.cff (tests/test_readme.py checks)
+__version__ = "0.2.0"  # also in CITATION.cff (tests/test_readme.py checks)
 
 from softland.exact import ExactCertificate, exact_certificate
 from softland.invariance import (
@@ -45,6 +45,8 @@ from softland.mpc import (
     InfeasibleStateError,
     QuantizedMPC,
     SoftLandingMPC,
+    SolverError,
+    Status,
     StepResult,
     Tuning,
 )
@@ -74,6 +76,8 @@ __all__ = [
     "RelaxedInputSet",
     "RoundingRule",
     "SoftLandingMPC",
+    "SolverError",
+    "Status",
     "StepResult",
     "Tolerances",
     "Trajectory",

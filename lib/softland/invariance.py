@@ -32,7 +32,13 @@ import highspy
 import numpy as np
 from scipy.optimize import linprog
 
-from softland.polyhedra import GeometryError, Polytope, hull_of_points, intersect_halfspaces
+from softland.polyhedra import (
+    GeometryError,
+    Polytope,
+    distinct_rows,
+    hull_of_points,
+    intersect_halfspaces,
+)
 from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 from softland.vertex_enumeration import enumerate_vertices
@@ -149,7 +155,8 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
 
     The lifted polytope's vertices (Qhull halfspace intersection) are projected onto x
     and their hull taken with facet merging ``tol.rci_merge``; the rows of X are then
-    appended exactly, so the result lies in X whatever the merging did.
+    appended exactly, so the result lies in X whatever the merging did (a hull facet
+    that reproduces a row of X is then there twice; :func:`algorithm2` keeps one).
     """
     margin = tol.rci_margin if margin is None else margin
     n = model.systems.n
@@ -235,6 +242,27 @@ def _invariance_rows(C: Polytope, model: ReducedModel, W: Polytope | None):
 _CERTIFY_ROWS = 12
 
 
+class _QuietHighs(highspy.Highs):
+    """highspy.Highs with its log off before HiGHS is first called.
+
+    highspy's constructor calls ``enableCallbacks``, the first HiGHS method, which prints
+    HiGHS's banner while ``output_flag`` still has its default (true): set after the
+    constructor the flag comes too late, and the banner landed in the notebooks' outputs
+    and the dask workers' logs. Here it is set first.
+    """
+
+    def enableCallbacks(self):
+        self.setOptionValue("output_flag", False)
+        return super().enableCallbacks()
+
+
+def _highs() -> highspy.Highs:
+    """A silent HiGHS instance (also for a highspy whose constructor calls no method)."""
+    h = _QuietHighs()
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def _vertex_lp(h: highspy.Highs, G: np.ndarray, b: np.ndarray, U: Polytope
                ) -> tuple[np.ndarray, float] | None:
     """max s s.t. G u + s <= b, U.A u <= U.b in (u, s); (u, s) or None if not optimal."""
@@ -307,8 +335,7 @@ def vertex_lps(C: Polytope, V: np.ndarray, model: ReducedModel, U: Polytope,
     """
     G, R0, RA = _invariance_rows(C, model, W)
     m = G.shape[1]
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = _highs()
     h.setOptionValue("presolve", "off")  # a few dozen rows: presolve costs more than it saves
     h.setOptionValue("threads", 1)  # likewise its thread pool: 0.13 vs 0.45 ms per solve
     slack, inputs = np.empty(len(V)), np.empty((len(V), m))
@@ -353,6 +380,18 @@ class RCISet:
                 "facets": len(self.C.b), "vertices": len(self.C.vertices),
                 "margin": self.margin, "seconds": self.seconds,
                 "certificate": self.certificate.to_json()}
+
+
+def _one_copy(P: Polytope, X: Polytope, tol: Tolerances = DEFAULT) -> Polytope:
+    """P without repeated rows (:func:`softland.polyhedra.distinct_rows`), the same set.
+
+    Of the copies of a row of X the one nearest X's own row is kept (X's appended row
+    itself, so C still lies in X exactly); the rows keep their order and P its vertices.
+    """
+    M, MX = np.c_[P.A, P.b], np.c_[X.A, X.b]
+    to_X = np.min(np.max(np.abs(M[:, None, :] - MX[None, :, :]), axis=2), axis=1)
+    keep = distinct_rows(P.A, P.b, np.argsort(to_X, kind="stable"), tol)
+    return Polytope(P.A[keep], P.b[keep], P.vertices)
 
 
 def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
@@ -409,6 +448,10 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         else:
             raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
                                   f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
+        # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside the copy
+        # predecessor() appends; C carries each row once (the iterates are left as they
+        # were, so C is the same set with the same vertices).
+        Omega = _one_copy(Omega, X_rci, tol)
         try:
             cert = certify(Omega, model, U, W, X_rci, tol)
         except GeometryError as err:
