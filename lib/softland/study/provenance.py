@@ -23,6 +23,12 @@ The modules of a version are given ones and every ``softland`` module they impor
 directly or not (:func:`code_files`); the package ``__init__`` files only re-export and
 are not followed. ``softland.__version__`` is recorded beside a result, not hashed: a
 release bump alone does not recompute anything.
+
+The tree is compared through :func:`ast.dump`, whose form belongs to the Python minor
+version: the versions here are those of the project's Python, 3.11 (every nox session's).
+On another Python every store sees other versions: the design is recomputed and the
+atlas rows stand as rows of another version, within the tolerances of
+:mod:`softland.study.atlas.agreement`.
 """
 
 from __future__ import annotations
