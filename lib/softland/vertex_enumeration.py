@@ -371,7 +371,7 @@ def enumerate_vertices(A, b, name: str = "the polyhedron", *,
     Parameters
     ----------
     A : (m, n) array
-        Rows of the inequalities (any scaling; n >= 2).
+        Rows of the inequalities (any scaling; n >= 1).
     b : (m,) array
         Right-hand sides.
     name : str
@@ -408,8 +408,8 @@ def enumerate_vertices(A, b, name: str = "the polyhedron", *,
         b = np.asarray(b, dtype=float).reshape(-1)
     except (TypeError, ValueError) as err:
         raise ValueError(f"{name}.A and {name}.b must be arrays of numbers") from err
-    if A.ndim != 2 or A.shape[1] < 2 or A.shape[0] != len(b):
-        raise ValueError(f"{name}.A must be (m, n) with n >= 2 and {name}.b of length m; got "
+    if A.ndim != 2 or A.shape[1] < 1 or A.shape[0] != len(b):
+        raise ValueError(f"{name}.A must be (m, n) with n >= 1 and {name}.b of length m; got "
                          f"{A.shape} and {b.shape}")
     for label, M in (("A", A), ("b", b)):
         if not np.all(np.isfinite(M)):
@@ -417,6 +417,8 @@ def enumerate_vertices(A, b, name: str = "the polyhedron", *,
             raise ValueError(f"{name}.{label} must be finite ({bad} entries are inf or nan)")
     if np.any(np.all(A == 0.0, axis=1)):
         raise ValueError(f"{name}.A has a zero row")
+    if A.shape[1] == 1:  # an interval: its two ends, exactly
+        return _interval(A[:, 0], b, t0)
     P = _Rows(A, b, filtered)
     start = P.start(A, b)
     found, todo = {start}, [start]
@@ -433,3 +435,25 @@ def enumerate_vertices(A, b, name: str = "the polyhedron", *,
     V = np.array([_float(k) for k in exact], dtype=float).reshape(len(exact), P.n)
     return VertexEnumeration(exact, V, int(degenerate), int(max_active),
                              time.perf_counter() - t0)
+
+
+def _interval(a: np.ndarray, b: np.ndarray, t0: float) -> VertexEnumeration:
+    """The vertices of {x in R : a_i x <= b_i}: the largest lower and the smallest upper
+    bound b_i / a_i, compared as exact fractions of the float data."""
+    from fractions import Fraction
+
+    bounds = [(Fraction(float(bi)) / Fraction(float(ai)), ai > 0) for ai, bi in zip(a, b)]
+    upper = [f for f, up in bounds if up]
+    lower = [f for f, up in bounds if not up]
+    if not upper or not lower:
+        raise GeometryError("the polyhedron is unbounded (an interval has no end)")
+    lo, hi = max(lower), min(upper)
+    if lo > hi:
+        raise GeometryError("the polyhedron is empty (its bounds cross)")
+    ends = sorted({lo, hi})
+    active = [sum(f == e for f, _ in bounds) for e in ends]
+    exact = [(e.numerator, e.denominator) for e in ends]
+    V = np.array([[float(e)] for e in ends])
+    return VertexEnumeration(exact, V, int(sum(k > 1 for k in active)), int(max(active)),
+                             time.perf_counter() - t0)
+

@@ -425,22 +425,24 @@ def _atlas_versions(atlas: dict) -> str:
     if not v:
         return (f"All rows were computed at code version "
                 f"`{atlas['engine'].get('code_version', '?')}`.")
-    by = ", ".join(f"`{k}` ({n} rows)" for k, n in v["rows"].items())
+    by = ", ".join(f"`{k}` ({n} row{'s' * (n != 1)})" for k, n in v["rows"].items())
     older = len(atlas["rows"]) - v["current_rows"]
     out = (f"The rows were computed by code version {by}; the current code is version "
            f"`{v['current']}`" + (f", so {older} rows are of an older version. They stand "
-                                  "because a recomputation at the current code agrees with "
-                                  "them within the tolerances of "
-                                  "`softland.study.atlas.agreement` (same verdicts, counts "
-                                  "within 2 of 50 trials, flip fractions within 0.02, "
-                                  "certificate slacks of the same sign), which a test checks "
-                                  "on a fixed sample of rows at every run; `nox -s atlas -- "
-                                  "--refresh` recomputes them." if older else "."))
+                                  "on a sampled check: a test recomputes a fixed sample of "
+                                  "rows at the current code at every run and requires "
+                                  "agreement within the tolerances of "
+                                  "`softland.study.atlas.agreement` (the same verdicts but "
+                                  "borderline ones, a count within its tolerance across a "
+                                  "claim's threshold; counts within 2 of 50 trials, flip "
+                                  "fractions within 0.02, certificate slacks of the same "
+                                  "sign); `nox -s atlas -- --refresh` recomputes them."
+                                  if older else "."))
     r = atlas.get("refreshed") or {}
     if r.get("rows"):
-        out += (f" Refreshes recomputed {r['rows']} rows over rows of another version; "
-                f"{r['verdicts_changed']} verdicts changed, in "
-                f"{r['rows_with_changed_verdicts']} rows"
+        out += (f" Refreshes recomputed {r['rows']} row(s) over rows of another version; "
+                f"{r['verdicts_changed']} verdict(s) changed, in "
+                f"{r['rows_with_changed_verdicts']} row(s)"
                 + (": " + "; ".join(f"`{i}` " + ", ".join(f"{c} {a} -> {b}"
                                                          for c, (a, b) in ch.items())
                                     for i, ch in list(r["changes"].items())[:10])
