@@ -213,3 +213,20 @@ def test_unbounded_and_empty_sets_are_errors():
     A2, b2 = cube_with_cut_corner(0.5)
     with pytest.raises(GeometryError, match="empty"):
         enumerate_vertices(np.vstack([A2, [[1.0, 0.0, 0.0]]]), np.r_[b2, -2.0])
+
+
+def test_an_interval_has_its_two_ends_exactly():
+    """n = 1 (Algorithm 2 on a scalar plant): the largest lower and smallest upper bound,
+    as exact fractions of the float rows; a point interval is one vertex; no end or
+    crossing bounds are errors, as for n >= 2."""
+    e = enumerate_vertices([[2.0], [-1.0], [1.0], [-3.0]], [1.5, 0.75, 1.0, 3.0])
+    assert [Fraction(n, d) for n, d in e.exact] == [Fraction(-3, 4), Fraction(3, 4)]
+    assert e.vertices.shape == (2, 1) and e.max_active == 1
+    point = enumerate_vertices([[1.0], [-1.0], [2.0]], [0.5, -0.5, 1.0])
+    assert len(point.exact) == 1 and point.max_active == 3 and point.degenerate == 1
+    with pytest.raises(GeometryError, match="unbounded"):
+        enumerate_vertices([[1.0], [2.0]], [1.0, 1.0])
+    with pytest.raises(GeometryError, match="empty"):
+        enumerate_vertices([[1.0], [-1.0]], [-1.0, -1.0])
+    with pytest.raises(ValueError, match=r"C\.b must be finite"):
+        enumerate_vertices([[1.0], [-1.0]], [np.nan, 1.0], name="C")

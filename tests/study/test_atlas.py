@@ -482,9 +482,14 @@ def test_differences_name_what_a_reader_would_see_change():
     assert any(d.startswith("verdict sign_flips_often")
                for d in atlas.differences(old, verdict))
     failed = {"id": "x", "values": old["values"], "design": "failed", "runs": [],
-              "reason": "InvarianceError: y", "claims": {}}
-    typed = {**failed, "error": "InvarianceError", "reason": "InvarianceError: z"}
-    assert atlas.differences(failed, typed) == []  # legacy reason prefix = the typed error
+              "error": "InvarianceError", "reason": "InvarianceError: y", "claims": {}}
+    # The error type is compared, not the message (its numbers move at solver precision).
+    assert atlas.differences(failed, {**failed, "reason": "InvarianceError: z"}) == []
+    other = {**failed, "error": "InfeasibleDesignError"}
+    assert atlas.differences(failed, other) == [
+        "error: 'InvarianceError' -> 'InfeasibleDesignError'",
+        "verdict invariant_set_certified: 'not reproduced' -> None",
+        "verdict weight_exists: 'reproduced' -> 'not reproduced'"]
     with pytest.raises(ValueError, match="old, new"):
         atlas.differences(old, {**old, "values": {}})
 
@@ -496,7 +501,8 @@ def test_rows_of_another_version_are_kept_and_refreshed_on_request(tmp_path, cap
     bad = {**atlas.BASELINE, "gamma_ratio": 0.5}  # fails in < 1 s
     path = tmp_path / f"{atlas.row_key(bad, 2)}.json"
     old = {"id": "bad", "values": bad, "version": "an-old-one", "design": "failed",
-           "reason": "InfeasibleDesignError: as it was", "runs": [], "claims": {}}
+           "error": "InfeasibleDesignError", "reason": "InfeasibleDesignError: as it was",
+           "runs": [], "claims": {}}
     path.write_text(json.dumps(old))
     rows, engine = atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path,
                                    out=io.StringIO())
@@ -528,8 +534,9 @@ def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove()
                            "naive_violates_X": N}}
     rows = [designed, {**designed, "id": "sobol_001"},
             {"id": "sobol_002", "design": "failed", "claims": {},
+             "error": "InfeasibleDesignError",
              "reason": "InfeasibleDesignError: Algorithm 1 fails at U_0 = conv(Q): ..."},
-            {"id": "sobol_003", "design": "failed", "claims": {},
+            {"id": "sobol_003", "design": "failed", "claims": {}, "error": "InvarianceError",
              "reason": "InvarianceError: Algorithm 2 did not converge in 100 iterations"},
             {"id": "sobol_004", "design": "failed", "claims": {}, "reason": "task error: x"},
             # Designed, but C reaches no start state: the design claims only, by their rules.
@@ -600,7 +607,7 @@ def test_atlas_json_rows_carry_what_the_analysis_reads_from_them():
                    "sign_flip_fraction": 0.1} for rule in ("designed", "naive")
                   for t in ("fast", "slow")]
     failed = {"id": "sobol_001", "values": dict(atlas.BASELINE), "design": "failed",
-              "claims": {}, "runs": [],
+              "claims": {}, "runs": [], "error": "InfeasibleDesignError",
               "reason": "InfeasibleDesignError: Algorithm 1 fails at U_0 = conv(Q)"}
     data = atlas.atlas_json([ok, failed], {"trials": 4}, 1)
     first, second = data["rows"]

@@ -421,14 +421,18 @@ def _worst_naive_violation(row: dict) -> float:
 def _atlas_versions(atlas: dict) -> str:
     """Which code computed the rows, and what refreshes changed (``atlas.json``'s
     ``versions`` and ``refreshed``)."""
+    from softland.study.atlas import version
+
     v = atlas.get("versions")
     if not v:
         return (f"All rows were computed at code version "
                 f"`{atlas['engine'].get('code_version', '?')}`.")
     by = ", ".join(f"`{k}` ({n} row{'s' * (n != 1)})" for k, n in v["rows"].items())
-    older = len(atlas["rows"]) - v["current_rows"]
+    # The code's version now, not the one atlas.json was written at.
+    current = version()
+    older = len(atlas["rows"]) - v["rows"].get(current, 0)
     out = (f"The rows were computed by code version {by}; the current code is version "
-           f"`{v['current']}`" + (f", so {older} rows are of an older version. They stand "
+           f"`{current}`" + (f", so {older} rows are of an older version. They stand "
                                   "on a sampled check: a test recomputes a fixed sample of "
                                   "rows at the current code at every run and requires "
                                   "agreement within the tolerances of "

@@ -58,7 +58,7 @@ def _runs(row: dict) -> dict[tuple[str, str], dict]:
 #: (rule, field): the naive rule's counts and the flip fraction. Not the design claims
 #: (no count decides them) nor "W* keeps X / stays in C", which C's certificate
 #: guarantees: one designed trial leaving C is a bug, never a tolerance.
-_DECIDED_BY = {**{c: rf for c, rf in analysis._MEASURED.items() if rf[0] == "naive"},
+_DECIDED_BY = {**{c: rf for c, rf in analysis.MEASURED.items() if rf[0] == "naive"},
                "sign_flips_often": ("designed", "sign_flip_fraction")}
 #: Verdicts one level apart: a count crossing one threshold of the claim's rule.
 _ADJACENT = {frozenset({claims.PARTLY, claims.NOT_REPRODUCED}),
@@ -100,9 +100,8 @@ def differences(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> list[str
     out: list[str] = []
     if old.get("values") != new.get("values"):
         raise ValueError("old, new: rows of different configurations")
-    for key in ("design",):
-        if old.get(key) != new.get(key):
-            out.append(f"{key}: {old.get(key)!r} -> {new.get(key)!r}")
+    if old.get("design") != new.get("design"):
+        out.append(f"design: {old.get('design')!r} -> {new.get('design')!r}")
     if analysis.error_type(old) != analysis.error_type(new):
         out.append(f"error: {analysis.error_type(old)!r} -> {analysis.error_type(new)!r}")
     if old.get("algorithm1_k") != new.get("algorithm1_k"):

@@ -138,14 +138,8 @@ def verdicts(row: dict) -> dict[str, str]:
 
 
 def error_type(row: dict) -> str | None:
-    """The error type of a failed row: its ``error``; a row stored before rows carried one
-    (code version 3367e348033c7eb8) has it only as its reason's prefix."""
-    if row.get("design") == "ok":
-        return None
-    if row.get("error"):
-        return row["error"]
-    reason = str(row.get("reason") or "")
-    return reason.split(":")[0] if reason else None
+    """The error type of a failed row (its ``error``; None for a designed row)."""
+    return None if row.get("design") == "ok" else row.get("error")
 
 
 def decided(row: dict) -> dict[str, str]:
@@ -183,7 +177,7 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
 
 
 #: The run field each Monte Carlo claim counts, and whose trials (the claims' rules).
-_MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
+MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
              "designed_stays_in_C": ("designed", "left_C"),
              "naive_violates_X": ("naive", "violated_X"),
              "naive_violates_X_visibly": ("naive", "violated_X_visible"),
@@ -199,8 +193,8 @@ def measurement(row: dict, claim: str) -> float:
     design claims, 1 if reproduced else 0.
     """
     runs = row.get("runs") or []
-    if claim in _MEASURED or claim == "sign_flips_often":
-        rule, key = _MEASURED.get(claim, ("designed", "sign_flip_fraction"))
+    if claim in MEASURED or claim == "sign_flips_often":
+        rule, key = MEASURED.get(claim, ("designed", "sign_flip_fraction"))
         mine = [r for r in runs if r["rule"] == rule]
         if not mine:  # not a zero: a row without its Monte Carlo measures nothing
             raise ValueError(f"row {row.get('id')!r} has no runs of the {rule} rule to "
