@@ -49,13 +49,16 @@ import itertools
 import time
 from dataclasses import dataclass
 from fractions import Fraction
-from math import gcd
 
 import numpy as np
 
 from softland.invariance import ReducedModel, vertex_lps
 from softland.polyhedra import Polytope
 from softland.systems import PolytopicSystem
+
+# The point N / d in lowest terms (d > 0) as a hashable tuple: one normalization for
+# both enumerations, so that their vertex sets compare key by key.
+from softland.vertex_enumeration import lowest_terms
 
 #: Rows within this residual (relative to max(1, |x|)) of a listed vertex are candidates
 #: for its exact active set: only a search radius, every decision is exact.
@@ -123,17 +126,6 @@ def _common(*arrays: tuple[np.ndarray, int]) -> tuple[list[np.ndarray], int]:
     """Dyadic arrays brought to one exponent."""
     e = max(a[1] for a in arrays)
     return [a[0] * (1 << (e - a[1])) for a in arrays], e
-
-
-def _key(N, d) -> tuple[int, int, int, int]:
-    """The point N / d in lowest terms, d > 0, as a hashable tuple."""
-    vals = [int(x) for x in N] + [int(d)]
-    if vals[-1] < 0:
-        vals = [-x for x in vals]
-    g = 0
-    for x in vals:
-        g = gcd(g, x)
-    return tuple(x // g for x in vals)
 
 
 def _float_point(key) -> np.ndarray:
@@ -206,7 +198,7 @@ class _ExactPolytope:
             sol = _cramer(self.H[list(rows)], self.K[list(rows)])
             if sol is None:
                 continue
-            key = _key(*sol)
+            key = lowest_terms(*sol)
             if np.any(self.slack(key) < 0):
                 continue
             dk = float(np.max(np.abs(_float_point(key) - x)))
@@ -231,7 +223,7 @@ class _ExactPolytope:
                 d = -d
             else:
                 continue  # a 2-D face's normal direction cuts into the tangent cone
-            dk = _key(d, 1)[:3]
+            dk = lowest_terms(d, 1)[:3]
             if dk in seen:
                 continue
             seen.add(dk)
@@ -242,7 +234,7 @@ class _ExactPolytope:
             r = up[_argmin_fraction(s[up], g[up])]
             N, den = key[:3], key[3]
             # v + t d with t = s_r / (den g_r): (g_r N + s_r d) / (g_r den).
-            out.append(_key([g[r] * N[c] + s[r] * d[c] for c in range(3)], g[r] * den))
+            out.append(lowest_terms([g[r] * N[c] + s[r] * d[c] for c in range(3)], g[r] * den))
         return out
 
 

@@ -168,7 +168,7 @@ def _cross(rows: np.ndarray) -> list[int]:
     return [(-1) ** c * _det([r[:c] + r[c + 1:] for r in R]) for c in range(n)]
 
 
-def _key(N, d) -> tuple[int, ...]:
+def lowest_terms(N, d) -> tuple[int, ...]:
     """The point N / d in lowest terms with d > 0."""
     vals = [int(x) for x in N] + [int(d)]
     if vals[-1] < 0:
@@ -250,7 +250,7 @@ class _Rows:
         for c in range(self.n):
             M = [[*h[:c], self.K[r], *h[c + 1:]] for h, r in zip(Hs, rows)]
             N.append(_det(M))
-        return _key(N, det)
+        return lowest_terms(N, det)
 
     def _edges(self, HI: np.ndarray):
         """Edge directions at a vertex with active rows HI (extreme rays of H_I d <= 0)."""
@@ -275,7 +275,7 @@ class _Rows:
     def _step(key, d, s_r, g_r) -> tuple[int, ...]:
         # v + t d with t = s_r / (den g_r): (g_r N + s_r d) / (g_r den).
         N, den = key[:-1], key[-1]
-        return _key([g_r * N[c] + s_r * d[c] for c in range(len(d))], g_r * den)
+        return lowest_terms([g_r * N[c] + s_r * d[c] for c in range(len(d))], g_r * den)
 
     def neighbours(self, key) -> tuple[list, int]:
         """Vertices adjacent to ``key`` and the number of rows active there."""

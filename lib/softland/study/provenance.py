@@ -61,8 +61,14 @@ def module_file(module: str) -> Path | None:
     return None  # a package (its __init__ only re-exports) or a name, not a module
 
 
-def _imports(path: Path) -> list[str]:
+def _imports(path: Path) -> tuple[str, ...]:
     """Absolute and relative imports anywhere in the file (candidates: modules or names)."""
+    return _imports_of(path, path.stat().st_mtime_ns)
+
+
+@functools.cache
+def _imports_of(path: Path, mtime_ns: int) -> tuple[str, ...]:
+    del mtime_ns  # part of the cache key only: an edited file is parsed again
     tree = ast.parse(path.read_text(), filename=str(path))
     package = ".".join(["softland", *path.relative_to(_PACKAGE).parent.parts])
     out = []
@@ -75,7 +81,7 @@ def _imports(path: Path) -> list[str]:
             out += [base] + [f"{base}.{a.name}" for a in node.names]
         elif isinstance(node, ast.Import):
             out += [a.name for a in node.names]
-    return out
+    return tuple(out)
 
 
 def code_files(modules: tuple[str, ...] | list[str],
