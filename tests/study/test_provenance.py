@@ -97,7 +97,8 @@ def test_the_row_version_covers_what_a_row_runs_and_nothing_else():
     assert not names & {"miqp.py", "plotting.py", "__init__.py", "study/baselines.py",
                         "study/report.py", "study/figures.py", "study/readings.py",
                         "study/atlas/runner.py", "study/atlas/analysis.py",
-                        "study/atlas/space.py", "study/atlas/agreement.py"}
+                        "study/atlas/space.py", "study/atlas/agreement.py",
+                        "study/provenance.py", "study/cache.py"}
     # What is left out as documentation holds data only: no function or class to run.
     import ast
     import importlib
@@ -127,6 +128,13 @@ def test_values_are_digested_exactly_and_unknown_types_refused():
         d(object())
 
 
-def test_an_unknown_module_is_an_error_naming_it():
+def test_an_unknown_module_or_a_bare_string_is_an_error_naming_the_argument():
     with pytest.raises(ValueError, match="modules"):
         provenance.code_files(["softland.no_such_module"])
+    with pytest.raises(TypeError, match="modules: a sequence"):
+        provenance.code_version("softland.mpc")
+    with pytest.raises(TypeError, match="exclude: a sequence"):
+        provenance.code_version(["softland.mpc"], exclude="softland.polyhedra")
+    # A failing call leaves nothing behind: the next one gives the same version.
+    assert provenance.code_version(["softland.mpc"]) == provenance.code_version(
+        ("softland.mpc",))

@@ -21,8 +21,9 @@ version survives a reworded reason and changes with a constant.
 
 The modules of a version are given ones and every ``softland`` module they import,
 directly or not (:func:`code_files`); the package ``__init__`` files only re-export and
-are not followed. ``softland.__version__`` is recorded beside a result, not hashed: a
-release bump alone does not recompute anything.
+are not followed, nor are the modules that key results (:data:`KEYING`).
+``softland.__version__`` is recorded beside a result, not hashed: a release bump alone
+does not recompute anything.
 
 The tree is compared through :func:`ast.dump`, whose form belongs to the Python minor
 version: the versions here are those of the project's Python, 3.11 (every nox session's).
@@ -48,6 +49,10 @@ import softland
 PROSE = frozenset({"why", "reason"})
 
 _PACKAGE = Path(softland.__file__).resolve().parent
+
+#: Never part of a version: the modules that key and store results (this one and the
+#: input-hash cache) compute none; an edit to them changes no result.
+KEYING = ("softland.study.provenance", "softland.study.cache")
 
 
 def module_file(module: str) -> Path | None:
@@ -88,10 +93,13 @@ def code_files(modules: tuple[str, ...] | list[str],
                exclude: tuple[str, ...] | list[str] = ()) -> list[Path]:
     """Source files of ``modules`` and of every softland module they import (transitively),
     but the modules in ``exclude`` (not followed either)."""
+    for name, names in (("modules", modules), ("exclude", exclude)):
+        if isinstance(names, str):  # list("softland.mpc") would be its letters
+            raise TypeError(f"{name}: a sequence of module names, not the string {names!r}")
     todo, seen = list(modules), {}
     while todo:
         module = todo.pop()
-        if module in seen or module in exclude:
+        if module in seen or module in exclude or module in KEYING:
             continue
         path = module_file(module)
         seen[module] = path

@@ -98,6 +98,9 @@ def differences(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> list[str
     empty list when they agree), each as a sentence naming the field and both values.
     A :func:`borderline` verdict change is not a difference."""
     out: list[str] = []
+    if not (isinstance(old, dict) and isinstance(new, dict)):
+        raise TypeError(f"old, new: two rows (dicts), got {type(old).__name__} and "
+                        f"{type(new).__name__}")
     if old.get("values") != new.get("values"):
         raise ValueError("old, new: rows of different configurations")
     if old.get("design") != new.get("design"):
