@@ -22,7 +22,13 @@ import numpy as np
 
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule, validate_input_set
-from softland.synthesis import EllipsoidalDesign, InfeasibleDesignError, design_weight
+from softland.synthesis import (
+    EllipsoidalDesign,
+    InfeasibleDesignError,
+    Template10,
+    design_weight,
+    likely_active_rows,
+)
 from softland.systems import PolytopicSystem
 from softland.tolerances import DEFAULT, Tolerances
 
@@ -133,13 +139,16 @@ def algorithm1(Q, systems: PolytopicSystem, X: Polytope,
     U = Polytope.from_vertices(Q, tol)
     history: list[Iteration] = []
     stop = "max_iterations"
+    template = Template10(systems, X)  # problem (10) compiled once for every U_k
     for k in range(tol.max_algorithm1_iterations):
         t = time.perf_counter()
         try:
             prev = history[-1].design if history else None
             design = design_weight(systems, X, U, tol,
                                    alpha_hint=prev.alpha if prev else None,
-                                   working_hint=prev.working if prev else None)
+                                   working_hint=prev.working if prev else None,
+                                   template=template,
+                                   rows_hint=likely_active_rows(U, prev) if prev else None)
         except InfeasibleDesignError:
             if k == 0:
                 raise

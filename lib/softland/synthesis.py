@@ -20,6 +20,7 @@ law u = F x rejects inside the constraints (Theorem 1).
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 import time
@@ -108,15 +109,119 @@ def _lmi_blocks(systems: PolytopicSystem, X, Y, Z, alpha, index):
     return blocks
 
 
-@dataclass(frozen=True, eq=False)
-class _Compiled:
-    """Problem (10) with the LMIs (10b) of a working set of vertex systems."""
+@dataclass(frozen=True)
+class _SlicedSolution:
+    """Clarabel's primal answer to a sliced problem, as the full compiled problem's.
 
-    problem: cp.Problem
-    alpha: cp.Parameter
-    X: cp.Variable
-    Y: cp.Variable
-    Z: cp.Variable
+    It carries what cvxpy's Clarabel interface reads when it maps a solution back to
+    the variables (:meth:`cvxpy.Problem.unpack_results`). The duals are left out
+    (``z = None``): (10) only needs X, Y, Z, and mapping the duals of ~70 PSD cones
+    back to matrices cost more than Clarabel's solve.
+    """
+
+    status: object
+    x: np.ndarray
+    z: None
+    obj_val: float
+    solve_time: float
+    iterations: int
+
+
+class Template10:
+    """Problem (10) compiled once for every vertex system; U's rows and alpha are parameters.
+
+    cvxpy compiles problem (10) with all N LMIs (10b) and ``capacity`` slots for LMIs
+    (10d), whose rows (g, l^2) of U are cvxpy Parameters (unused slots are sliced away,
+    so their value is immaterial), into Clarabel's conic data once. A solve for a
+    working set of vertex systems and of rows of U then keeps only the rows of those
+    cones (:meth:`solve`):
+    the sliced data are, cone for cone, what compiling the reduced problem gives, at
+    the cost of one parameter update instead of a compilation (0.15-0.65 s, five to
+    eight times per run of Algorithm 1). Templates are interchangeable: a solve does not
+    depend on the capacity or on what the template solved before (both tested).
+
+    Parameters
+    ----------
+    systems : PolytopicSystem
+        Vertex systems (A_i, B_i) of (6).
+    X : Polytope
+        State constraint set; one constraint (10c) per row.
+    capacity : int
+        Largest number of rows of U a solve may use.
+    """
+
+    def __init__(self, systems: PolytopicSystem, X: Polytope, capacity: int = 16) -> None:
+        self.systems, self.Xset = systems, X
+        self._compile(int(capacity))
+
+    def reserve(self, rows: int) -> None:
+        """Make room for ``rows`` rows of U (recompiled with twice that many slots if needed)."""
+        if rows > self.capacity:
+            log.debug("Template10: %d rows of U, recompiling with %d slots", rows, 2 * rows)
+            self._compile(2 * rows)
+
+    def _compile(self, capacity: int) -> None:
+        systems, X = self.systems, self.Xset
+        n, m, N = systems.n, systems.m, len(systems)
+        self.capacity = capacity
+        self.alpha = cp.Parameter(nonneg=True, value=0.5)
+        self.G = cp.Parameter((self.capacity, m), value=np.zeros((self.capacity, m)))
+        self.l2 = cp.Parameter(self.capacity, nonneg=True, value=np.ones(self.capacity))
+        self.X = cp.Variable((n, n), symmetric=True)
+        self.Y = cp.Variable((m, m), symmetric=True)
+        self.Z = cp.Variable((m, n))
+        cons = [blk >> 0 for blk in _lmi_blocks(systems, self.X, self.Y, self.Z, self.alpha,
+                                                range(N))]
+        cons += [h @ self.X @ h <= k**2 for h, k in zip(X.A, X.b)]
+        GZ = self.G @ self.Z
+        cons += [cp.bmat([[cp.reshape(self.l2[r], (1, 1), order="F"), GZ[r][None, :]],
+                          [GZ[r][:, None], self.X]]) >> 0 for r in range(self.capacity)]
+        self.problem = cp.Problem(cp.Maximize(cp.log_det(self.Y)), cons)
+        data, _, _ = self.problem.get_problem_data(cp.CLARABEL)
+        dims = data["dims"]
+        # The PSD cones in row order: log det's (2m), the N LMIs (10b), the rows of U (10d).
+        expected = [2 * m] + [2 * n + m] * N + [n + 1] * self.capacity
+        if list(dims.psd) != expected:
+            raise RuntimeError(f"cvxpy ordered the cones of problem (10) as {dims.psd}, not "
+                               f"{expected}: the slicing of Template10 does not apply")
+        start = dims.zero + dims.nonneg + sum(dims.soc)
+        sizes = [d * (d + 1) // 2 for d in dims.psd]
+        offsets = start + np.r_[0, np.cumsum(sizes)]
+        self._cone_rows = [np.arange(offsets[j], offsets[j + 1]) for j in range(len(sizes))]
+        self._rows = int(data["A"].shape[0])
+
+    def solve(self, alpha: float, U: Polytope, working, rows, opts: dict):
+        """Solve (10) at ``alpha`` with the LMIs (10b) of ``working`` and (10d) of ``rows`` of U.
+
+        Returns ``(value, (X, Y, Z), status)`` with cvxpy's status string; the solution
+        is None when Clarabel returned none. ``opts`` are Clarabel's settings.
+        """
+        N, r = len(self.systems), len(rows)
+        if r > self.capacity:
+            raise ValueError(f"{r} rows of U asked for; this template holds {self.capacity}")
+        self.alpha.value = alpha
+        G = np.zeros((self.capacity, self.systems.m))
+        G[:r] = U.A[list(rows)]
+        l2 = np.ones(self.capacity)
+        l2[:r] = U.b[list(rows)] ** 2
+        self.G.value, self.l2.value = G, l2
+        data, chain, inverse = self.problem.get_problem_data(cp.CLARABEL, solver_opts=opts)
+        dropped = [1 + i for i in range(N) if i not in set(working)]
+        dropped += [1 + N + j for j in range(r, self.capacity)]
+        keep = np.ones(self._rows, dtype=bool)
+        for j in dropped:
+            keep[self._cone_rows[j]] = False
+        dims = copy.copy(data["dims"])
+        dims.psd = [d for j, d in enumerate(data["dims"].psd) if j not in set(dropped)]
+        sliced = {**data, "A": data["A"][keep], "b": data["b"][keep], "dims": dims}
+        raw = chain.solver.solve_via_data(sliced, False, False, opts)
+        full = _SlicedSolution(raw.status, np.asarray(raw.x), None, raw.obj_val,
+                               raw.solve_time, raw.iterations)
+        self.problem.unpack_results(full, chain, inverse)
+        status = str(self.problem.status)
+        if self.Y.value is None:
+            return -math.inf, None, status
+        return float(self.problem.value), (self.X.value, self.Y.value, self.Z.value), status
 
 
 class Problem10:
@@ -130,7 +235,9 @@ class Problem10:
     relaxation of (10), so a solution that satisfies every LMI is an optimum of (10)
     itself. The working set starts as ``working`` (all systems if None) and, after the
     first certified solution with all systems, shrinks to those within
-    ``tol.sdp_active`` of active; afterwards it only grows.
+    ``tol.sdp_active`` of active; afterwards it only grows. The LMIs (10d) of the rows
+    of U have a working set too (``rows``, all rows if None), checked and grown the
+    same way. The reduced problems are slices of one compiled :class:`Template10`.
 
     Parameters
     ----------
@@ -144,37 +251,34 @@ class Problem10:
         Solver tolerances, certificate margin and the working-set threshold.
     working : sequence of int, optional
         The vertex systems whose LMIs (10b) are handed to the solver first.
+    rows : sequence of int, optional
+        The rows of U whose LMIs (10d) are handed to the solver first.
+    template : Template10, optional
+        The compiled problem to slice (Algorithm 1 passes one for all its U_k); one is
+        compiled if None, and recompiled larger when a working set of rows of U outgrows
+        it (:meth:`Template10.reserve`).
     """
 
     def __init__(self, systems: PolytopicSystem, X: Polytope, U: Polytope,
-                 tol: Tolerances = DEFAULT, working=None) -> None:
+                 tol: Tolerances = DEFAULT, working=None, rows=None,
+                 template: Template10 | None = None) -> None:
         n, m = systems.n, systems.m
         if X.dim != n or U.dim != m:
             raise ValueError(f"X must live in R^{n} and U in R^{m}; got R^{X.dim}, R^{U.dim}")
         for name, S in (("X", X), ("U", U)):
             if np.min(S.b) <= 0.0:
                 raise ValueError(f"problem (10) needs 0 in the interior of {name} (all b > 0)")
+        if template is not None and (template.systems is not systems or template.Xset is not X):
+            raise ValueError("template was compiled for other vertex systems or another X")
         self.systems, self.Xset, self.Uset, self.tol = systems, X, U, tol
         everything = tuple(range(len(systems)))
         self.working = everything if working is None else tuple(sorted(set(working)))
-        self._compiled: dict[tuple[int, ...], _Compiled] = {}
+        all_rows = tuple(range(len(U.b)))
+        self.rows = all_rows if rows is None else tuple(sorted(set(rows)))
+        self.template = Template10(systems, X) if template is None else template
+        #: The LMIs (10b) and rows of U (10d) active at each certified alpha.
+        self._active: dict[float, tuple[tuple[int, ...], tuple[int, ...]]] = {}
         self._AB = np.concatenate([systems.A, systems.B], axis=2)  # (N, n, n + m)
-
-    def _problem(self, index: tuple[int, ...]) -> _Compiled:
-        if index not in self._compiled:
-            n, m = self.systems.n, self.systems.m
-            alpha = cp.Parameter(nonneg=True, value=0.5)
-            Xv = cp.Variable((n, n), symmetric=True)
-            Yv = cp.Variable((m, m), symmetric=True)
-            Zv = cp.Variable((m, n))
-            cons = [blk >> 0 for blk in _lmi_blocks(self.systems, Xv, Yv, Zv, alpha, index)]
-            cons += [h @ Xv @ h <= k**2 for h, k in zip(self.Xset.A, self.Xset.b)]
-            cons += [cp.bmat([[np.array([[k**2]]), (g @ Zv)[None, :]],
-                              [(g @ Zv)[:, None], Xv]]) >> 0
-                     for g, k in zip(self.Uset.A, self.Uset.b)]
-            self._compiled[index] = _Compiled(cp.Problem(cp.Maximize(cp.log_det(Yv)), cons),
-                                              alpha, Xv, Yv, Zv)
-        return self._compiled[index]
 
     def solve(self, alpha: float) -> tuple[float, tuple | None, str]:
         """Solve at one alpha: returns (log det Y, (X, Y, Z, certificate), status).
@@ -188,60 +292,79 @@ class Problem10:
         alpha (log det Y = -inf), never an exception.
         """
         everything = tuple(range(len(self.systems)))
-        before = self.working
+        all_rows = tuple(range(len(self.Uset.b)))
+        if self._active:
+            # Start from the LMIs active at the nearest solved alphas on either side:
+            # the active set moves with alpha, and a set grown over the whole line search
+            # (17 of 44 LMIs) costs Clarabel twice what the local one does.
+            below = [a for a in self._active if a <= alpha]
+            above = [a for a in self._active if a >= alpha]
+            near = ([max(below)] if below else []) + ([min(above)] if above else [])
+            self.working = tuple(sorted(set().union(*(self._active[a][0] for a in near))))
+            self.rows = tuple(sorted(set().union(*(self._active[a][1] for a in near))))
+        before = self.working, self.rows
         while True:
             value, sol, status = self._solve_working(alpha)
             if sol is None:
-                if self.working == everything:
+                if self.working == everything and self.rows == all_rows:
                     # A failed alpha (Clarabel's numerical trouble near alpha = 1) says
-                    # nothing about which LMIs are active elsewhere: keep the old set,
+                    # nothing about which LMIs are active elsewhere: keep the old sets,
                     # or every later solve of the line search would carry all of them.
-                    self.working = before
+                    self.working, self.rows = before
                     return value, sol, status
-                self.working = everything
+                self.working, self.rows = everything, all_rows
                 continue
-            inv = sol[3].invariance
+            cert = sol[3]
             out = np.setdiff1d(everything, self.working)
-            violated = out[inv[out] < 0.0]
-            if len(violated):
+            violated = out[cert.invariance[out] < 0.0]
+            out_rows = np.setdiff1d(all_rows, self.rows)
+            violated_rows = out_rows[cert.input[out_rows] < 0.0]
+            if len(violated) or len(violated_rows):
                 self.working = tuple(sorted(set(self.working) | set(violated.tolist())))
+                self.rows = tuple(sorted(set(self.rows) | set(violated_rows.tolist())))
                 continue
-            if sol[3].margin < -self.tol.lmi_margin:
+            if cert.margin < -self.tol.lmi_margin:
                 return -math.inf, None, "certificate_failed"
+            self._active[alpha] = (
+                tuple(np.flatnonzero(cert.invariance < self.tol.sdp_active).tolist()),
+                tuple(np.flatnonzero(cert.input < self.tol.sdp_active).tolist()))
             if self.working == everything:
-                self.working = tuple(np.flatnonzero(inv < self.tol.sdp_active).tolist())
+                self.working = self._active[alpha][0]
+            if self.rows == all_rows:
+                self.rows = self._active[alpha][1]
             return value, sol, status
 
     def _solve_working(self, alpha: float) -> tuple[float, tuple | None, str]:
         """Solve the problem of the current working set; certificate over all LMIs."""
-        P = self._problem(self.working)
-        P.alpha.value = alpha
         eps = self.tol.sdp_solver_eps
+        base = {"max_iter": self.tol.sdp_max_iter, "tol_gap_abs": eps, "tol_gap_rel": eps,
+                "tol_feas": eps}
         attempts = (
-            ("optimal", {}),
-            ("optimal_after_retry", {"max_step_fraction": self.tol.sdp_retry_step_fraction}),
+            ("optimal", base),
+            ("optimal_after_retry",
+             {**base, "max_step_fraction": self.tol.sdp_retry_step_fraction}),
         )
+        self.template.reserve(len(self.rows))
         status = "failed"
-        for label, extra in attempts:
+        for label, opts in attempts:
             try:
                 with warnings.catch_warnings():  # an inaccurate solve is judged below
                     warnings.simplefilter("ignore", UserWarning)
-                    P.problem.solve(solver=cp.CLARABEL, max_iter=self.tol.sdp_max_iter,
-                                    tol_gap_abs=eps, tol_gap_rel=eps, tol_feas=eps, **extra)
+                    value, sol, status = self.template.solve(alpha, self.Uset, self.working,
+                                                             self.rows, opts)
             except cp.error.SolverError:
                 status = "solver_error"
                 continue
-            status = str(P.problem.status)
-            if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or P.Y.value is None:
+            if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or sol is None:
                 continue
-            sol = (P.X.value, P.Y.value, P.Z.value)
             cert = self.certificate(alpha, *sol)
             # Violations outside the working set are handled by the caller.
-            if np.min(cert.invariance[list(self.working)]) < -self.tol.lmi_margin or \
-                    min(cert.state.min(), cert.input.min()) < -self.tol.lmi_margin:
+            if min(cert.invariance[list(self.working)], default=np.inf) < -self.tol.lmi_margin \
+                    or cert.state.min() < -self.tol.lmi_margin \
+                    or min(cert.input[list(self.rows)], default=np.inf) < -self.tol.lmi_margin:
                 status = "certificate_failed"
                 continue
-            return float(P.problem.value), (*sol, cert), label
+            return value, (*sol, cert), label
         log.debug("alpha=%.4f: no certified solution (%s)", alpha, status)
         return -math.inf, None, status
 
@@ -268,6 +391,23 @@ class Problem10:
         return Certificate(inv, state, _rel_min_eig(L))
 
 
+#: Rows of U whose support ratio under the previous design reaches this start in the
+#: working set of (10d) (a cost setting only: a violated row joins at the first solve).
+_INPUT_SCREEN = 0.8
+
+
+def likely_active_rows(U: Polytope, previous: EllipsoidalDesign) -> tuple[int, ...]:
+    """Rows g'u <= l of U that the previous design's F E(P) nearly reaches (10d).
+
+    h(g) = max over x'Px <= 1 of g'F x = sqrt(g' F P^-1 F' g); rows with h/l >=
+    ``_INPUT_SCREEN`` (at least one row) start the working set of the next solve.
+    """
+    FPF = previous.F @ np.linalg.solve(previous.P, previous.F.T)
+    ratio = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", U.A, FPF, U.A), 0.0)) / U.b
+    rows = np.flatnonzero(ratio >= _INPUT_SCREEN * ratio.max())
+    return tuple(rows.tolist())
+
+
 def _rel_min_eig(M: np.ndarray) -> np.ndarray:
     """Smallest eigenvalue over spectral norm (max |eigenvalue|) of symmetric matrices."""
     M = 0.5 * (M + np.swapaxes(M, -1, -2))
@@ -277,7 +417,8 @@ def _rel_min_eig(M: np.ndarray) -> np.ndarray:
 
 def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
                   tol: Tolerances = DEFAULT, alpha_hint: float | None = None,
-                  working_hint=None) -> EllipsoidalDesign:
+                  working_hint=None, template: Template10 | None = None,
+                  rows_hint=None) -> EllipsoidalDesign:
     """W*, P*, F* of problem (10) with a line search on alpha.
 
     The search evaluates a coarse grid of ``tol.alpha_grid`` points in
@@ -304,6 +445,12 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     working_hint : sequence of int, optional
         The first working set of LMIs (10b) (see :class:`Problem10`); Algorithm 1 passes
         the previous iteration's. It changes the cost, not the optimum.
+    template : Template10, optional
+        The compiled problem (10) to slice (Algorithm 1 passes one for all its U_k); it
+        changes the cost, not the optimum.
+    rows_hint : sequence of int, optional
+        The first working set of rows of U for the LMIs (10d) (Algorithm 1 passes
+        :func:`likely_active_rows`); it changes the cost, not the optimum.
 
     Returns
     -------
@@ -317,7 +464,7 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
         If no alpha gives a feasible, certified solution.
     """
     t0 = time.perf_counter()
-    prob = Problem10(systems, X, U, tol, working_hint)
+    prob = Problem10(systems, X, U, tol, working_hint, rows_hint, template)
     cache: dict[float, tuple[float, tuple | None, str]] = {}
 
     def g(alpha: float) -> float:

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import cvxpy as cp
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from softland.polyhedra import Polytope
-from softland.synthesis import InfeasibleDesignError, Problem10, design_weight
+from softland.synthesis import (
+    InfeasibleDesignError,
+    Problem10,
+    Template10,
+    design_weight,
+    likely_active_rows,
+)
 from softland.systems import PolytopicSystem
 
 # Clarabel solves to ~1e-9; constraints re-evaluated in numpy hold to 1e-7 relative.
@@ -176,3 +183,73 @@ def test_vectorized_certificate_matches_the_block_matrices(case, cover, U0, desi
     for j, (g, k) in enumerate(zip(U0.A, U0.b)):
         L = np.block([[np.array([[k**2]]), (g @ Z)[None, :]], [(g @ Z)[:, None], X]])
         assert cert.input[j] == pytest.approx(rel(L), abs=1e-12)
+
+
+def _direct_problem10(cover, X, U, alpha, working, rows):
+    """Problem (10) with the LMIs (10b) of ``working`` and (10d) of ``rows`` written out in
+    cvxpy and compiled on its own (no template, no parameters): the reference."""
+    n, m = cover.n, cover.m
+    Xv, Yv = cp.Variable((n, n), symmetric=True), cp.Variable((m, m), symmetric=True)
+    Zv = cp.Variable((m, n))
+    cons = []
+    for i in working:
+        A, B = cover.A[i], cover.B[i]
+        cons.append(cp.bmat([[(1 - alpha) * Xv, np.zeros((n, m)), (A @ Xv + B @ Zv).T],
+                             [np.zeros((m, n)), alpha * Yv, (B @ Yv).T],
+                             [A @ Xv + B @ Zv, B @ Yv, Xv]]) >> 0)
+    cons += [h @ Xv @ h <= k**2 for h, k in zip(X.A, X.b)]
+    cons += [cp.bmat([[np.array([[U.b[r] ** 2]]), (U.A[r] @ Zv)[None, :]],
+                      [(U.A[r] @ Zv)[:, None], Xv]]) >> 0 for r in rows]
+    prob = cp.Problem(cp.Maximize(cp.log_det(Yv)), cons)
+    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9)
+    return prob.value, Yv.value
+
+
+OPTS = {"max_iter": 200, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9}
+
+
+@pytest.mark.parametrize("working, rows", [((0, 1, 2, 3), (0, 1)), ((5, 17, 40), (0, 1, 2, 3))])
+def test_a_template_slice_is_the_reduced_problem(case, cover, U0, design0, working, rows):
+    """Slicing the compiled template to a working set gives the optimum of that reduced
+    problem compiled on its own (log det Y to 1e-7, W to 1e-4 relative: the objective
+    is flat at the optimum)."""
+    template = Template10(cover, case.X)
+    value, (_, Y, _), status = template.solve(design0.alpha, U0, working, rows, OPTS)
+    ref_value, ref_Y = _direct_problem10(cover, case.X, U0, design0.alpha, working, rows)
+    assert status == "optimal"
+    assert value == pytest.approx(ref_value, abs=1e-7)
+    W, ref_W = np.linalg.inv(Y), np.linalg.inv(ref_Y)
+    assert np.max(np.abs(W - ref_W)) <= 1e-4 * np.max(np.abs(ref_W))
+
+
+def test_a_template_solve_does_not_depend_on_its_history_or_capacity(case, cover, U0, design0):
+    """A fresh template and a larger one that solved other problems first give the same
+    solution (the sliced data are the same cone for cone): to 1e-12."""
+    a, working, rows = design0.alpha, design0.working, (0, 1, 2, 3)
+    fresh = Template10(cover, case.X)
+    _, (X1, Y1, Z1), _ = fresh.solve(a, U0, working, rows, OPTS)
+    used = Template10(cover, case.X, capacity=24)
+    used.solve(0.2, U0, range(len(cover)), rows, OPTS)
+    used.solve(a, U0, (0,), (1,), OPTS)
+    _, (X2, Y2, Z2), _ = used.solve(a, U0, working, rows, OPTS)
+    for M1, M2 in ((X1, X2), (Y1, Y2), (Z1, Z2)):
+        assert np.max(np.abs(M1 - M2)) <= 1e-12 * max(1.0, np.max(np.abs(M1)))
+
+
+def test_a_template_too_small_for_the_rows_is_an_error_naming_them(case, cover, U0):
+    template = Template10(cover, case.X, capacity=2)
+    with pytest.raises(ValueError, match="rows of U"):
+        template.solve(0.5, U0, (0,), (0, 1, 2), OPTS)
+    template.reserve(3)
+    assert template.capacity >= 3
+
+
+def test_the_input_working_set_changes_the_cost_not_the_optimum(case, cover, U0, design0):
+    """Started from one row of U (10d), the violated rows join until none is: the same
+    optimum as with every row (log det Y to 1e-7)."""
+    one = design_weight(cover, case.X, U0, rows_hint=(0,))
+    assert one.alpha == design0.alpha
+    assert one.logdet_Y == pytest.approx(design0.logdet_Y, abs=1e-7)
+    assert one.certificate.margin >= -TOL
+    rows = likely_active_rows(U0, design0)
+    assert len(rows) >= 1 and set(rows) <= set(range(len(U0.b)))
