@@ -66,8 +66,9 @@ from softland.study.cache import cached
 from softland.study.closed_loop import initial_states
 from softland.study.design import design_for, relaxed_input_set
 from softland.study.figures import figure2
-from softland.study.montecarlo import run, summarize, tunings
+from softland.study.montecarlo import run
 from softland.study.report import load
+from softland.study.trials import summarize, tunings
 from softland.study.vehicle import (
     RATIO_BOX_CORNERS,
     discrete_model,
@@ -220,9 +221,9 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 # %%
 design = design_for(case, tol, paths.DESIGN)
 runs = cached(run, design, case)
-rows = summarize(runs)
+rows = [r.to_json() for r in summarize(runs, case.visible_violation)]
 print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
-print("\n".join(f"{r['rule']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
+print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
                 f"{r['left_C']:3d}/{r['trials']:<3d}| {r['fallback_steps']:8d} | "
                 f"{r['corrected_steps']:9d} | {r['reached_target']:3d}/{r['trials']:<3d} | "
                 f"{r['mean_time_to_target'] or float('nan'):.1f}" for r in rows))
@@ -249,14 +250,14 @@ first = runs[("designed", "slow")][0]
 assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \
     "the step-by-step trial is not the Monte Carlo's trial 0"
 counted = ("trials", "violated_X", "left_C", "reached_target", "fallback_steps",
-           "corrected_steps", "electric_sign_flips")
+           "corrected_steps", "sign_flip_fraction")
 assert [{k: r[k] for k in counted} for r in rows] == [
     {k: r[k] for k in counted} for r in mc["runs"]], "live Monte Carlo != montecarlo.json"
 print("live design and Monte Carlo = design.json and montecarlo.json; the step-by-step "
       "trial = the Monte Carlo's trial 0")
 print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
-                                       claims.designed_rule_keeps_constraints(mc),
-                                       claims.naive_rule_violates(mc))))
+                                       claims.designed_rule_keeps_constraints(claims.runs(mc)),
+                                       claims.naive_rule_violates(claims.runs(mc)))))
 
 # %% [markdown]
 # ## Fig. 2

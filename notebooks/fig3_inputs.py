@@ -51,9 +51,10 @@ from softland.study import cases, claims
 from softland.study.closed_loop import initial_states, simulate_vehicle
 from softland.study.design import design_for
 from softland.study.figures import figure3
-from softland.study.montecarlo import rule_weight, sign_flips, tunings
+from softland.study.montecarlo import rule_weight
 from softland.study.pipeline import load_trajectories
 from softland.study.report import load
+from softland.study.trials import sign_flips, tunings
 from softland.study.vehicle import nominal_model
 
 chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
@@ -92,7 +93,7 @@ print(f"{traj.steps} steps ({traj.steps * case.dt:.1f} s), reached the target: "
 #
 # The first steps, then the averages over the trial: how far $q$ is from $u$ per
 # actuator, and how often $q_e$ has the sign opposite to a nonzero $u_e$
-# (`montecarlo.sign_flips`, the measure the report uses).
+# (`trials.sign_flips`, the measure the report uses).
 
 # %%
 print(" k |  u_e    u_a   | q_e  q_a  |  w_e    w_a")
@@ -124,7 +125,7 @@ stored = stored_runs[(rule, tuning)][trial]
 assert all(np.array_equal(stored[name], getattr(traj, name)) for name in ("x", "u", "q")), \
     "the re-simulated trial differs from the stored one"
 files = load(paths.DATA)
-claim = claims.sign_flips_often(files["design"], files["montecarlo"])
+claim = claims.sign_flips_often(files["design"], claims.runs(files["montecarlo"]))
 print("re-simulated trial = stored trial (x, u, q bit for bit)")
 print(claim.summary())
 

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from softland.study import atlas, claims
-from softland.study.atlas import runner, task
+from softland.study.atlas import runner
 from softland.study.case_study import CaseStudy
+from softland.study.trials import RunSummary
 
 
 def test_the_baseline_point_is_the_ledger():
@@ -89,6 +90,15 @@ def test_row_key_changes_with_every_input():
     assert k != atlas.row_key(v, 51)
 
 
+def _run(rule, tuning, trials=10, **counts):
+    """A run summary's JSON: ``trials`` trials, every count 0 but those given."""
+    zero = RunSummary(rule, tuning, trials, violated_X=0, violated_X_visible=0, left_C=0,
+                      reached_target=trials, max_violation=0.0, sign_flip_fraction=0.0,
+                      fallback_steps=0, corrected_steps=0, steps=10 * trials,
+                      mean_time_to_target=5.0)
+    return {**zero.to_json(), **counts}
+
+
 def _row(row_id, values, missed=()):
     verdicts = {c: (claims.NOT_REPRODUCED if c in missed else claims.REPRODUCED)
                 for c in atlas.PAPER_CLAIMS}
@@ -131,7 +141,8 @@ def test_nearest_reproducing_names_for_each_claim_the_nearest_row_that_holds_it(
 
 def test_an_invalid_configuration_is_a_recorded_failure():
     row = atlas.evaluate("bad", {**atlas.BASELINE, "gamma_ratio": 0.5}, 2)
-    assert row["design"] == "failed" and "gamma_min" in row["reason"]
+    assert row.design == "failed" and "gamma_min" in row.reason
+    assert row.error_type == row.error == row.reason.split(":")[0] and not row.runs
 
 
 def test_smoke_atlas_on_two_workers_resumes_from_its_cache(tmp_path, monkeypatch):
@@ -182,8 +193,7 @@ def _naive_rows(violated):
     rows = []
     for i, p in enumerate(atlas.sobol_points(64, 5)):
         k = violated(p)
-        runs = [{"rule": rule, "tuning": t, "trials": 10, "sign_flip_fraction": 0.0,
-                 "violated_X": k if rule == "naive" else 0}
+        runs = [_run(rule, t, violated_X=k if rule == "naive" else 0)
                 for rule in ("designed", "naive") for t in ("fast", "slow")]
         rows.append({"id": f"sobol_{i:03d}", "values": p, "design": "ok", "runs": runs,
                      "claims": {"naive_violates_X": claims.count_verdict(2 * k, 20),
@@ -332,9 +342,7 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
             _row("sobol_001", {"dt": 0.45}, missed=("sign_flips_often",)),
             _row("baseline", {}, missed=("naive_violates_X", "sign_flips_often"))]
     for r in rows:
-        r["runs"] = [{"rule": rule, "tuning": t, "trials": 2, "violated_X": 0, "left_C": 0,
-                      "max_violation": 0.0, "sign_flip_fraction": 0.0}
-                     for rule in ("designed", "naive") for t in ("fast", "slow")]
+        r["runs"] = [_run(rule, t, 2) for rule in ("designed", "naive") for t in ("fast", "slow")]
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
     # Of the Sobol points only: the named baseline row is listed, not counted.
@@ -363,9 +371,8 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
             _row("sobol_001", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
     for r, worst in zip(rows, (0.0, 12.5)):
-        r["runs"] = [{"rule": rule, "tuning": t, "trials": 2, "violated_X": 0,
-                      "max_violation": worst if rule == "naive" else 0.0,
-                      "sign_flip_fraction": 0.25 if t == "fast" else 0.0}
+        r["runs"] = [_run(rule, t, 2, max_violation=worst if rule == "naive" else 0.0,
+                          sign_flip_fraction=0.25 if t == "fast" else 0.0)
                      for rule in ("designed", "naive") for t in ("fast", "slow")]
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = report._atlas(atlas.atlas_json(rows, engine, 1))
@@ -424,7 +431,8 @@ SAMPLE_KINDS = {
     "a designed row with its Monte Carlo": lambda r: r["design"] == "ok" and r["runs"],
     "a failed design": lambda r: r["design"] == "failed",
     "a row where W* flips in >= 10 % of a tuning's steps": lambda r: any(
-        run["rule"] == "designed" and run["sign_flip_fraction"] >= 0.10 for run in r["runs"]),
+        run["controller"] == "designed" and run["sign_flip_fraction"] >= 0.10
+        for run in r["runs"]),
 }
 
 
@@ -442,7 +450,7 @@ def test_a_committed_atlas_row_agrees_with_this_code(kind):
     assert rows, f"no committed atlas row of kind {kind!r}"
     row = min(rows, key=lambda r: (r.get("seconds", math.inf), r["id"]))
     again = atlas.evaluate(row["id"], row["values"], atlas.TRIALS)
-    assert again["version"] == atlas.version()
+    assert again.version == atlas.version()
     assert atlas.differences(row, again) == [], row["id"]
     # A borderline verdict (a count within its tolerance across a threshold) is allowed
     # but must be recorded: the committed row then says so, or a refresh will.
@@ -454,8 +462,7 @@ def test_a_committed_atlas_row_agrees_with_this_code(kind):
 def test_differences_name_what_a_reader_would_see_change():
     """The comparison itself: solver-precision moves pass, a verdict or a count past its
     tolerance is named."""
-    runs = [{"rule": r, "tuning": t, "trials": 50, "violated_X": 0, "violated_X_visible": 0,
-             "left_C": 0, "reached_target": 50, "sign_flip_fraction": 0.10}
+    runs = [_run(r, t, 50, sign_flip_fraction=0.10)
             for t in ("fast", "slow") for r in ("designed", "naive")]
     claims_ = {**{c: claims.REPRODUCED for c in atlas.PAPER_CLAIMS},
                "naive_leaves_C": claims.NOT_REPRODUCED}
@@ -466,7 +473,7 @@ def test_differences_name_what_a_reader_would_see_change():
              "runs": [{**r, "sign_flip_fraction": 0.115} for r in runs]}
     assert atlas.differences(old, moved) == [] and atlas.borderline(old, moved) == {}
     # One naive trial of 100 leaving C: 'not reproduced' -> 'partly', a borderline change.
-    grazed = {**old, "runs": [{**r, "left_C": int(r["rule"] == "naive" and r["tuning"] ==
+    grazed = {**old, "runs": [{**r, "left_C": int(r["controller"] == "naive" and r["tuning"] ==
                                                    "slow")} for r in runs],
               "claims": {**claims_, "naive_leaves_C": claims.PARTLY}}
     assert atlas.differences(old, grazed) == []
@@ -573,9 +580,7 @@ def test_the_designed_rule_staying_in_C_is_read_from_the_runs_by_the_claims_rule
     partly where some did, placed after 'W* keeps X'; its measurement is the fraction of
     designed trials that stayed in C."""
     row = _row("sobol_000", {})
-    row["runs"] = [{"rule": rule, "tuning": t, "trials": 10, "violated_X": 0,
-                    "left_C": 3 if (rule, t) == ("designed", "fast") else 0,
-                    "sign_flip_fraction": 0.0}
+    row["runs"] = [_run(rule, t, left_C=3 if (rule, t) == ("designed", "fast") else 0)
                    for rule in ("designed", "naive") for t in ("fast", "slow")]
     v = atlas.verdicts(row)
     assert v["designed_stays_in_C"] == claims.PARTLY
@@ -603,8 +608,8 @@ def test_atlas_json_rows_carry_what_the_analysis_reads_from_them():
     """Every row of atlas.json states the claims it decides and their measurements, as
     atlas.verdicts and atlas.measurement compute them (a failed design: its one claim)."""
     ok = _row("sobol_000", {}, missed=("naive_violates_X",))
-    ok["runs"] = [{"rule": rule, "tuning": t, "trials": 4, "violated_X": 1, "left_C": 2,
-                   "sign_flip_fraction": 0.1} for rule in ("designed", "naive")
+    ok["runs"] = [_run(rule, t, 4, violated_X=1, left_C=2, sign_flip_fraction=0.1)
+                  for rule in ("designed", "naive")
                   for t in ("fast", "slow")]
     failed = {"id": "sobol_001", "values": dict(atlas.BASELINE), "design": "failed",
               "claims": {}, "runs": [], "error": "InfeasibleDesignError",
@@ -631,8 +636,8 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
     case = dataclasses.replace(CaseStudy(), trials=atlas.TRIALS)
     runs = run(load_design(paths.DESIGN), case)
     for r in row["runs"]:
-        ours = task._run_summary(runs[(r["rule"], r["tuning"])], r["rule"], r["tuning"],
-                                  case.visible_violation)
+        ours = RunSummary.of(r["controller"], r["tuning"], runs[(r["controller"], r["tuning"])],
+                             case.visible_violation).to_json()
         assert {k: ours[k] for k in r if k not in ("sign_flip_fraction", "max_violation")} == \
             {k: v for k, v in r.items() if k not in ("sign_flip_fraction", "max_violation")}
         assert ours["sign_flip_fraction"] == pytest.approx(r["sign_flip_fraction"], abs=1e-12)

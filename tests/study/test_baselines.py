@@ -21,7 +21,8 @@ from softland.simulation import margin
 from softland.study import baselines, paths
 from softland.study.case_study import CaseStudy
 from softland.study.design import load_design
-from softland.study.montecarlo import coverage, rule_error_sets, tunings
+from softland.study.montecarlo import coverage, rule_error_sets
+from softland.study.trials import tunings
 from softland.study.vehicle import discrete_model, nominal_model, sample_parameters
 
 INSIDE = -1e-9  # margin of a successor to C (unit rows): the guarantee holds to round-off

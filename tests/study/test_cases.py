@@ -227,21 +227,22 @@ def test_fig3_rules_reason_is_true_of_the_committed_monte_carlo(case):
     from softland.study import montecarlo
     from softland.study.case_study import ledger
     from softland.study.design import load_design
+    from softland.study.trials import RunSummary
 
     reason = {r["name"]: r["reason"] for r in ledger(case)}["fig3_rule"]
     design = load_design(paths.DESIGN)
-    stored = {(r["rule"], r["tuning"]): r
+    stored = {(r["controller"], r["tuning"]): r
               for r in json.loads(paths.MONTECARLO.read_text())["runs"]}
     slow = montecarlo.run(design, case, rules=("designed",))[("designed", "slow")]
-    again = montecarlo.summarize({("designed", "slow"): slow})[0]
-    assert again["steps"] == stored[("designed", "slow")]["steps"]
-    assert again["electric_sign_flips"] == stored[("designed", "slow")]["electric_sign_flips"]
+    again = RunSummary.of("designed", "slow", slow, case.visible_violation)
+    assert again.steps == stored[("designed", "slow")]["steps"]
+    assert again.sign_flip_fraction == stored[("designed", "slow")]["sign_flip_fraction"]
     u_a = np.concatenate([t.u for t in slow])[:, 1]  # u = [u_e, u_a]
     # conv(Q)'s u_a range, widened by the QP's accepted violation.
     beyond = np.abs(u_a) > np.max(np.abs(design.Q[:, 1])) + DEFAULT.qp_check
     assert beyond.mean() > 0.0 and "requests u_a outside conv(Q) too" in reason
     assert "never" not in reason
-    assert stored[("designed", "slow")]["electric_sign_flips"] == 0.0
+    assert stored[("designed", "slow")]["sign_flip_fraction"] == 0.0
     assert "none of its designed-rule trials in the baseline Monte Carlo flips" in reason
 
 
@@ -269,7 +270,7 @@ def fake_stages(monkeypatch):
         fixed = {(r, t): [_fake_trajectory(f, -case.start_positions[0])
                           for f in (0.4, 0.1, 0.2, 0.3)]
                  for r in ("designed", "naive") for t in ("fast", "slow")}
-        rows = [{"rule": r, "tuning": t, "trials": case.trials, "violated_X": 0, "left_C": 0,
+        rows = [{"controller": r, "tuning": t, "trials": case.trials, "violated_X": 0, "left_C": 0,
                  "reached_target": case.trials} for (r, t) in fixed]
         return {"runs": rows}, fixed
 

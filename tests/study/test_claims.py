@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 from pathlib import Path
 
@@ -21,11 +22,13 @@ def data():
 
 
 def _set(mc: dict, rule: str, key: str, per_tuning) -> dict:
-    mc = copy.deepcopy(mc)
-    for r in mc["runs"]:
-        if r["rule"] == rule:
-            r[key] = per_tuning(r)
-    return mc
+    """The runs of ``mc`` (as the claims' rules read them), ``key`` of ``rule``'s set."""
+    return {k: dataclasses.replace(r, **{key: per_tuning(r)}) if k[0] == rule else r
+            for k, r in claims.runs(mc).items()}
+
+
+def _edit(runs: dict, key: tuple[str, str], **changes) -> dict:
+    return {**runs, key: dataclasses.replace(runs[key], **changes)}
 
 
 def test_count_verdict_thresholds():
@@ -70,11 +73,10 @@ def test_designed_rule_one_violation_is_partly(data):
     _, mc = data
     clean = _set(mc, "designed", "violated_X", lambda r: 0)
     assert claims.designed_rule_keeps_constraints(clean).verdict == "reproduced"
-    one = copy.deepcopy(clean)
-    claims.run_row(one, "designed", "slow")["violated_X"] = 1
+    one = _edit(clean, ("designed", "slow"), violated_X=1)
     c = claims.designed_rule_keeps_constraints(one)
     assert c.verdict == "partly" and "1/" in c.measurement
-    every = _set(mc, "designed", "violated_X", lambda r: r["trials"])
+    every = _set(mc, "designed", "violated_X", lambda r: r.trials)
     assert claims.designed_rule_keeps_constraints(every).verdict == "not reproduced"
 
 
@@ -84,10 +86,9 @@ def test_naive_rule_verdict_follows_the_counts(data):
         == "not reproduced"
     assert claims.naive_rule_violates(_set(mc, "naive", "violated_X", lambda r: 1)).verdict \
         == "partly"
-    every = _set(mc, "naive", "violated_X", lambda r: r["trials"])
+    every = _set(mc, "naive", "violated_X", lambda r: r.trials)
     assert claims.naive_rule_violates(every).verdict == "reproduced"
-    almost = copy.deepcopy(every)
-    claims.run_row(almost, "naive", "fast")["violated_X"] -= 1
+    almost = _edit(every, ("naive", "fast"), violated_X=every[("naive", "fast")].violated_X - 1)
     assert claims.naive_rule_violates(almost).verdict == "partly"
 
 
@@ -97,21 +98,22 @@ def test_sign_flips_thresholds(data, rate, verdict):
     d, mc = data
     d = copy.deepcopy(d)
     d["parameters"]["often_fraction"], d["parameters"]["sometimes_fraction"] = 0.25, 0.05
-    edited = _set(mc, "designed", "electric_sign_flips",
-                  lambda r: rate if r["tuning"] == "slow" else 0.0)
+    edited = _set(mc, "designed", "sign_flip_fraction",
+                  lambda r: rate if r.tuning == "slow" else 0.0)
     assert claims.sign_flips_often(d, edited).verdict == verdict
 
 
 def test_sign_flips_thresholds_are_the_ledger_values(data):
     """The thresholds come from design.json's parameters, not from the module."""
     d, mc = data
-    rate = max(claims.run_row(mc, "designed", t)["electric_sign_flips"] for t in ("fast", "slow"))
+    runs = claims.runs(mc)
+    rate = max(runs[("designed", t)].sign_flip_fraction for t in ("fast", "slow"))
     d = copy.deepcopy(d)
     d["parameters"]["often_fraction"] = rate
-    assert claims.sign_flips_often(d, mc).verdict == "reproduced"
+    assert claims.sign_flips_often(d, runs).verdict == "reproduced"
     d["parameters"]["often_fraction"] = rate + 1e-6
     d["parameters"]["sometimes_fraction"] = rate + 1e-6
-    assert claims.sign_flips_often(d, mc).verdict == "not reproduced"
+    assert claims.sign_flips_often(d, runs).verdict == "not reproduced"
 
 
 def test_readme_block_is_the_claims_summary(data):
@@ -120,8 +122,9 @@ def test_readme_block_is_the_claims_summary(data):
     text = (ROOT / "README.md").read_text()
     assert claims.summary(claims.all_claims(d, mc)) in text
     # And an edited verdict shows up there.
-    edited = _set(mc, "naive", "violated_X", lambda r: r["trials"])
-    files = {**load(ROOT / "figures/data"), "montecarlo": edited}
+    edited = _set(mc, "naive", "violated_X", lambda r: r.trials)
+    files = {**load(ROOT / "figures/data"),
+             "montecarlo": {**mc, "runs": [r.to_json() for r in edited.values()]}}
     new = render_readme(text, files)
     assert "- **reproduced** — with W = I every trajectory violates the constraints" in new
 
@@ -133,3 +136,31 @@ def test_claims_are_json_independent_of_order(data):
     shuffled["runs"] = list(reversed(shuffled["runs"]))
     assert claims.all_claims(d, shuffled) == claims.all_claims(d, mc)
     json.dumps([c.row() for c in claims.all_claims(d, mc)])
+
+
+def test_a_count_is_read_by_its_name(data):
+    """The rules read the count they are given ("left C" for the atlas's C reading), and
+    a name that is no count is an error, not a silent 0."""
+    _, mc = data
+    runs = _set(mc, "naive", "left_C", lambda r: r.trials)
+    runs = _set({"runs": [r.to_json() for r in runs.values()]}, "naive", "violated_X",
+                lambda r: 0)
+    assert claims.naive_rule_violates(runs).verdict == "not reproduced"
+    c = claims.naive_rule_violates(runs, "left_C")
+    assert c.verdict == "reproduced" and c.measurement.startswith("left C: ")
+    with pytest.raises(ValueError, match="not a trial count"):
+        claims.naive_rule_violates(runs, "violated_x")
+
+
+def test_design_verdicts_on_their_numbers_are_the_design_rules(data):
+    """weight_verdict / certificate_verdict (what the atlas reads off a row) decide as
+    weight_exists / invariant_set_certified do on design.json, at their thresholds."""
+    d, _ = data
+    for value in (1.0, 1.0 + 1e-12, 0.5):
+        e = {**d, "max_wWw": value}
+        assert claims.weight_verdict(value) == claims.weight_exists(e).verdict
+    for slack in (0.0, -1e-9, 1e-3):
+        e = copy.deepcopy(d)
+        e["algorithm2"]["certificate"]["min_slack"] = slack
+        e.pop("exact_certificate", None)
+        assert claims.certificate_verdict(slack) == claims.invariant_set_certified(e).verdict

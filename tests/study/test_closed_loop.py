@@ -17,7 +17,8 @@ from softland.rounding import RoundingRule
 from softland.study.closed_loop import initial_states, margin
 from softland.study.closed_loop import simulate_vehicle as simulate
 from softland.study.design import load_design
-from softland.study.montecarlo import rule_error_sets, run, summarize, tunings
+from softland.study.montecarlo import rule_error_sets, run
+from softland.study.trials import summarize, tunings
 from softland.study.vehicle import nominal_model
 
 FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm
@@ -121,7 +122,8 @@ def test_held_steps_are_counted_as_fallback_steps(design, case):
     held = sum(s == "held" for s in tr.status)
     assert tr.status[0] == "held" and held >= 1
     assert tr.fallback_steps == held + sum(s == "fallback" for s in tr.status)
-    assert summarize({("designed", "fast"): [tr]})[0]["fallback_steps"] == tr.fallback_steps
+    assert summarize({("designed", "fast"): [tr]}, case.visible_violation)[0].fallback_steps \
+        == tr.fallback_steps
 
 
 def test_bad_input_is_refused_clearly(design, case):
@@ -137,10 +139,10 @@ def test_bad_input_is_refused_clearly(design, case):
 
 def test_summary_counts(design, case):
     runs = run(design, case, trials=3)
-    rows = summarize(runs)
-    assert {(r["rule"], r["tuning"]) for r in rows} == set(runs)
+    rows = [r.to_json() for r in summarize(runs, case.visible_violation)]
+    assert {(r["controller"], r["tuning"]) for r in rows} == set(runs)
     for r in rows:
-        trajs = runs[(r["rule"], r["tuning"])]
+        trajs = runs[(r["controller"], r["tuning"])]
         assert r["trials"] == 3
         assert r["violated_X"] == sum(np.min(t.margin_X) < 0 for t in trajs)
         assert r["reached_target"] == sum(t.reached_target for t in trajs)
@@ -165,7 +167,8 @@ def test_committed_monte_carlo_is_what_the_committed_design_gives(case):
     """figures/data/montecarlo.json is reproduced from figures/data/design.json."""
     data = Path(__file__).resolve().parents[2] / "figures/data"
     committed = json.loads((data / "montecarlo.json").read_text())["runs"]
-    fresh = summarize(run(load_design(data / "design.json"), case))
+    fresh = [r.to_json() for r in summarize(run(load_design(data / "design.json"), case),
+                                            case.visible_violation)]
     assert [r.keys() for r in fresh] == [r.keys() for r in committed]
     for f, c in zip(fresh, committed, strict=True):
         for key, value in c.items():  # counts exactly, floats to round-off across machines

@@ -78,7 +78,7 @@ def test_readme_quotes_the_monte_carlo_counts():
     text = README.read_text()
     runs = json.loads((ROOT / "figures/data/montecarlo.json").read_text())["runs"]
     for rule in ("designed", "naive"):
-        fast, slow = (next(r for r in runs if r["rule"] == rule and r["tuning"] == t)
+        fast, slow = (next(r for r in runs if r["controller"] == rule and r["tuning"] == t)
                       for t in ("fast", "slow"))
         assert (f"violated X: {fast['violated_X']}/{fast['trials']} (fast), "
                 f"{slow['violated_X']}/{slow['trials']} (slow)") in text

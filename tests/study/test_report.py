@@ -21,7 +21,7 @@ def test_report_quotes_the_monte_carlo_counts():
     text = (ROOT / "paper/report.md").read_text()
     mc = json.loads((ROOT / "figures/data/montecarlo.json").read_text())
     for r in mc["runs"]:
-        row = f"| {r['rule']} | {r['tuning']} | {r['violated_X']}/{r['trials']} |"
+        row = f"| {r['controller']} | {r['tuning']} | {r['violated_X']}/{r['trials']} |"
         assert row in text
 
 
@@ -33,7 +33,7 @@ def test_verdicts_follow_the_data(tmp_path):
     shutil.copytree(ROOT / "figures/data", data, ignore=shutil.ignore_patterns("*.npz"))
     mc = json.loads((data / "montecarlo.json").read_text())
     for r in mc["runs"]:
-        r["violated_X"] = r["trials"] if r["rule"] == "naive" else 1
+        r["violated_X"] = r["trials"] if r["controller"] == "naive" else 1
     (data / "montecarlo.json").write_text(json.dumps(mc))
     text = render(data)
     row = next(line for line in text.splitlines() if line.startswith("| with W = I every"))
@@ -61,8 +61,8 @@ def test_sign_flip_verdict_follows_the_ledger(tmp_path):
     from softland.study.report import load
 
     files = load(ROOT / "figures/data")
-    flips = max(r["electric_sign_flips"] for r in files["montecarlo"]["runs"]
-                if r["rule"] == "designed")
+    flips = max(r["sign_flip_fraction"] for r in files["montecarlo"]["runs"]
+                if r["controller"] == "designed")
     files["design"]["parameters"]["often_fraction"] = flips / 2
     row = next(line for line in render(files).splitlines() if line.startswith("| q_e often"))
     assert row.endswith("| reproduced |") and f"'often' as >= {flips / 2:.0%}" in row

@@ -8,8 +8,9 @@
 - ``miqp``: the mixed-integer MPC (M) of :mod:`softland.miqp` (u_0 in Q by DAQP's branch
   and bound, (x_0, q_0) in C_xq), whose q_0 the loop applies as is.
 
-All four see the trials of :func:`softland.study.montecarlo.run`: the same initial states
-and the same true parameters per trial index, fixed per trial or redrawn every step.
+All four run on :func:`softland.study.trials.run_paired`'s trials, as the Monte Carlo's
+rules do: the same initial states and the same true parameters per trial index, fixed per
+trial or redrawn every step.
 ``covered_by_guarantee`` says whether C's invariance covers the controller: for the three
 rounding rules, whether their error set (9) on U lies in the designed error set W for
 which C and C_xu (13) were computed (as :func:`montecarlo.rule_error_sets` measures);
@@ -40,9 +41,9 @@ from softland.rounding import RoundingRule, hessian_weight
 from softland.simulation import Trajectory
 from softland.study import paths
 from softland.study.case_study import CaseStudy
-from softland.study.closed_loop import initial_states, simulate_vehicle
 from softland.study.design import Design
-from softland.study.montecarlo import coverage, tunings
+from softland.study.montecarlo import coverage
+from softland.study.trials import Loop, RunSummary, run_paired, tunings
 from softland.study.vehicle import nominal_model
 
 CONTROLLERS = ("designed", "naive", "hessian", "miqp")
@@ -113,23 +114,17 @@ def text_table(data: dict) -> str:
 def run(design: Design, case: CaseStudy, trials: int | None = None,
         time_varying: bool = False, names=CONTROLLERS, C_xq: Polytope | None = None
         ) -> dict[tuple[str, str], list[Trajectory]]:
-    """The paired trials of every (controller, tuning): :func:`montecarlo.run`'s seeds."""
-    trials = case.trials if trials is None else trials
-    x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
-    out = {}
-    for (name, tname), (ctrl, rule, _) in controllers(design, case, C_xq).items():
-        if name not in names:
-            continue
-        out[(name, tname)] = [
-            simulate_vehicle(ctrl, rule, case, case.X, design.C, x0,
-                             np.random.default_rng([case.seed, i]), case.max_steps,
-                             time_varying)
-            for i, x0 in enumerate(x0s)]
-    return out
+    """The paired trials of every (controller, tuning) (:func:`trials.run_paired`, the
+    Monte Carlo's seeds)."""
+    loops = {k: Loop(ctrl, rule) for k, (ctrl, rule, _) in
+             controllers(design, case, C_xq).items() if k[0] in names}
+    return run_paired(loops, case, design.C, trials, time_varying)
 
 
 def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[dict]:
-    """One row per (controller, tuning) in the ``baselines.json`` schema.
+    """One row per (controller, tuning) in the ``baselines.json`` schema: its
+    :class:`~softland.study.trials.RunSummary` (the counts ``montecarlo.json`` and the
+    atlas rows record, in the same words) and what only the baselines compare.
 
     ``cost_vs_designed`` is the mean over trials of cost / (the designed rule's cost on the
     same trial) - 1, with its standard error ``cost_vs_designed_se``: paired, so the spread
@@ -140,22 +135,15 @@ def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[di
              for k, trajs in runs.items()}
     rows = []
     for (name, tname), trajs in runs.items():
-        reached = [t for t in trajs if t.reached_target]
         us = 1e6 * np.concatenate([t.solve_s for t in trajs])
         rel = costs[(name, tname)] / costs[("designed", tname)] - 1.0
         rows.append({
-            "controller": name, "tuning": tname, "time_varying": time_varying,
-            "trials": len(trajs),
-            "violated_X": sum(t.violated_X for t in trajs),
-            "left_C": sum(t.left_C for t in trajs),
-            "fallback_steps": sum(t.fallback_steps for t in trajs),
-            "reached_target": len(reached),
+            **RunSummary.of(name, tname, trajs, case.visible_violation).to_json(),
+            "time_varying": time_varying,
             "cost_mean": float(np.mean(costs[(name, tname)])),
             "cost_vs_designed": float(np.mean(rel)),
             "cost_vs_designed_se": float(np.std(rel, ddof=1) / np.sqrt(len(rel))
                                          if len(rel) > 1 else 0.0),
-            "mean_time_to_target": (float(np.mean([t.steps * t.dt for t in reached]))
-                                    if reached else None),
             "solve_us_median": float(np.median(us)), "solve_us_p90": float(np.percentile(us, 90)),
             "solve_us_max": float(np.max(us)),
             "covered_by_guarantee": bool(cover[(name, tname)]["covered"]),

@@ -43,7 +43,8 @@ from softland.study import paths
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import simulate_vehicle
 from softland.study.design import compute_design
-from softland.study.montecarlo import run, tunings
+from softland.study.montecarlo import run
+from softland.study.trials import tunings
 from softland.study.vehicle import nominal_model
 
 #: The issues' targets: the offline design <= 10 s (issue 11: the atlas costs it per

@@ -199,9 +199,9 @@ def trial_field(trial, name: str) -> np.ndarray:
 
 
 def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:
-    """Each trial's sign-flip fraction (:func:`softland.study.montecarlo.sign_flips`:
+    """Each trial's sign-flip fraction (:func:`softland.study.trials.sign_flips`:
     steps with u_e != 0 whose q_e has the opposite sign), the measure the report uses."""
-    from softland.study.montecarlo import sign_flips
+    from softland.study.trials import sign_flips
 
     return [sign_flips(trial_field(t, "u"), trial_field(t, "q"), tol=tol) for t in trials]
 

@@ -1,10 +1,15 @@
 """The verdict rules: one function per claim of the paper, read from the data files.
 
-Each rule takes the dictionaries of ``figures/data/design.json`` and/or
-``figures/data/montecarlo.json`` (as :func:`softland.study.report.load` reads them) and
-returns a :class:`Claim`: what the paper says, where it shows it, what we measured and
-the verdict. The report, the README's claims block, the notebooks and the tests all
-call these functions, so a verdict is decided in one place only.
+The design's rules take the dictionary of ``figures/data/design.json`` (as
+:func:`softland.study.report.load` reads it), or its numbers (:func:`weight_verdict`,
+:func:`certificate_verdict`); the Monte Carlo's rules take the runs' counts: a mapping
+(controller, tuning) -> :class:`~softland.study.trials.RunSummary` (:func:`runs` reads it
+from ``montecarlo.json``, the atlas's rows carry it), and the name of the count that
+reads "violates the constraints" (``violated_X`` by default; the atlas also reads
+``violated_X_visible`` and ``left_C``). Each returns a :class:`Claim`: what the paper
+says, where it shows it, what we measured and the verdict. The report, the README's
+claims block, the notebooks, the atlas and the tests all call these functions, so a
+verdict is decided in one place only.
 
 Verdicts are ``"reproduced"``, ``"partly"`` or ``"not reproduced"``. The thresholds
 that turn the paper's words into numbers ('often', 'partly') are ledger values
@@ -14,10 +19,14 @@ parameters recorded in ``design.json``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
+from softland.study.trials import TUNINGS, RunSummary, by_key
+
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
-TUNINGS = ("fast", "slow")
+#: The runs the Monte Carlo claims read: (controller, tuning) -> summary.
+Runs = Mapping[tuple[str, str], RunSummary]
 
 
 @dataclass(frozen=True)
@@ -66,13 +75,24 @@ def count_verdict(count: int, total: int) -> str:
     return REPRODUCED if count == total else (PARTLY if count > 0 else NOT_REPRODUCED)
 
 
-def run_row(mc: dict, rule: str, tuning: str, key: str = "runs") -> dict:
-    """The Monte Carlo row of one (rule, tuning) in ``mc[key]``."""
-    return next(r for r in mc[key] if r["rule"] == rule and r["tuning"] == tuning)
+def runs(mc: dict, key: str = "runs") -> dict[tuple[str, str], RunSummary]:
+    """The runs of ``montecarlo.json`` (``mc[key]``: ``runs`` or ``runs_time_varying``) as
+    the claims' rules read them."""
+    return by_key(mc[key])
 
 
-def _frac(row: dict, key: str) -> str:
-    return f"{row[key]}/{row['trials']}"
+def _frac(run: RunSummary, count: str) -> str:
+    return f"{run.count(count)}/{run.trials}"
+
+
+def weight_verdict(max_wWw: float) -> str:
+    """Corollary 2's test on its number: W inside E(W*) iff max w'W*w <= 1."""
+    return REPRODUCED if max_wWw <= 1 else NOT_REPRODUCED
+
+
+def certificate_verdict(min_slack: float) -> str:
+    """Prop. 4's test on its number: C certified iff the certificate's least slack >= 0."""
+    return REPRODUCED if min_slack >= 0 else NOT_REPRODUCED
 
 
 def weight_exists(design: dict) -> Claim:
@@ -80,8 +100,7 @@ def weight_exists(design: dict) -> Claim:
     value = design["max_wWw"]
     return Claim("W* exists and W is inside E(W*) (Corollary 2)", "Fig. 1(c)",
                  f"max w'W*w = {value:.4f} over the vertices of W at k = "
-                 f"{design['algorithm1_chosen_k']}",
-                 REPRODUCED if value <= 1 else NOT_REPRODUCED)
+                 f"{design['algorithm1_chosen_k']}", weight_verdict(value))
 
 
 def invariant_set_certified(design: dict) -> Claim:
@@ -101,32 +120,39 @@ def invariant_set_certified(design: dict) -> Claim:
                      f"{exact['min_slack']:.2e})")
         slack = min(slack, exact["min_slack"])
     return Claim("C is a robust control invariant set (Prop. 4)", "Fig. 2 (a plot)",
-                 measurement, REPRODUCED if slack >= 0 else NOT_REPRODUCED)
+                 measurement, certificate_verdict(slack))
 
 
-def designed_rule_keeps_constraints(mc: dict) -> Claim:
-    """Fig. 2(a): with W* no trajectory leaves X (every trial of both tunings)."""
-    des = [run_row(mc, "designed", t) for t in TUNINGS]
+def designed_rule_keeps_constraints(runs: Runs, count: str = "violated_X") -> Claim:
+    """Fig. 2(a): with W* no trajectory violates the constraints (every trial of both
+    tunings); ``count`` names the trials that violate them."""
+    des = [runs[("designed", t)] for t in TUNINGS]
     return Claim("with W* no trajectory violates the constraints", "Fig. 2(a)",
-                 f"violated X: {_frac(des[0], 'violated_X')} (fast), "
-                 f"{_frac(des[1], 'violated_X')} (slow)",
-                 count_verdict(sum(r["trials"] - r["violated_X"] for r in des),
-                               sum(r["trials"] for r in des)))
+                 f"{_READ.get(count, count)}: {_frac(des[0], count)} (fast), "
+                 f"{_frac(des[1], count)} (slow)",
+                 count_verdict(sum(r.trials - r.count(count) for r in des),
+                               sum(r.trials for r in des)))
 
 
-def naive_rule_violates(mc: dict) -> Claim:
-    """Fig. 2(b): with W = I every trajectory leaves X."""
-    nai = [run_row(mc, "naive", t) for t in TUNINGS]
+def naive_rule_violates(runs: Runs, count: str = "violated_X") -> Claim:
+    """Fig. 2(b): with W = I every trajectory violates the constraints; ``count`` names the
+    trials that violate them."""
+    nai = [runs[("naive", t)] for t in TUNINGS]
     return Claim("with W = I every trajectory violates the constraints", "Fig. 2(b)",
-                 f"violated X: {_frac(nai[0], 'violated_X')} (fast), "
-                 f"{_frac(nai[1], 'violated_X')} (slow); left C: {_frac(nai[0], 'left_C')}, "
+                 f"{_READ.get(count, count)}: {_frac(nai[0], count)} (fast), "
+                 f"{_frac(nai[1], count)} (slow); left C: {_frac(nai[0], 'left_C')}, "
                  f"{_frac(nai[1], 'left_C')}",
-                 count_verdict(sum(r["violated_X"] for r in nai), sum(r["trials"] for r in nai)))
+                 count_verdict(sum(r.count(count) for r in nai), sum(r.trials for r in nai)))
 
 
-def sign_flips_often(design: dict, mc: dict) -> Claim:
+#: How a measurement names the count it reads.
+_READ = {"violated_X": "violated X", "violated_X_visible": "violated X visibly",
+         "left_C": "left C"}
+
+
+def sign_flips_often(design: dict, runs: Runs) -> Claim:
     """Fig. 3: q_e 'often' has the opposite sign of u_e (the ledger's thresholds)."""
-    flips = [run_row(mc, "designed", t)["electric_sign_flips"] for t in TUNINGS]
+    flips = [runs[("designed", t)].sign_flip_fraction for t in TUNINGS]
     often = design["parameters"]["often_fraction"]
     sometimes = design["parameters"]["sometimes_fraction"]
     verdict = (REPRODUCED if max(flips) >= often
@@ -138,10 +164,12 @@ def sign_flips_often(design: dict, mc: dict) -> Claim:
 
 
 def all_claims(design: dict, mc: dict) -> list[Claim]:
-    """Every claim, in the order of the report's claims table."""
+    """Every claim, in the order of the report's claims table, from ``design.json`` and
+    ``montecarlo.json``'s fixed-realization runs."""
+    fixed = runs(mc)
     return [weight_exists(design), invariant_set_certified(design),
-            designed_rule_keeps_constraints(mc), naive_rule_violates(mc),
-            sign_flips_often(design, mc)]
+            designed_rule_keeps_constraints(fixed), naive_rule_violates(fixed),
+            sign_flips_often(design, fixed)]
 
 
 def summary(claims: list[Claim]) -> str:

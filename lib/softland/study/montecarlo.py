@@ -1,8 +1,11 @@
 """Monte Carlo of the closed loop: rounding rules x tunings, seeded, and its JSON summary.
 
-Every (rule, tuning) pair sees the same initial states and the same true parameters
-(trial i draws them from ``np.random.default_rng([seed, i])``), so the rules are
-compared on paired trials.
+The paper's two rules (:data:`~softland.study.trials.RULES`) on
+:func:`softland.study.trials.run_paired`'s trials: every (rule, tuning) pair sees the
+same initial states and the same true parameters (trial i draws them from
+``np.random.default_rng([seed, i])``), so the rules are compared on paired trials. Each
+pair is a :class:`~softland.study.trials.RunSummary` in ``montecarlo.json``'s ``runs``
+(its ``controller`` is the rule's name).
 """
 
 from __future__ import annotations
@@ -11,24 +14,17 @@ import time
 
 import numpy as np
 
-from softland.mpc import QuantizedMPC, Tuning
+from softland.mpc import QuantizedMPC
 from softland.rounding import RoundingRule
 from softland.simulation import Trajectory
 from softland.study.case_study import CaseStudy
-from softland.study.closed_loop import initial_states, simulate_vehicle
 from softland.study.design import Design
+from softland.study.trials import RULES, Loop, run_paired, summarize, tunings
 from softland.study.vehicle import nominal_model
-from softland.tolerances import DEFAULT, Tolerances
+from softland.tolerances import DEFAULT
 
-RULES = ("designed", "naive")
-
-
-def tunings(case: CaseStudy) -> dict[str, Tuning]:
-    """The two tunings of (11a) named as in the paper's Fig. 2 discussion."""
-    return {
-        "fast": Tuning("fast", *case.tuning_fast, case.horizon),
-        "slow": Tuning("slow", *case.tuning_slow, case.horizon),
-    }
+__all__ = ["RULES", "coverage", "loops", "montecarlo_json", "rule_error_sets", "rule_weight",
+           "run", "tunings"]
 
 
 def rule_weight(design: Design, rule: str) -> np.ndarray:
@@ -61,59 +57,25 @@ def rule_error_sets(design: Design) -> dict[str, dict[str, float]]:
                    if k != "covered"} for rule in RULES}
 
 
-def run(design: Design, case: CaseStudy, trials: int | None = None,
-        time_varying: bool = False, backend: str = "daqp",
-        rules=RULES) -> dict[tuple[str, str], list[Trajectory]]:
-    """All trials of every (rule, tuning) pair."""
-    trials = case.trials if trials is None else trials
-    x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
+def loops(design: Design, case: CaseStudy, rules=RULES, backend: str = "daqp"
+          ) -> dict[tuple[str, str], Loop]:
+    """(rule, tuning) -> :class:`~softland.study.trials.Loop`: the MPC (11) of each tuning,
+    shared by the rules that round its request (for each tuning, the rules in order)."""
     A, B = nominal_model(case)
-    out: dict[tuple[str, str], list[Trajectory]] = {}
+    out: dict[tuple[str, str], Loop] = {}
     for tname, tuning in tunings(case).items():
         mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
         for rule in rules:
-            rr_rule = RoundingRule(design.Q, rule_weight(design, rule))
-            out[(rule, tname)] = [
-                simulate_vehicle(mpc, rr_rule, case, case.X, design.C, x0,
-                         np.random.default_rng([case.seed, i]), case.max_steps, time_varying)
-                for i, x0 in enumerate(x0s)]
+            out[(rule, tname)] = Loop(mpc, RoundingRule(design.Q, rule_weight(design, rule)))
     return out
 
 
-def summarize(runs: dict[tuple[str, str], list[Trajectory]]) -> list[dict[str, object]]:
-    """One row per (rule, tuning): counts of violations, exits from C, fallbacks, landings."""
-    rows = []
-    for (rule, tname), trajs in runs.items():
-        reached = [t for t in trajs if t.reached_target]
-        rows.append({
-            "rule": rule, "tuning": tname, "trials": len(trajs),
-            "violated_X": sum(t.violated_X for t in trajs),
-            "max_violation": float(max(0.0, -min(t.margin_X.min() for t in trajs))),
-            "left_C": sum(t.left_C for t in trajs),
-            "fallback_steps": sum(t.fallback_steps for t in trajs),
-            "corrected_steps": sum(s == "corrected" for t in trajs for s in t.status),
-            "reached_target": len(reached),
-            "mean_time_to_target": (float(np.mean([t.steps * t.dt for t in reached]))
-                                    if reached else None),
-            "steps": sum(t.steps for t in trajs),
-            # Fig. 3's observation: q_e of opposite sign to a nonzero request u_e.
-            "electric_sign_flips": sign_flips(np.concatenate([t.u for t in trajs]),
-                                              np.concatenate([t.q for t in trajs])),
-        })
-    return rows
-
-
-def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
-               tol: Tolerances = DEFAULT) -> float:
-    """Fraction of steps with ``u[:, channel] != 0`` whose ``q[:, channel]`` has the opposite sign.
-
-    Fig. 3's observation, for the electric command (channel 0 of q = [q_e, q_a]). A
-    request within the QP's accuracy (``tolerances.qp_primal``) of zero has no sign and is
-    left out.
-    """
-    u, q = np.asarray(u)[:, channel], np.asarray(q)[:, channel]
-    moving = np.abs(u) > tol.qp_primal
-    return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
+def run(design: Design, case: CaseStudy, trials: int | None = None,
+        time_varying: bool = False, backend: str = "daqp",
+        rules=RULES) -> dict[tuple[str, str], list[Trajectory]]:
+    """All trials of every (rule, tuning) pair (:func:`softland.study.trials.run_paired`)."""
+    return run_paired(loops(design, case, rules, backend), case, design.C, trials,
+                      time_varying)
 
 
 def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
@@ -137,8 +99,8 @@ def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
                      "realization": "fixed per trial (runs); redrawn every step "
                                     "(runs_time_varying)"},
         "rules": rule_error_sets(design),
-        "runs": summarize(fixed),
-        "runs_time_varying": summarize(varying),
+        "runs": [r.to_json() for r in summarize(fixed, case.visible_violation)],
+        "runs_time_varying": [r.to_json() for r in summarize(varying, case.visible_violation)],
         "seconds": {"fixed": t1 - t0, "time_varying": t2 - t1},
     }
     return data, fixed

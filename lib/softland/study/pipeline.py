@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"case {chosen.name}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id
                                    else "") + f": data in {files.DATA}; Fig. 3 shows {fig3}")
     for row in data["runs"]:
-        print(f"{row['rule']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
+        print(f"{row['controller']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "
               f"reached {row['reached_target']}/{row['trials']}")
     if args.sweep:

@@ -73,7 +73,7 @@ def _table(header: list[str], rows: list[list[object]]) -> str:
 
 
 def _run(runs: list[dict], rule: str, tuning: str) -> dict:
-    return next(r for r in runs if r["rule"] == rule and r["tuning"] == tuning)
+    return next(r for r in runs if r["controller"] == rule and r["tuning"] == tuning)
 
 
 def fill(template: str, values: dict[str, str]) -> str:
@@ -184,7 +184,7 @@ def _exact(e: dict | None) -> str:
 def _mc_table(runs: list[dict]) -> str:
     return _table(["rule", "tuning", "violated X", "left C", "fallback steps", "corrected steps",
                    "reached target", "mean time to target [s]"],
-                  [[r["rule"], r["tuning"], _frac(r, "violated_X"), _frac(r, "left_C"),
+                  [[r["controller"], r["tuning"], _frac(r, "violated_X"), _frac(r, "left_C"),
                     r["fallback_steps"], r["corrected_steps"], _frac(r, "reached_target"),
                     f"{r['mean_time_to_target']:.1f}" if r["mean_time_to_target"] else "-"]
                    for r in runs])
@@ -219,8 +219,8 @@ def _fig3(d: dict, mc: dict) -> str:
         f"Our Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning (the "
         "ledger's fig3_trial: the paper does not say which trial or tuning it shows). Over "
         "all designed trials, q_e had the "
-        f"opposite sign of a nonzero request u_e in {des['fast']['electric_sign_flips']:.1%} "
-        f"of the steps with the fast tuning and {des['slow']['electric_sign_flips']:.1%} with "
+        f"opposite sign of a nonzero request u_e in {des['fast']['sign_flip_fraction']:.1%} "
+        f"of the steps with the fast tuning and {des['slow']['sign_flip_fraction']:.1%} with "
         "the slow one.")
 
 
@@ -273,8 +273,8 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
         "",
         "**Sign flips of the electric input.** The paper says that q_e often has a "
         "different sign from u_e. We measured "
-        f"{des['fast']['electric_sign_flips']:.1%} (fast) and "
-        f"{des['slow']['electric_sign_flips']:.1%} (slow) of the steps with our W* "
+        f"{des['fast']['sign_flip_fraction']:.1%} (fast) and "
+        f"{des['slow']['sign_flip_fraction']:.1%} (slow) of the steps with our W* "
         f"(off-diagonal {d['W_star'][0][1]:.4f}). How often "
         "they happen depends on W* and on how often the MPC requests small |u_e|, both of "
         "which follow from values the paper does not give.",
@@ -414,7 +414,7 @@ RARE = 10
 
 def _worst_naive_violation(row: dict) -> float:
     """The naive rule's largest violation of X over a row's runs (NaN without runs)."""
-    return max((x["max_violation"] for x in row["runs"] if x["rule"] == "naive"),
+    return max((x["max_violation"] for x in row["runs"] if x["controller"] == "naive"),
                default=math.nan)
 
 
@@ -543,7 +543,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
         if row is not None and row.get("runs"):
             out += ["", _table(["rule", "tuning", "trials", "violated X", "left C",
                                 "flip fraction"],
-                               [[r["rule"], r["tuning"], r["trials"], r["violated_X"],
+                               [[r["controller"], r["tuning"], r["trials"], r["violated_X"],
                                  r["left_C"], f"{r['sign_flip_fraction']:.1%}"]
                                 for r in row["runs"]])]
     elif drawn:
@@ -556,8 +556,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                              f"![](../figures/paper_like/fig{k}.png)"] for k in (1, 2, 3)])]
         if mc:
             out += ["", _table(["rule", "tuning", "violated X", "left C", "W*: flips"],
-                               [[r["rule"], r["tuning"], _frac(r, "violated_X"),
-                                 _frac(r, "left_C"), f"{r['electric_sign_flips']:.1%}"]
+                               [[r["controller"], r["tuning"], _frac(r, "violated_X"),
+                                 _frac(r, "left_C"), f"{r['sign_flip_fraction']:.1%}"]
                                 for r in mc["runs"]])]
     elif pl.get("id") is not None:
         out.append(" Its figures are not drawn yet (`nox -s figures` draws them).")
@@ -573,7 +573,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                            [[f"`{r['id']}`", *(r["values"].get(f) for f in factors),
                              f"{_worst_naive_violation(r):.3g}",
                              " / ".join(f"{x['sign_flip_fraction']:.1%}" for x in r["runs"]
-                                        if x["rule"] == "designed")] for r in held])]
+                                        if x["controller"] == "designed")] for r in held])]
             shared = [f"{f} = {held[0]['values'].get(f)}" for f in factors
                       if len({str(r["values"].get(f)) for r in held}) == 1]
             # From 3 points on: two points of a 2-3 level factor agree by chance.

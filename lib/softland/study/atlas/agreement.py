@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 from softland.study import claims
 from softland.study.atlas import analysis
+from softland.study.atlas.row import AtlasRow
+from softland.study.trials import RunSummary, by_key
 from softland.tolerances import DEFAULT
 
 #: The counts of a run compared within ``count`` (out of its trials).
@@ -50,8 +52,8 @@ class RowAgreement:
 AGREEMENT = RowAgreement()
 
 
-def _runs(row: dict) -> dict[tuple[str, str], dict]:
-    return {(r["rule"], r["tuning"]): r for r in row.get("runs") or []}
+def _runs(row: AtlasRow) -> dict[tuple[str, str], RunSummary]:
+    return by_key(row.runs)
 
 
 #: The claims whose verdict may be borderline, and the run field each is decided by
@@ -65,7 +67,8 @@ _ADJACENT = {frozenset({claims.PARTLY, claims.NOT_REPRODUCED}),
              frozenset({claims.PARTLY, claims.REPRODUCED})}
 
 
-def borderline(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> dict[str, list]:
+def borderline(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = AGREEMENT
+               ) -> dict[str, list]:
     """The verdicts that changed only because a count moved within its tolerance across the
     claim's threshold: {claim: [old, new]}.
 
@@ -77,6 +80,7 @@ def borderline(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> dict[str,
     than ``tol.count`` trials (a flip fraction by more than ``tol.flip_fraction``). It is not a
     difference, and it is not silent: a refresh records it in the row and the report
     counts it."""
+    old, new = AtlasRow.of(old), AtlasRow.of(new)
     va, vb = analysis.verdicts(old), analysis.verdicts(new)
     ra, rb = _runs(old), _runs(new)
     out = {}
@@ -85,7 +89,7 @@ def borderline(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> dict[str,
             continue
         keys = [k for k in ra.keys() & rb.keys() if k[0] == rule]
         limit = tol.flip_fraction if field == "sign_flip_fraction" else tol.count
-        moves = [abs(ra[k][field] - rb[k][field]) for k in keys]
+        moves = [abs(getattr(ra[k], field) - getattr(rb[k], field)) for k in keys]
         # The count moved (a verdict change over equal counts is a changed rule, not a
         # tolerance), and by no more than its tolerance.
         if moves and max(moves) > 0 and max(moves) <= limit:
@@ -93,34 +97,37 @@ def borderline(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> dict[str,
     return out
 
 
-def differences(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> list[str]:
+def differences(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = AGREEMENT
+                ) -> list[str]:
     """What differs between two computations of one configuration beyond ``tol`` (an
     empty list when they agree), each as a sentence naming the field and both values.
-    A :func:`borderline` verdict change is not a difference."""
+    A :func:`borderline` verdict change is not a difference. ``old`` and ``new`` are
+    :class:`~softland.study.atlas.row.AtlasRow` or their JSON."""
     out: list[str] = []
-    if not (isinstance(old, dict) and isinstance(new, dict)):
-        raise TypeError(f"old, new: two rows (dicts), got {type(old).__name__} and "
-                        f"{type(new).__name__}")
-    if old.get("values") != new.get("values"):
+    if not all(isinstance(r, (AtlasRow, dict)) for r in (old, new)):
+        raise TypeError(f"old, new: two rows (AtlasRow or dicts), got {type(old).__name__} "
+                        f"and {type(new).__name__}")
+    old, new = AtlasRow.of(old), AtlasRow.of(new)
+    if old.values != new.values:
         raise ValueError("old, new: rows of different configurations")
-    if old.get("design") != new.get("design"):
-        out.append(f"design: {old.get('design')!r} -> {new.get('design')!r}")
-    if analysis.error_type(old) != analysis.error_type(new):
-        out.append(f"error: {analysis.error_type(old)!r} -> {analysis.error_type(new)!r}")
-    if old.get("algorithm1_k") != new.get("algorithm1_k"):
-        out.append(f"algorithm1_k: {old.get('algorithm1_k')} -> {new.get('algorithm1_k')}")
+    if old.design != new.design:
+        out.append(f"design: {old.design!r} -> {new.design!r}")
+    if old.error_type != new.error_type:
+        out.append(f"error: {old.error_type!r} -> {new.error_type!r}")
+    if old.algorithm1_k != new.algorithm1_k:
+        out.append(f"algorithm1_k: {old.algorithm1_k} -> {new.algorithm1_k}")
     va, vb = analysis.verdicts(old), analysis.verdicts(new)
     soft = borderline(old, new, tol)
     for c in sorted(set(va) | set(vb)):
         if va.get(c) != vb.get(c) and c not in soft:
             out.append(f"verdict {c}: {va.get(c)!r} -> {vb.get(c)!r}")
-    sa, sb = old.get("certificate_min_slack"), new.get("certificate_min_slack")
+    sa, sb = old.certificate_min_slack, new.certificate_min_slack
     if (sa is None) != (sb is None):
         out.append(f"certificate_min_slack: {sa} -> {sb}")
     elif sa is not None and ((sa >= 0) != (sb >= 0) or abs(sa - sb) > tol.certificate_slack):
         out.append(f"certificate_min_slack: {sa:.3e} -> {sb:.3e} (sign, or more than "
                    f"{tol.certificate_slack:g} apart)")
-    wa, wb = old.get("max_wWw"), new.get("max_wWw")
+    wa, wb = old.max_wWw, new.max_wWw
     if (wa is None) != (wb is None) or (wa is not None and abs(wa - wb) > tol.max_wWw):
         out.append(f"max_wWw: {wa} -> {wb}")
     ra, rb = _runs(old), _runs(new)
@@ -129,13 +136,14 @@ def differences(old: dict, new: dict, tol: RowAgreement = AGREEMENT) -> list[str
     for k in sorted(ra.keys() & rb.keys()):
         a, b = ra[k], rb[k]
         name = "/".join(k)
-        if a["trials"] != b["trials"]:
-            out.append(f"{name} trials: {a['trials']} -> {b['trials']}")
+        if a.trials != b.trials:
+            out.append(f"{name} trials: {a.trials} -> {b.trials}")
         for c in COUNTS:
-            if c in a and c in b and abs(a[c] - b[c]) > tol.count:
-                out.append(f"{name} {c}: {a[c]} -> {b[c]} (more than {tol.count} apart)")
-        fa, fb = a.get("sign_flip_fraction"), b.get("sign_flip_fraction")
-        if fa is not None and fb is not None and abs(fa - fb) > tol.flip_fraction:
+            if abs(a.count(c) - b.count(c)) > tol.count:
+                out.append(f"{name} {c}: {a.count(c)} -> {b.count(c)} (more than {tol.count} "
+                           "apart)")
+        fa, fb = a.sign_flip_fraction, b.sign_flip_fraction
+        if abs(fa - fb) > tol.flip_fraction:
             out.append(f"{name} sign_flip_fraction: {fa:.4f} -> {fb:.4f} (more than "
                        f"{tol.flip_fraction:g} apart)")
     return out

@@ -1,6 +1,8 @@
 """The atlas's analysis: verdicts, fractions of the space, effects, nearest configurations.
 
-Reads rows (as :func:`softland.study.atlas.task.evaluate` writes them) and computes what
+Reads rows (:class:`~softland.study.atlas.row.AtlasRow`, or their JSON as
+:func:`softland.study.atlas.task.evaluate` builds and the runner stores them; ``atlas.json``
+holds them as JSON) and computes what
 the report, the figure and ``atlas.json`` show; it runs nothing, so its code is not part
 of a row's version: editing it only rewrites ``atlas.json``.
 """
@@ -14,9 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from softland.study import claims, paths
+from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import _B, BASELINE, DIMENSIONS, NOT_VARIED
 from softland.study.atlas.task import PAPER_CLAIMS, configure, version
 from softland.study.case_study import CaseStudy
+from softland.study.trials import by_key
 
 
 def distance(values: dict[str, object]) -> float:
@@ -103,48 +107,45 @@ FAILURE_DECIDES = {"InfeasibleDesignError": "weight_exists",
 _RETURNS_A_PASSING_U = ("last_passing", "conv_q")
 
 
-def verdicts(row: dict) -> dict[str, str]:
+def verdicts(row: AtlasRow | dict) -> dict[str, str]:
     """The claims a row decides: a simulated row's recorded verdicts (and "W* stays in C"
     from its runs); a designed row without a Monte Carlo (no start state in C) its two
     design claims; a failed design the claim its failure disproves
     (:data:`FAILURE_DECIDES`) and, where Algorithm 2 failed after an Algorithm 1 that
     returns only a passing U_k, "W in E(W*)" reproduced; a task error nothing."""
-    if row.get("design") == "ok":
-        if row.get("claims"):
+    row = AtlasRow.of(row)
+    if row.design == OK:
+        if row.claims:
             # "The constraints" read as C for the designed rule too (the row records it for
             # the naive rule): the same rule, on the trials that left C.
-            runs = row.get("runs") or []
-            counted = bool(runs) and all("left_C" in r for r in runs)
             out = {}
-            for c, v in row["claims"].items():
+            for c, v in row.claims.items():
                 out[c] = v
-                if c == "designed_keeps_X" and counted:
+                if c == "designed_keeps_X" and row.runs:
                     out["designed_stays_in_C"] = claims.designed_rule_keeps_constraints(
-                        {"runs": [{**r, "violated_X": r["left_C"]} for r in runs]}).verdict
+                        by_key(row.runs), "left_C").verdict
             return out
         # Designed, not simulated (no start state in C): the design claims by their rules,
-        # on the design's values the row recorded.
-        design = {"max_wWw": row["max_wWw"], "algorithm1_chosen_k": row["algorithm1_k"],
-                  "algorithm2": {"certificate": {"min_slack": row["certificate_min_slack"]},
-                                 "vertices": row.get("C_vertices")}}
-        return {"weight_exists": claims.weight_exists(design).verdict,
-                "invariant_set_certified": claims.invariant_set_certified(design).verdict}
-    claim = FAILURE_DECIDES.get(error_type(row))
+        # on the design's numbers the row recorded.
+        return {"weight_exists": claims.weight_verdict(row.max_wWw),
+                "invariant_set_certified": claims.certificate_verdict(
+                    row.certificate_min_slack)}
+    claim = FAILURE_DECIDES.get(row.error_type)
     out = {claim: claims.NOT_REPRODUCED} if claim else {}
     if claim == "invariant_set_certified" and \
-            {**BASELINE, **row.get("values", {})}["relaxed_input"] in _RETURNS_A_PASSING_U:
+            {**BASELINE, **row.values}["relaxed_input"] in _RETURNS_A_PASSING_U:
         out = {"weight_exists": claims.REPRODUCED, **out}
     return out
 
 
-def error_type(row: dict) -> str | None:
+def error_type(row: AtlasRow | dict) -> str | None:
     """The error type of a failed row (its ``error``; None for a designed row)."""
-    return None if row.get("design") == "ok" else row.get("error")
+    return AtlasRow.of(row).error_type
 
 
-def decided(row: dict) -> dict[str, str]:
+def decided(row: AtlasRow | dict) -> dict[str, str]:
     """:func:`verdicts` of a row, read from the row where :func:`atlas_json` stored them."""
-    return row["decided"] if "decided" in row else verdicts(row)
+    return row["decided"] if isinstance(row, dict) and "decided" in row else verdicts(row)
 
 
 def is_sobol(row: dict) -> bool:
@@ -184,7 +185,7 @@ MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
              "naive_leaves_C": ("naive", "left_C")}
 
 
-def measurement(row: dict, claim: str) -> float:
+def measurement(row: AtlasRow | dict, claim: str) -> float:
     """A claim's measurement in one configuration, in [0, 1], larger where it holds better.
 
     The fraction of trials (both tunings) behind a Monte Carlo claim (for "the designed
@@ -192,19 +193,19 @@ def measurement(row: dict, claim: str) -> float:
     tunings' flip fractions over the ledger's ``often_fraction`` (capped at 1); for the
     design claims, 1 if reproduced else 0.
     """
-    runs = row.get("runs") or []
-    if claim in MEASURED or claim == "sign_flips_often":
-        rule, key = MEASURED.get(claim, ("designed", "sign_flip_fraction"))
-        mine = [r for r in runs if r["rule"] == rule]
-        if not mine:  # not a zero: a row without its Monte Carlo measures nothing
-            raise ValueError(f"row {row.get('id')!r} has no runs of the {rule} rule to "
-                             f"measure {claim!r}")
-        if claim == "sign_flips_often":
-            flips = max(r[key] for r in mine)
-            return min(1.0, flips / configure(row["values"]).often_fraction)
-        frac = sum(r[key] for r in mine) / sum(r["trials"] for r in mine)
-        return 1.0 - frac if claim.startswith("designed_") else frac
-    return float(decided(row)[claim] == claims.REPRODUCED)
+    if claim not in MEASURED and claim != "sign_flips_often":
+        return float(decided(row)[claim] == claims.REPRODUCED)
+    row = AtlasRow.of(row)
+    rule, count = MEASURED.get(claim, ("designed", None))
+    mine = [r for r in row.runs if r.controller == rule]
+    if not mine:  # not a zero: a row without its Monte Carlo measures nothing
+        raise ValueError(f"row {row.id!r} has no runs of the {rule} rule to "
+                         f"measure {claim!r}")
+    if count is None:
+        flips = max(r.sign_flip_fraction for r in mine)
+        return min(1.0, flips / configure(row.values).often_fraction)
+    frac = sum(r.count(count) for r in mine) / sum(r.trials for r in mine)
+    return 1.0 - frac if claim.startswith("designed_") else frac
 
 
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import hashlib
 import json
 import logging
@@ -33,6 +34,7 @@ import numpy as np
 
 from softland.study import paths
 from softland.study.atlas import analysis
+from softland.study.atlas.row import FAILED, AtlasRow
 from softland.study.atlas.space import BASELINE, CONFIGURATIONS, SEED, TRIALS, tasks_for
 from softland.study.atlas.task import evaluate, version
 
@@ -47,7 +49,7 @@ def row_key(values: dict[str, object], trials: int) -> str:
 
 
 def read_row(path: Path) -> dict | None:
-    """A stored row (None if there is none)."""
+    """A stored row's JSON (:meth:`AtlasRow.to_json`; None if there is none)."""
     return json.loads(path.read_text()) if path.exists() else None
 
 
@@ -81,9 +83,10 @@ def _cached_evaluate(row_id: str, values: dict, trials: int, current: str,
         return old
     row = evaluate(row_id, values, trials)
     if old is not None:
-        row["replaced"] = replaced(old, row)
-    _store(path, row)
-    return row
+        row = dataclasses.replace(row, replaced=replaced(old, row))
+    stored_row = row.to_json()
+    _store(path, stored_row)
+    return stored_row
 
 
 def _jsonable(o):
@@ -227,9 +230,10 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                 try:
                     rows[i] = {**fut.result(), "id": tasks[i][0]}
                 except Exception as err:  # a lost worker is a failed row, not cached
-                    rows[i] = {"id": tasks[i][0], "values": tasks[i][1], "design": "failed",
-                               "reason": f"{TASK_ERROR} {type(err).__name__}: {err}",
-                               "runs": [], "claims": {}}
+                    rows[i] = AtlasRow(
+                        id=tasks[i][0], values=tasks[i][1], version=None,
+                        softland_version=None, design=FAILED, error=type(err).__name__,
+                        reason=f"{TASK_ERROR} {type(err).__name__}: {err}").to_json()
                 else:
                     path = cache_dir / f"{keys[i]}.json"
                     if not is_current(read_row(path), current):  # a worker elsewhere

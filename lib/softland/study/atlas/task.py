@@ -5,7 +5,7 @@ with its certificate (or a recorded failure with its error type), a paired Monte
 (rounding rule, tuning) and every claim's verdict by the rules of
 :mod:`softland.study.claims`, the same the report uses, under three readings of "the
 constraints" (X violated at all, X violated beyond the ledger's ``visible_violation``, C
-left).
+left), as an :class:`~softland.study.atlas.row.AtlasRow`.
 
 :func:`version` is what a stored row records as the code that computed it
 (:mod:`softland.study.provenance`): this module and every softland module it imports, with
@@ -20,14 +20,12 @@ import functools
 import math
 import time
 
-import numpy as np
-
 import softland
 from softland.study import claims, provenance
+from softland.study.atlas.row import FAILED, OK, AtlasRow
 from softland.study.atlas.space import BASELINE
 from softland.study.case_study import CaseStudy
-from softland.study.claims import TUNINGS
-from softland.study.montecarlo import RULES
+from softland.study.trials import by_key, summarize
 from softland.tolerances import DEFAULT
 
 #: The modules a row runs: this task and, through its imports, the offline design, the
@@ -94,36 +92,18 @@ def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseS
 
 
 
-def _run_summary(trajs, rule: str, tuning: str, visible: float) -> dict[str, object]:
-    """One (rule, tuning)'s trials as the counts the claims' rules read."""
-    from softland.study.montecarlo import sign_flips
-
-    u = np.concatenate([t.u for t in trajs])
-    q = np.concatenate([t.q for t in trajs])
-    return {"rule": rule, "tuning": tuning, "trials": len(trajs),
-            "violated_X": sum(t.violated_X for t in trajs),
-            "violated_X_visible": sum(bool(t.margin_X.min() < -visible) for t in trajs),
-            "left_C": sum(t.left_C for t in trajs),
-            "max_violation": float(max(0.0, -min(t.margin_X.min() for t in trajs))),
-            "reached_target": sum(t.reached_target for t in trajs),
-            "sign_flip_fraction": sign_flips(u, q) if len(u) else 0.0}
-
-
-def _verdicts(design: dict, runs: list[dict]) -> dict[str, str]:
-    """Each claim's verdict by the report's rules, under the three readings of 'violate'."""
-    def mc(key: str) -> dict:
-        return {"runs": [{**r, "violated_X": r[key],
-                          "electric_sign_flips": r["sign_flip_fraction"]} for r in runs]}
-
+def _verdicts(design: dict, runs: claims.Runs) -> dict[str, str]:
+    """Each claim's verdict by the report's rules, under the three readings of 'violate'
+    (the count each reading names)."""
     return {
         "weight_exists": claims.weight_exists(design).verdict,
         "invariant_set_certified": claims.invariant_set_certified(design).verdict,
-        "designed_keeps_X": claims.designed_rule_keeps_constraints(mc("violated_X")).verdict,
-        "naive_violates_X": claims.naive_rule_violates(mc("violated_X")).verdict,
+        "designed_keeps_X": claims.designed_rule_keeps_constraints(runs).verdict,
+        "naive_violates_X": claims.naive_rule_violates(runs).verdict,
         "naive_violates_X_visibly": claims.naive_rule_violates(
-            mc("violated_X_visible")).verdict,
-        "naive_leaves_C": claims.naive_rule_violates(mc("left_C")).verdict,
-        "sign_flips_often": claims.sign_flips_often(design, mc("violated_X")).verdict,
+            runs, "violated_X_visible").verdict,
+        "naive_leaves_C": claims.naive_rule_violates(runs, "left_C").verdict,
+        "sign_flips_often": claims.sign_flips_often(design, runs).verdict,
     }
 
 
@@ -132,39 +112,38 @@ PAPER_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X",
                 "naive_violates_X", "sign_flips_often")
 
 
-def evaluate(row_id: str, values: dict[str, object], trials: int) -> dict[str, object]:
-    """One configuration: the design with its certificate, the paired Monte Carlo, the
-    claims. Never raises: a failure is a row with ``design == "failed"`` and its reason."""
+def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
+    """One configuration: the design with its certificate, the paired Monte Carlo
+    (:func:`softland.study.montecarlo.run`, one
+    :class:`~softland.study.trials.RunSummary` per (rule, tuning)), the claims. Never
+    raises: a failure is a row with ``design == "failed"`` and its error type."""
     from softland.study.design import compute_design
     from softland.study.montecarlo import run
 
     t0 = time.perf_counter()
-    row: dict[str, object] = {"id": row_id, "values": values, "version": version(),
-                              "softland_version": softland.__version__, "design": "failed",
-                              "error": None, "reason": None, "certificate_min_slack": None,
-                              "algorithm1_k": None, "runs": [], "claims": {}}
+    found: dict[str, object] = {"design": FAILED}
     try:
         case = configure(values)
         design = compute_design(case, DEFAULT)
         raw = design.raw
-        row.update(design="ok", certificate_min_slack=raw["algorithm2"]["certificate"][
-            "min_slack"], algorithm1_k=raw["algorithm1_chosen_k"],
-            algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
-            C_vertices=raw["algorithm2"]["vertices"], design_s=raw["seconds"]["total_s"])
-        # "C certified" rests on every vertex of an exact enumeration of C's rows, not on
-        # Qhull's list (C_vertices above, which may miss degenerate vertices).
         cert = raw["algorithm2"]["certificate"]
-        row.update(certificate_vertices=cert.get("vertices"),
-                   certificate_enumeration=cert.get("vertex_enumeration"))
+        # "C certified" rests on every vertex of an exact enumeration of C's rows, not on
+        # Qhull's list (C_vertices, which may miss degenerate vertices).
+        found.update(design=OK, certificate_min_slack=cert["min_slack"],
+                     certificate_vertices=cert.get("vertices"),
+                     certificate_enumeration=cert.get("vertex_enumeration"),
+                     algorithm1_k=raw["algorithm1_chosen_k"],
+                     algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
+                     C_vertices=raw["algorithm2"]["vertices"],
+                     design_s=raw["seconds"]["total_s"])
         mc_case = dataclasses.replace(case, trials=trials)
         trajs = run(design, mc_case, trials, time_varying=bool(values.get(
             "time_varying", False)))
-        row["runs"] = [_run_summary(trajs[(r, t)], r, t, case.visible_violation)
-                       for t in TUNINGS for r in RULES]
-        row["claims"] = _verdicts(raw, row["runs"])
+        runs = summarize(trajs, case.visible_violation)
+        found.update(runs=tuple(runs), claims=_verdicts(raw, by_key(runs)))
     except Exception as err:  # every failure is recorded, none is fatal
-        row["error"] = type(err).__name__  # what the analysis reads: the type
-        row["reason"] = f"{type(err).__name__}: {err}"  # what a reader reads
-    row["seconds"] = time.perf_counter() - t0
-    return row
-
+        found.update(error=type(err).__name__,  # what the analysis reads: the type
+                     reason=f"{type(err).__name__}: {err}")  # what a reader reads
+    return AtlasRow(id=row_id, values=values, version=version(),
+                    softland_version=softland.__version__, seconds=time.perf_counter() - t0,
+                    **found)

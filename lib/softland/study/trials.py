@@ -1,0 +1,232 @@
+"""One paired-trial runner and one run summary, for every experiment of the study.
+
+The Monte Carlo of Fig. 2-3 (:mod:`softland.study.montecarlo`), the baselines
+(:mod:`softland.study.baselines`) and every row of the claim atlas
+(:mod:`softland.study.atlas.task`) differ in which controllers they run, not in how a
+trial runs: :func:`run_paired` runs a mapping (controller name, tuning) -> :class:`Loop`
+on the same trials, and :class:`RunSummary` is what each (controller, tuning) is
+reported as, in ``montecarlo.json``, ``baselines.json`` and the atlas's rows alike. So
+their numbers are comparable by construction, and the claims' rules
+(:mod:`softland.study.claims`) read one vocabulary.
+
+The vocabulary: ``controller`` names what runs (the designed rule (7) with W*, the naive
+rule, the Hessian metric, the MIQP: not all of them are rounding rules), and
+``sign_flip_fraction`` is a fraction of steps (Fig. 3's observation, on the electric
+channel). These replaced ``rule`` and ``electric_sign_flips`` (``montecarlo.json``, atlas
+rows) in a format migration with no recomputation.
+
+Pairing: trial i of every (controller, tuning) starts at the i-th state of
+:func:`softland.study.closed_loop.initial_states` drawn with
+``np.random.default_rng(seed)``, and its true parameters are drawn by
+``np.random.default_rng([seed, i])``: the seeding the committed data were made with.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from softland.mpc import Tuning
+from softland.polyhedra import Polytope
+from softland.rounding import RoundingRule
+from softland.simulation import Trajectory
+from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.tolerances import DEFAULT, Tolerances
+
+#: The paper's two rounding rules: (7) with the designed W*, and W = I (Fig. 2(a), (b)).
+RULES = ("designed", "naive")
+#: The two tunings of (11a) (Fig. 2's discussion), in the order every run lists them.
+TUNINGS = ("fast", "slow")
+
+
+def tunings(case: CaseStudy) -> dict[str, Tuning]:
+    """The tunings of :data:`TUNINGS` as (11a)'s weights, named as in the paper's Fig. 2
+    discussion."""
+    return {
+        "fast": Tuning("fast", *case.tuning_fast, case.horizon),
+        "slow": Tuning("slow", *case.tuning_slow, case.horizon),
+    }
+
+
+class Loop(NamedTuple):
+    """What one (controller name, tuning) runs: the controller (``step``/``fallback``, a
+    :class:`softland.mpc.QuantizedMPC` or the MIQP) and the rounding rule (7) that maps
+    its request into Q (W = I for a controller whose request is already in Q)."""
+
+    controller: object
+    rule: RoundingRule
+
+
+def run_paired(loops: Mapping[tuple[str, str], Loop], case: CaseStudy, C: Polytope,
+               trials: int | None = None, time_varying: bool = False,
+               seed: int | None = None) -> dict[tuple[str, str], list[Trajectory]]:
+    """Every (controller name, tuning) of ``loops`` on the same paired trials.
+
+    Parameters
+    ----------
+    loops : mapping
+        (controller name, tuning) -> :class:`Loop`. Instances, not factories: the
+        loops of one tuning share its MPC (one QP, rounded by each rule), and the loops
+        run in the mapping's order, each trial after the other, as the committed data
+        were made (the MPC warm-starts from its last solve, so the order is part of the
+        result at solver precision).
+    case : CaseStudy
+        The case study: X, the start positions and speeds, the parameter intervals,
+        ``max_steps``; ``case.trials`` and ``case.seed`` unless given.
+    C : Polytope
+        The invariant set the initial states are drawn in and whose exits are recorded.
+    trials, seed : int, optional
+        How many trials, and the seed of their draws (defaults: ``case.trials``,
+        ``case.seed``).
+    time_varying : bool
+        True parameters redrawn every step (xi time-varying, as (6) allows) instead of
+        fixed per trial.
+
+    Returns
+    -------
+    dict
+        (controller name, tuning) -> the trials' trajectories, in ``loops``' order.
+    """
+    trials = case.trials if trials is None else trials
+    seed = case.seed if seed is None else seed
+    x0s = initial_states(case, C, np.random.default_rng(seed), trials)
+    return {key: [simulate_vehicle(loop.controller, loop.rule, case, case.X, C, x0,
+                                   np.random.default_rng([seed, i]), case.max_steps,
+                                   time_varying)
+                  for i, x0 in enumerate(x0s)]
+            for key, loop in loops.items()}
+
+
+def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
+               tol: Tolerances = DEFAULT) -> float:
+    """Fraction of steps with ``u[:, channel] != 0`` whose ``q[:, channel]`` has the opposite sign.
+
+    Fig. 3's observation, for the electric command (channel 0 of q = [q_e, q_a]). A
+    request within the QP's accuracy (``tolerances.qp_primal``) of zero has no sign and is
+    left out; no such step gives 0.
+
+    Examples
+    --------
+    >>> u, q = np.array([[1.0], [-1.0], [0.0], [2.0]]), np.array([[-1.0], [-1.0], [1.0], [1.0]])
+    >>> sign_flips(u, q)  # the first of the three steps with u_e != 0 flips
+    0.3333333333333333
+    """
+    u, q = np.asarray(u), np.asarray(q)
+    if u.size == 0:
+        return 0.0
+    u, q = u[:, channel], q[:, channel]
+    moving = np.abs(u) > tol.qp_primal
+    return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """The trials of one (controller, tuning) as the counts every reader uses.
+
+    Counts are of trials unless they say steps. ``violated_X_visible`` counts the trials
+    leaving X by more than the case study's ``visible_violation`` (a violation one can
+    see in Fig. 2); ``max_violation`` is the largest distance outside X (in the units of
+    X's rows, 0 if none); ``mean_time_to_target`` is over the landed trials only (None if
+    none landed); ``sign_flip_fraction`` is :func:`sign_flips` over all the steps.
+
+    ``unrecorded`` names the fields a stored summary did not record (an atlas row written
+    before the atlas counted fallback steps, corrected steps, steps and the time to
+    target): they are None, and :meth:`to_json` leaves them out, so a stored row reads
+    back unchanged.
+    """
+
+    controller: str
+    tuning: str
+    trials: int
+    violated_X: int
+    violated_X_visible: int
+    left_C: int
+    reached_target: int
+    max_violation: float
+    sign_flip_fraction: float
+    fallback_steps: int | None
+    corrected_steps: int | None
+    steps: int | None
+    mean_time_to_target: float | None
+    unrecorded: tuple[str, ...] = ()
+
+    #: The fields an older stored summary may lack (see ``unrecorded``).
+    LATER = ("fallback_steps", "corrected_steps", "steps", "mean_time_to_target")
+
+    @classmethod
+    def of(cls, controller: str, tuning: str, trajs: Sequence[Trajectory],
+           visible: float) -> RunSummary:
+        """Count a (controller, tuning)'s trajectories; ``visible`` is the case study's
+        ``visible_violation``."""
+        reached = [t for t in trajs if t.reached_target]
+        steps = [t.u for t in trajs]
+        return cls(
+            controller=controller, tuning=tuning, trials=len(trajs),
+            violated_X=sum(t.violated_X for t in trajs),
+            violated_X_visible=sum(bool(t.margin_X.min() < -visible) for t in trajs),
+            left_C=sum(t.left_C for t in trajs), reached_target=len(reached),
+            max_violation=float(max(0.0, -min(t.margin_X.min() for t in trajs))),
+            sign_flip_fraction=sign_flips(np.concatenate(steps),
+                                          np.concatenate([t.q for t in trajs])),
+            fallback_steps=sum(t.fallback_steps for t in trajs),
+            corrected_steps=sum(s == "corrected" for t in trajs for s in t.status),
+            steps=sum(t.steps for t in trajs),
+            mean_time_to_target=(float(np.mean([t.steps * t.dt for t in reached]))
+                                 if reached else None))
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """(controller, tuning)."""
+        return self.controller, self.tuning
+
+    def count(self, name: str) -> int:
+        """The count ``name`` (a field such as ``violated_X`` or ``left_C``), checked to be
+        one (a claim's rule reads a count by its name: a typo must not read as 0)."""
+        if name not in _COUNTS:
+            raise ValueError(f"{name!r} is not a trial count of a run; use one of {_COUNTS}")
+        return getattr(self, name)
+
+    def to_json(self) -> dict[str, object]:
+        """The summary as a JSON object (the recorded fields, in declaration order)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "unrecorded" and f.name not in self.unrecorded}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, object]) -> RunSummary:
+        """A summary as :meth:`to_json` wrote it (a missing :data:`LATER` field is
+        unrecorded; any other missing or unknown key is an error naming it)."""
+        names = {f.name for f in dataclasses.fields(cls)} - {"unrecorded"}
+        unknown = set(data) - names
+        missing = names - set(data) - set(cls.LATER)
+        if unknown or missing:
+            raise ValueError(f"not a run summary: unknown keys {sorted(unknown)}, missing "
+                             f"{sorted(missing)}")
+        unrecorded = tuple(k for k in cls.LATER if k not in data)
+        return cls(**{k: data.get(k) for k in names}, unrecorded=unrecorded)
+
+
+#: The trial counts a claim's rule may read (:meth:`RunSummary.count`).
+_COUNTS = ("trials", "violated_X", "violated_X_visible", "left_C", "reached_target")
+
+
+def summarize(runs: Mapping[tuple[str, str], Sequence[Trajectory]], visible: float
+              ) -> list[RunSummary]:
+    """:meth:`RunSummary.of` of every (controller, tuning) of :func:`run_paired`'s result."""
+    return [RunSummary.of(name, tuning, trajs, visible) for (name, tuning), trajs in runs.items()]
+
+
+def by_key(summaries: Iterable[RunSummary | Mapping]) -> dict[tuple[str, str], RunSummary]:
+    """(controller, tuning) -> summary, from summaries or their JSON objects (a file's
+    ``runs``)."""
+    out = {}
+    for s in summaries:
+        s = s if isinstance(s, RunSummary) else RunSummary.from_json(s)
+        if s.key in out:
+            raise ValueError(f"two summaries of {s.key}")
+        out[s.key] = s
+    return out

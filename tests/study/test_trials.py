@@ -1,0 +1,170 @@
+"""The one trial path: paired trials over a mapping of controllers, one typed run summary,
+and the atlas row's schema over every committed row."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from softland.study import baselines, montecarlo, paths
+from softland.study.atlas.row import AtlasRow
+from softland.study.case_study import CaseStudy
+from softland.study.design import load_design
+from softland.study.trials import RunSummary, by_key, run_paired, sign_flips, summarize
+from softland.tolerances import DEFAULT
+
+ROOT = Path(__file__).resolve().parents[2]
+ROWS = sorted((ROOT / "figures/data/atlas_rows").glob("*.json"))
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design(paths.DESIGN)
+
+
+@pytest.fixture(scope="module")
+def case():
+    return CaseStudy()
+
+
+def _loops(design, case, keys):
+    """The Monte Carlo's loops, only ``keys``, in that order."""
+    loops = montecarlo.loops(design, case)
+    return {k: loops[k] for k in keys}
+
+
+@pytest.mark.parametrize("time_varying", [False, True])
+def test_paired_controllers_see_the_same_states_and_plants(design, case, time_varying):
+    """Trial i of every (controller, tuning) starts at the same state and, over the steps
+    both ran, applies the same true parameters (bit for bit): the rules differ in their
+    rounding only."""
+    keys = [("designed", "fast"), ("naive", "fast"), ("naive", "slow")]
+    runs = run_paired(_loops(design, case, keys), case, design.C, trials=3,
+                      time_varying=time_varying)
+    assert list(runs) == keys and all(len(v) == 3 for v in runs.values())
+    ref = runs[keys[0]]
+    for key in keys[1:]:
+        for a, b in zip(ref, runs[key], strict=True):
+            assert np.array_equal(a.x[0], b.x[0])
+            n = min(len(a.params), len(b.params))
+            assert n >= 1 and np.array_equal(a.params[:n], b.params[:n])
+    if time_varying:  # redrawn per step: a trial's plants are not all one
+        assert any(len(np.unique(t.params, axis=0)) > 1 for t in ref)
+    else:
+        assert all(len(np.unique(t.params, axis=0)) == 1 for t in ref)
+    # Different trials are different draws.
+    assert not np.array_equal(ref[0].x[0], ref[1].x[0])
+
+
+def test_the_seed_is_the_case_studys_unless_given(design, case):
+    """seed=None is case.seed (the committed data's); another seed draws other states."""
+    loops = _loops(design, case, [("designed", "slow")])
+    own = run_paired(loops, case, design.C, trials=2)
+    same = run_paired(loops, case, design.C, trials=2, seed=case.seed)
+    other = run_paired(loops, case, design.C, trials=2, seed=case.seed + 1)
+    key = ("designed", "slow")
+    assert all(np.array_equal(a.x, b.x) for a, b in zip(own[key], same[key], strict=True))
+    assert not np.array_equal(own[key][0].x[0], other[key][0].x[0])
+
+
+def test_baselines_and_monte_carlo_run_the_same_trials(design, case):
+    """The baselines' designed and naive rules are the Monte Carlo's: the same trajectories
+    bit for bit (one trial path, so their numbers are comparable by construction)."""
+    mc = montecarlo.run(design, case, trials=2)
+    bl = baselines.run(design, case, trials=2, names=("designed", "naive"))
+    assert list(bl) == list(mc)
+    for key in mc:
+        for a, b in zip(mc[key], bl[key], strict=True):
+            assert np.array_equal(a.x, b.x) and np.array_equal(a.q, b.q)
+
+
+def test_a_summary_counts_what_its_trajectories_show(design, case):
+    """Every count of RunSummary.of against a direct count on the trajectories, with a
+    visible-violation threshold that splits the naive rule's violations (or not)."""
+    runs = montecarlo.run(design, case, trials=4)
+    for visible in (0.0, case.visible_violation):
+        for s in summarize(runs, visible):
+            trajs = runs[s.key]
+            margins = [np.min(t.margin_X) for t in trajs]
+            assert s.trials == 4
+            assert s.violated_X == sum(m < 0 for m in margins)
+            assert s.violated_X_visible == sum(m < -visible for m in margins)
+            assert s.left_C == sum(np.min(t.margin_C) < 0 for t in trajs)
+            assert s.reached_target == sum(t.reached_target for t in trajs)
+            assert s.max_violation == pytest.approx(max(0.0, -min(margins)), abs=0)
+            assert s.fallback_steps == sum(st in ("fallback", "held") for t in trajs
+                                           for st in t.status)
+            assert s.corrected_steps == sum(st == "corrected" for t in trajs
+                                            for st in t.status)
+            assert s.steps == sum(len(t.u) for t in trajs)
+            landed = [len(t.u) * t.dt for t in trajs if t.reached_target]
+            assert s.mean_time_to_target == (pytest.approx(np.mean(landed), rel=1e-12)
+                                             if landed else None)
+            u = np.concatenate([t.u for t in trajs])[:, 0]
+            q = np.concatenate([t.q for t in trajs])[:, 0]
+            moving = np.abs(u) > DEFAULT.qp_primal
+            direct = (np.sum(np.sign(q[moving]) == -np.sign(u[moving])) / moving.sum()
+                      if moving.any() else 0.0)
+            assert s.sign_flip_fraction == pytest.approx(direct, abs=1e-15)
+
+
+def test_sign_flips_leave_out_requests_without_a_sign():
+    """Steps with |u_e| within the QP's accuracy of 0 are not counted; none at all is 0."""
+    tiny = DEFAULT.qp_primal / 2
+    u = np.array([[1.0, 0], [-2.0, 0], [tiny, 0], [3.0, 0]])
+    q = np.array([[-1.0, 0], [-1.0, 0], [-1.0, 0], [0.0, 0]])
+    assert sign_flips(u, q) == pytest.approx(1 / 3, abs=1e-15)
+    assert sign_flips(np.array([[tiny, 0]]), np.array([[-1.0, 0]])) == 0.0
+    assert sign_flips(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0
+
+
+def test_a_summary_round_trips_and_names_what_it_lacks():
+    s = RunSummary("naive", "fast", 5, violated_X=2, violated_X_visible=1, left_C=3,
+                   reached_target=4, max_violation=0.5, sign_flip_fraction=0.25,
+                   fallback_steps=7, corrected_steps=0, steps=90, mean_time_to_target=11.5)
+    assert RunSummary.from_json(s.to_json()) == s
+    assert json.loads(json.dumps(s.to_json())) == s.to_json()
+    old = {k: v for k, v in s.to_json().items() if k not in RunSummary.LATER}
+    read = RunSummary.from_json(old)
+    assert read.unrecorded == RunSummary.LATER and read.fallback_steps is None
+    assert read.to_json() == old  # an older row reads back as it was stored
+    with pytest.raises(ValueError, match=r"unknown keys \['rule'\]"):
+        RunSummary.from_json({**s.to_json(), "rule": "naive"})
+    with pytest.raises(ValueError, match=r"missing \['left_C'\]"):
+        RunSummary.from_json({k: v for k, v in s.to_json().items() if k != "left_C"})
+    with pytest.raises(ValueError, match="two summaries"):
+        by_key([s, s.to_json()])
+    assert s.count("left_C") == 3
+    with pytest.raises(ValueError, match="not a trial count"):
+        s.count("max_violation")
+
+
+@pytest.mark.parametrize("path", ROWS, ids=[p.stem for p in ROWS])
+def test_every_committed_atlas_row_reads_back_unchanged(path):
+    """The schema round-trips each committed row file: the same JSON object, and the same
+    bytes as the runner stores them (one line)."""
+    text = path.read_text()
+    data = json.loads(text)
+    row = AtlasRow.from_json(data)
+    assert row.to_json() == data
+    assert json.dumps(row.to_json()) == text
+    assert (row.error_type is None) == (row.design == "ok")
+    assert all(r.key[0] in ("designed", "naive") for r in row.runs)
+
+
+def test_a_row_names_a_bad_field():
+    data = json.loads(ROWS[0].read_text())
+    with pytest.raises(ValueError, match=r"unknown keys \['decided'\]"):
+        AtlasRow.from_json({**data, "decided": {}})
+    assert AtlasRow.of({**data, "decided": {}, "measurements": {}}) == AtlasRow.from_json(data)
+    with pytest.raises(ValueError, match="design"):
+        AtlasRow.from_json({**data, "design": "maybe"})
+    failed = dataclasses.replace(AtlasRow.from_json(data), design="ok")
+    with pytest.raises(ValueError, match="names its error type"):
+        dataclasses.replace(failed, design="failed", error=None)
+    with pytest.raises(TypeError, match="AtlasRow or its JSON"):
+        AtlasRow.of([data])
