@@ -135,11 +135,11 @@ def tests(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0])
 def figures(session: nox.Session) -> None:
-    """Design, Monte Carlo, recording and sweep into figures/data; every notebook executed
+    """Design, Monte Carlo and recording into figures/data; every notebook executed
     (figures/fig*.png/.pdf, figures/notebooks/*.ipynb and .html); the report."""
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
-    session.run("python", "-m", "softland.study.pipeline", "--sweep", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
     session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
     _paper_like(session)
@@ -151,7 +151,7 @@ def figures(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0], default=False)
 def notebooks(session: nox.Session) -> None:
-    """The figures session without the sweep and the report: pipeline, then every notebook."""
+    """The figures session without the report: pipeline, then every notebook."""
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
     session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)

@@ -1,11 +1,11 @@
 """CI: the figures session reproduced the committed numbers (all but the timings).
 
-Compares figures/data/{design,montecarlo,sweep,baselines}.json and the paper-like case's
+Compares figures/data/{design,montecarlo,baselines}.json and the paper-like case's
 design.json and montecarlo.json as regenerated on this machine with
 the committed versions (git HEAD); keys that hold wall times are skipped, floats are
 compared to REL. Every difference is listed. The run fails if a difference touches a
 number the report's claims rest on (CLAIMS: W*, alpha*, Algorithm 1's choice, the
-certificate's sign, every Monte Carlo and sweep count); a difference elsewhere (say, a
+certificate's sign, every Monte Carlo count); a difference elsewhere (say, a
 facet count of C after Qhull's merging on a CPU that rounds differently) is printed
 for a person to judge but does not fail the run.
 """
@@ -18,13 +18,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-FILES = ["figures/data/design.json", "figures/data/montecarlo.json", "figures/data/sweep.json",
+FILES = ["figures/data/design.json", "figures/data/montecarlo.json",
          "figures/data/baselines.json", "figures/data/paper_like/design.json",
          "figures/data/paper_like/montecarlo.json"]
 REL, ABS = 1e-6, 1e-9
 CLAIMS = ("W_star", "alpha", "max_wWw", "algorithm1_chosen_k", "contained", "min_slack_sign",
           "violated_X", "left_C", "reached_target", "fallback_steps", "corrected_steps",
-          "electric_sign_flips", "design", "trials")
+          "sign_flip_fraction", "design", "trials")
 
 
 def is_timing(key: str) -> bool:

@@ -56,16 +56,15 @@ def test_citation_names_this_version():
 
 
 def test_versions_the_text_calls_earlier_are_older_than_this_one():
-    """The report's prose and the sweep's docstring name versions as earlier ones ('version
-    0.1.0 trusted it', 'the previous version of this report (0.1.0)', 'Until 0.1.0'): each
-    is older than the package's own version, which said 0.1.0 too."""
+    """The report's prose names versions as earlier ones ('version 0.1.0 trusted it', 'the
+    previous version of this report (0.1.0)'): each is older than the package's own
+    version, which said 0.1.0 too."""
     from softland import __version__
 
     def key(v):
         return tuple(int(x) for x in v.split("."))
 
-    texts = [ROOT / "paper/report.template.md", ROOT / "lib/softland/study/report.py",
-             ROOT / "lib/softland/study/sweep.py"]
+    texts = [ROOT / "paper/report.template.md", ROOT / "lib/softland/study/report.py"]
     named = {v for p in texts for v in re.findall(r"\b\d+\.\d+\.\d+\b", p.read_text())}
     assert named, "the texts name the earlier version"
     assert all(key(v) < key(__version__) for v in named), (named, __version__)

@@ -8,8 +8,9 @@ Built on the core :mod:`softland` and never imported by it:
   polytopic cover (6);
 - :mod:`~softland.study.design`: the offline design as one :class:`Design`, cached in
   ``figures/data/design.json`` by a hash of its inputs;
-- :mod:`~softland.study.closed_loop`, :mod:`~softland.study.montecarlo`,
-  :mod:`~softland.study.sweep`: trials on sampled true plants, the Monte Carlo, the sweep;
+- :mod:`~softland.study.closed_loop`, :mod:`~softland.study.trials`,
+  :mod:`~softland.study.montecarlo`: trials on sampled true plants, the one paired-trial
+  runner and run summary, the Monte Carlo;
 - :mod:`~softland.study.claims`: the verdict rules for the paper's claims;
 - :mod:`~softland.study.figures`, :mod:`~softland.study.recording`,
   :mod:`~softland.study.report`, :mod:`~softland.study.benchmark`: Fig. 1-3, the rerun

@@ -3,8 +3,8 @@
 Commands (each is the ``main`` of one module; ``--help`` after a command lists its options):
 
 - ``design``: the offline design into ``figures/data/design.json`` (cached by input hash);
-- ``pipeline``: design, Monte Carlo, trajectories, the rerun recording (``--sweep``: and the
-  sweep), what ``nox -s figures`` runs before the notebooks; ``--case paper_like``: the
+- ``pipeline``: design, Monte Carlo, trajectories, the rerun recording, what
+  ``nox -s figures`` runs before the notebooks; ``--case paper_like``: the
   claim atlas's paper-like configuration into ``figures/data/paper_like/`` (needs
   ``figures/data/atlas.json``; see ``softland.study.cases``);
 - ``report``: ``paper/report.md`` and the README's generated blocks from ``figures/data``;

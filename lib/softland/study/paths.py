@@ -34,7 +34,6 @@ FIGURES = ROOT / "figures"
 DATA = FIGURES / "data"
 DESIGN = DATA / "design.json"
 MONTECARLO = DATA / "montecarlo.json"
-SWEEP = DATA / "sweep.json"
 ATLAS = DATA / "atlas.json"
 #: One JSON file per evaluated atlas configuration, named by its content hash (tracked).
 ATLAS_ROWS = DATA / "atlas_rows"

@@ -1,18 +1,18 @@
-"""The figures pipeline: offline design, Monte Carlo, recording, sweep (``nox -s figures``).
+"""The figures pipeline: offline design, Monte Carlo, recording (``nox -s figures``).
 
 ``python -m softland.study.pipeline`` writes, for the baseline case,
 ``figures/data/design.json`` (cached by hash), ``figures/data/montecarlo.json``,
 ``figures/data/trajectories.npz`` (the arrays the Fig. 2/3 notebooks plot),
-``figures/closed_loop.rrd`` and, with ``--sweep``, ``figures/data/sweep.json``.
+and ``figures/closed_loop.rrd``. (The one-factor sensitivity sweep is the claim atlas's
+named rows, :func:`softland.study.atlas.named_rows`.)
 
 ``--case paper_like`` (or ``SOFTLAND_CASE=paper_like``; see :mod:`softland.study.cases`)
 runs the claim atlas's paper-like configuration, read from ``figures/data/atlas.json``,
 with the case's own trial count, into ``figures/data/paper_like/``: ``design.json`` (same
 schema), ``montecarlo.json``, ``trajectories.npz`` and ``case.json`` (the atlas row's id and
-values, and the Fig. 3 trial its ``fig3_rule`` picks). The recording and the sweep are the
-baseline's only: the viewer shows one recording, and the sweep is a slice around the
-ledger's values. Then the same notebooks draw the case's figures into
-``figures/paper_like/``::
+values, and the Fig. 3 trial its ``fig3_rule`` picks). The recording is the baseline's
+only: the viewer shows one recording. Then the same notebooks draw the case's figures
+into ``figures/paper_like/``::
 
     python -m softland.study pipeline --case paper_like
     SOFTLAND_CASE=paper_like jupytext --to ipynb --execute --run-path . \\
@@ -64,8 +64,6 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--force", action="store_true", help="recompute the cached design")
-    parser.add_argument("--sweep", action="store_true", help="also run the sensitivity sweep "
-                        "(baseline only)")
     parser.add_argument("--case", choices=paths.CASES, default=None,
                         help="the case study (default: $SOFTLAND_CASE, else baseline)")
     args = parser.parse_args(argv)
@@ -74,9 +72,6 @@ def main(argv: list[str] | None = None) -> None:
         chosen = selected(args.case)
     except (CaseNotAvailableError, ValueError) as err:  # no atlas yet, or a bad SOFTLAND_CASE
         parser.error(str(err))
-    if args.sweep and chosen.name != "baseline":
-        parser.error("--sweep is the baseline's sensitivity sweep; run it without --case "
-                     f"{chosen.name}")
     case, files = chosen.study, chosen.paths
     for folder in (files.DATA, files.FIGURES):  # the notebooks save the case's figures there
         folder.mkdir(parents=True, exist_ok=True)
@@ -98,10 +93,6 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{row['controller']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "
               f"reached {row['reached_target']}/{row['trials']}")
-    if args.sweep:
-        from softland.study.sweep import write_sweep
-
-        write_sweep(paths.SWEEP, case)
 
 
 if __name__ == "__main__":

@@ -40,7 +40,7 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "sweep", "bench", "sessions", "atlas", "baselines")
+FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -224,7 +224,7 @@ def _fig3(d: dict, mc: dict) -> str:
         "the slow one.")
 
 
-def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
+def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> str:
     nai = {t: _run(mc["runs"], "naive", t) for t in ("fast", "slow")}
     nai_tv = {t: _run(mc["runs_time_varying"], "naive", t) for t in ("fast", "slow")}
     des = {t: _run(mc["runs"], "designed", t) for t in ("fast", "slow")}
@@ -251,21 +251,23 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
     out[-1] += (" The designed rule never left C." if all(
         r["left_C"] == 0 for r in (*des.values(), *des_tv.values()))
         else " The designed rule, too, left C in some trials (see the tables).")
-    if sw:
-        holds = []
-        for r in sw["rows"]:
-            for t in ("fast", "slow"):
-                if r.get("runs") and (v := _run(r["runs"], "naive", t))["violated_X"]:
-                    holds.append(f"{r['config']} with the {t} tuning "
-                                 f"({v['violated_X']}/{v['trials']})")
+    named = [r for r in (atlas or {}).get("rows", [])
+             if not str(r["id"]).startswith("sobol_") and r.get("runs")]
+    if named:
+        holds = [f"`{r['id']}` with the {t} tuning ({v['violated_X']}/{v['trials']})"
+                 for r in named for t in ("fast", "slow")
+                 if (v := _run(r["runs"], "naive", t))["violated_X"]]
         designed_safe = all(_run(r["runs"], "designed", t)["violated_X"] == 0
-                            for r in sw["rows"] if r.get("runs") for t in ("fast", "slow"))
-        out += ["", "The sweep shows where the claim holds: the naive rule violated X in "
-                + ("; ".join(holds) if holds else "no configuration") + ". "
-                + ("With W*, no trial of any configuration violated X. " if designed_safe
-                   else "With W*, too, some trials violated X (see the sweep). ")
-                + "Without the guarantee the naive rule leaves C (the brackets in the sweep); "
-                "but C lies strictly inside X, and leaving C is not leaving X. "
+                            for r in named for t in ("fast", "slow"))
+        out += ["", "The atlas's named rows (the baseline, the old sensitivity sweep's "
+                "one-factor slice, the questioned baseline values; each a full design and "
+                f"{atlas['engine']['trials']} seeded trials per rule and tuning) show where the "
+                "claim holds: the naive rule violated X in "
+                + ("; ".join(holds) if holds else "no named row") + ". "
+                + ("With W*, no trial of any named row violated X. " if designed_safe
+                   else "With W*, too, some trials violated X (see the atlas). ")
+                + "Without the guarantee the naive rule leaves C (the atlas's 'W = I leaves "
+                "C'); but C lies strictly inside X, and leaving C is not leaving X. "
                 "With our values the room between the two usually absorbed the errors. We did "
                 "not change the case study to make the claim hold; the paper's values, which "
                 "it does not print, may leave less room than ours."]
@@ -315,26 +317,6 @@ def _discussion(d: dict, mc: dict, sw: dict | None, bench: dict | None) -> str:
                     + ". The target is missed; a compiled step (or an explicit, cached "
                     "active-set law) is the next step."]
     return "\n".join(out)
-
-
-def _sweep(sw: dict) -> tuple[str, str]:
-    results, settings = [], []
-    for r in sw["rows"]:
-        # Each interval's own half-width (m and the gains are +-10 % where b is +-20 %).
-        iv = ", ".join(f"{k} +-{(hi - lo) / (hi + lo):.0%}"
-                       for k, (lo, hi) in r["intervals"].items())
-        settings.append([r["config"], r["U"], r["gamma_min"], r["gamma_max"], r["dt"],
-                         iv, r.get("why", "")])
-        if not r.get("runs"):
-            results.append([r["config"], r["design"], "-", "-", "-", "-", r.get("reason", "")])
-            continue
-        cells = [f"{(v := _run(r['runs'], rule, t))['violated_X']}/{v['trials']} "
-                 f"({v['left_C']})" for rule in ("designed", "naive") for t in ("fast", "slow")]
-        results.append([r["config"], r["design"], *cells, ""])
-    return (_table(["configuration", "design", "W* fast", "W* slow", "W = I fast", "W = I slow",
-                    "note"], results),
-            _table(["configuration", "U", "gamma_min [1/s]", "gamma_max [1/s]", "dt [s]",
-                    "intervals", "why"], settings))
 
 
 def _timings(bench: dict | None, sessions: dict | None) -> str:
@@ -708,12 +690,11 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, sw, bench, sessions, atlas, bl = (files.get(name) for name in FILES)
+    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in FILES)
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
     found = claims.all_claims(d, mc)
-    sweep_table, sweep_ledger = _sweep(sw) if sw else ("(not run)", "(not run)")
     values = {
         "summary": claims.summary(found),
         "cover_systems": str(len(d["vertex_systems"])),
@@ -723,11 +704,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "invariant_set": _invariant_set(d),
         "closed_loop": _closed_loop(mc),
         "fig3": _fig3(d, mc),
-        "discussion": _discussion(d, mc, sw, bench),
-        "sweep_trials": str(sw["trials_per_run"]) if sw else "-",
-        "sweep_seed": str(sw["seed"]) if sw else "-",
-        "sweep_table": sweep_table,
-        "sweep_ledger": sweep_ledger,
+        "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),
