@@ -540,14 +540,17 @@ def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove()
                 "claims": {"weight_exists": R, "invariant_set_certified": R,
                            "naive_violates_X": N}}
     rows = [designed, {**designed, "id": "sobol_001"},
-            {"id": "sobol_002", "design": "failed", "claims": {},
+            {"id": "sobol_002", "design": "failed", "claims": {}, "values": {},
              "error": "InfeasibleDesignError",
              "reason": "InfeasibleDesignError: Algorithm 1 fails at U_0 = conv(Q): ..."},
-            {"id": "sobol_003", "design": "failed", "claims": {}, "error": "InvarianceError",
+            {"id": "sobol_003", "design": "failed", "claims": {}, "values": {},
+             "error": "InvarianceError",
              "reason": "InvarianceError: Algorithm 2 did not converge in 100 iterations"},
-            {"id": "sobol_004", "design": "failed", "claims": {}, "reason": "task error: x"},
+            {"id": "sobol_004", "design": "failed", "claims": {}, "values": {},
+             "error": "KilledWorker", "reason": "task error: KilledWorker: x"},
             # Designed, but C reaches no start state: the design claims only, by their rules.
-            {"id": "sobol_005", "design": "ok", "claims": {}, "runs": [], "max_wWw": 1.2,
+            {"id": "sobol_005", "design": "ok", "claims": {}, "runs": [], "values": {},
+             "max_wWw": 1.2,
              "algorithm1_k": 0, "certificate_min_slack": 1e-3, "C_vertices": 20,
              "reason": "ValueError: C (with x_q = 0) does not reach the start positions"},
             # A named row near the baseline is not a point of the space.

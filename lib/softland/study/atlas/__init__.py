@@ -13,7 +13,9 @@ large space. The atlas samples that space and is four modules, one per concept:
 - :mod:`~softland.study.atlas.analysis`: verdicts, fractions of the space, effects, the
   nearest configurations, ``atlas.json``;
 
-and :mod:`~softland.study.atlas.agreement` says when two computations of a row agree
+:mod:`~softland.study.atlas.row` is a row's schema (:class:`AtlasRow`: the outcome, the
+error type, the runs as :class:`softland.study.trials.RunSummary`), and
+:mod:`~softland.study.atlas.agreement` says when two computations of a row agree
 (the tolerances a new code version's rows are held to).
 
 ``python -m softland.study atlas`` runs it (``nox -s atlas``). This package re-exports
@@ -43,6 +45,7 @@ from softland.study.atlas.analysis import (
                                            verdicts,
                                            versions,
 )
+from softland.study.atlas.row import AtlasRow
 from softland.study.atlas.runner import (
                                            TASK_ERROR,
                                            SchedulerUnreachableError,
@@ -80,7 +83,7 @@ from softland.study.atlas.task import (
 __all__ = [
     "AGREEMENT", "BASELINE", "CONFIGURATIONS", "DIMENSIONS", "FAILURE_DECIDES", "HORIZON_S",
     "NOT_CODE", "NOT_VARIED", "PAPER_CLAIMS", "SEED", "TASK_ERROR", "TASK_MODULES", "TRIALS",
-    "Dimension", "NamedRow", "RowAgreement", "SchedulerUnreachableError", "atlas_json",
+    "AtlasRow", "Dimension", "NamedRow", "RowAgreement", "SchedulerUnreachableError", "atlas_json",
     "borderline",
     "claims_table", "configure", "decided", "differences", "dimension_effects",
     "dimensions_table", "distance", "error_type", "evaluate", "expected_cost",
