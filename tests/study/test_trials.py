@@ -110,6 +110,14 @@ def test_a_summary_counts_what_its_trajectories_show(design, case):
             direct = (np.sum(np.sign(q[moving]) == -np.sign(u[moving])) / moving.sum()
                       if moving.any() else 0.0)
             assert s.sign_flip_fraction == pytest.approx(direct, abs=1e-15)
+            # q_e = 0 counted as a different sign: at least the opposite-sign steps.
+            differs = (np.sum(np.sign(q[moving]) != np.sign(u[moving])) / moving.sum()
+                       if moving.any() else 0.0)
+            assert s.sign_differs_fraction == pytest.approx(differs, abs=1e-15)
+            assert s.sign_differs_fraction >= s.sign_flip_fraction
+            # A runaway ends outside X by more than the threshold: it violated X visibly.
+            assert s.ran_away == sum(t.margin_X[-1] < -visible for t in trajs)
+            assert s.ran_away <= s.violated_X_visible
 
 
 def test_sign_flips_leave_out_requests_without_a_sign():

@@ -124,6 +124,39 @@ def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
     return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
 
 
+def sign_differs(u: np.ndarray, q: np.ndarray, channel: int = 0,
+                 tol: Tolerances = DEFAULT) -> float:
+    """Like :func:`sign_flips`, with an implemented q = 0 counted as a different sign.
+
+    The other reading of Fig. 3's "a different sign" (``readings``): a request u_e != 0
+    rounded to q_e = 0 counts too.
+
+    Examples
+    --------
+    >>> u, q = np.array([[1.0], [-1.0], [0.0], [2.0]]), np.array([[-1.0], [0.0], [1.0], [1.0]])
+    >>> sign_differs(u, q)  # the first two of the three steps with u_e != 0
+    0.6666666666666666
+    """
+    u, q = np.asarray(u), np.asarray(q)
+    if u.size == 0:
+        return 0.0
+    u, q = u[:, channel], q[:, channel]
+    moving = np.abs(u) > tol.qp_primal
+    return float(np.mean(np.sign(q[moving]) != np.sign(u[moving]))) if moving.any() else 0.0
+
+
+def ran_away(margin_X: np.ndarray, visible: float) -> bool:
+    """True if a trial ends beyond X by more than ``visible``: from some step on it stays
+    outside X by more than the visibility threshold for the rest of the trial (a
+    runaway after leaving C, not a crossing of X's edge that comes back).
+
+    >>> ran_away(np.array([1.0, -0.5, -2.0]), 0.1), ran_away(np.array([1.0, -0.5, 0.2]), 0.1)
+    (True, False)
+    """
+    margin_X = np.asarray(margin_X)
+    return bool(margin_X.size and margin_X[-1] < -visible)
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """The trials of one (controller, tuning) as the counts every reader uses.
@@ -132,11 +165,14 @@ class RunSummary:
     leaving X by more than the case study's ``visible_violation`` (a violation one can
     see in Fig. 2); ``max_violation`` is the largest distance outside X (in the units of
     X's rows, 0 if none); ``mean_time_to_target`` is over the landed trials only (None if
-    none landed); ``sign_flip_fraction`` is :func:`sign_flips` over all the steps.
+    none landed); ``sign_flip_fraction`` is :func:`sign_flips` over all the steps and
+    ``sign_differs_fraction`` :func:`sign_differs` (q_e = 0 counted as a different sign);
+    ``ran_away`` counts the trials that end beyond X by more than ``visible_violation``
+    (:func:`ran_away`), apart from those that only crossed X's edge.
 
     ``unrecorded`` names the fields a stored summary did not record (an atlas row written
-    before the atlas counted fallback steps, corrected steps, steps and the time to
-    target): they are None, and :meth:`to_json` leaves them out, so a stored row reads
+    before the atlas counted fallback steps, corrected steps, steps, the time to target,
+    the q_e = 0 sign reading and the runaways): they are None, and :meth:`to_json` leaves them out, so a stored row reads
     back unchanged.
     """
 
@@ -153,10 +189,13 @@ class RunSummary:
     corrected_steps: int | None
     steps: int | None
     mean_time_to_target: float | None
+    sign_differs_fraction: float | None = None
+    ran_away: int | None = None
     unrecorded: tuple[str, ...] = ()
 
     #: The fields an older stored summary may lack (see ``unrecorded``).
-    LATER = ("fallback_steps", "corrected_steps", "steps", "mean_time_to_target")
+    LATER = ("fallback_steps", "corrected_steps", "steps", "mean_time_to_target",
+             "sign_differs_fraction", "ran_away")
 
     @classmethod
     def of(cls, controller: str, tuning: str, trajs: Sequence[Trajectory],
@@ -177,7 +216,10 @@ class RunSummary:
             corrected_steps=sum(s == "corrected" for t in trajs for s in t.status),
             steps=sum(t.steps for t in trajs),
             mean_time_to_target=(float(np.mean([t.steps * t.dt for t in reached]))
-                                 if reached else None))
+                                 if reached else None),
+            sign_differs_fraction=sign_differs(np.concatenate(steps),
+                                               np.concatenate([t.q for t in trajs])),
+            ran_away=sum(ran_away(t.margin_X, visible) for t in trajs))
 
     @property
     def key(self) -> tuple[str, str]:
@@ -211,7 +253,8 @@ class RunSummary:
 
 
 #: The trial counts a claim's rule may read (:meth:`RunSummary.count`).
-_COUNTS = ("trials", "violated_X", "violated_X_visible", "left_C", "reached_target")
+_COUNTS = ("trials", "violated_X", "violated_X_visible", "left_C", "reached_target",
+           "ran_away")
 
 
 def summarize(runs: Mapping[tuple[str, str], Sequence[Trajectory]], visible: float
