@@ -531,6 +531,31 @@ def test_rows_of_another_version_are_kept_and_refreshed_on_request(tmp_path, cap
     assert "1/1 configurations done (1 from cache)" in out.getvalue()
 
 
+def test_a_partial_refresh_leaves_the_rows_that_took_longer(tmp_path):
+    """--refresh-within S recomputes only the stale rows whose stored run took <= S
+    seconds; a longer one stays a row of its version, read without a cluster."""
+    bad = {**atlas.BASELINE, "gamma_ratio": 0.5}  # fails in < 1 s
+    path = tmp_path / f"{atlas.row_key(bad, 2)}.json"
+    old = {"id": "bad", "values": bad, "version": "an-old-one", "design": "failed",
+           "error": "InfeasibleDesignError", "reason": "InfeasibleDesignError: as it was",
+           "runs": [], "claims": {}, "seconds": 500.0}
+    path.write_text(json.dumps(old))
+    out = io.StringIO()
+    rows, engine = atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path,
+                                   out=out, refresh=True, refresh_within=100.0)
+    assert rows[0]["version"] == "an-old-one" and atlas.read_row(path)["version"] == "an-old-one"
+    assert "(1 from cache)" in out.getvalue() and engine["refresh_within_s"] == 100.0
+    rows, _ = atlas.run_atlas([("bad", bad)], 2, workers=1, cache_dir=tmp_path,
+                              out=io.StringIO(), refresh=True, refresh_within=500.0)
+    assert rows[0]["version"] == atlas.version() == atlas.read_row(path)["version"]
+
+
+def test_refresh_within_needs_refresh(capsys):
+    with pytest.raises(SystemExit):
+        atlas.main(["--refresh-within", "60"])
+    assert "--refresh-within: only with --refresh" in capsys.readouterr().err
+
+
 def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove():
     """Over the Sobol points only; Algorithm 1 failing at U_0 is "W in E(W*)" not
     reproduced there, Algorithm 2 failing is "C certified" not reproduced, and neither

@@ -172,8 +172,8 @@ class RunSummary:
 
     ``unrecorded`` names the fields a stored summary did not record (an atlas row written
     before the atlas counted fallback steps, corrected steps, steps, the time to target,
-    the q_e = 0 sign reading and the runaways): they are None, and :meth:`to_json` leaves them out, so a stored row reads
-    back unchanged.
+    the q_e = 0 sign reading and the runaways): they are None, and :meth:`to_json` leaves
+    them out, so a stored row reads back unchanged.
     """
 
     controller: str

@@ -165,13 +165,16 @@ class SchedulerUnreachableError(ConnectionError):
 
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
               workers: int | None = None, cache_dir: Path | None = None,
-              out=sys.stderr, refresh: bool = False) -> tuple[list[dict], dict]:
+              out=sys.stderr, refresh: bool = False,
+              refresh_within: float | None = None) -> tuple[list[dict], dict]:
     """Evaluate every (id, values) task on dask.distributed; return (rows, engine).
 
     Stored rows are read without submitting them: those of this code version, and, unless
     ``refresh``, those of another version (their agreement within tolerance is tested,
     :mod:`softland.study.atlas.agreement`); with ``refresh`` a row of another version is
-    recomputed and replaced. With ``scheduler`` the tasks go to that
+    recomputed and replaced; ``refresh_within`` (seconds) limits that to the rows whose
+    stored run took at most so long (a partial refresh: the rest stay as rows of their
+    version, read as before). With ``scheduler`` the tasks go to that
     cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
     (default: one per core) on 127.0.0.1, without the dashboard (the scheduler's small
     HTTP server of health routes stays, also on 127.0.0.1), closed on return or on an
@@ -187,7 +190,9 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     keys = [row_key(values, trials) for _, values in tasks]
     for i, ((row_id, _), key) in enumerate(zip(tasks, keys)):
         old = read_row(cache_dir / f"{key}.json")
-        if old is not None and (not refresh or is_current(old, current)):
+        stale = refresh and old is not None and not is_current(old, current) and (
+            refresh_within is None or float(old.get("seconds") or np.inf) <= refresh_within)
+        if old is not None and not stale:
             # The key is the configuration, not its name: the row carries the task's id.
             rows[i] = {**old, "id": row_id}
         else:
@@ -199,7 +204,8 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     workers = workers or os.cpu_count() or 1
     engine = {"name": "dask.distributed", "version": __import__("distributed").__version__,
               "scheduler": scheduler or f"LocalCluster({workers} worker processes x 1 thread)",
-              "code_version": current, "trials": trials, "refresh": refresh}
+              "code_version": current, "trials": trials, "refresh": refresh,
+              "refresh_within_s": refresh_within}
     if pending:
         # Single-threaded BLAS in the workers: two busy workers on two cores.
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -321,7 +327,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--refresh", action="store_true",
                         help="recompute the stored rows of other code versions (longest "
                              "first; an interrupted refresh resumes)")
+    parser.add_argument("--refresh-within", type=float, default=None, metavar="SECONDS",
+                        help="with --refresh: only the rows whose stored run took at most "
+                             "SECONDS (the others stay rows of their version)")
     args = parser.parse_args(argv)
+    if args.refresh_within is not None and not args.refresh:
+        parser.error("--refresh-within: only with --refresh")
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     tasks = tasks_for(args.configurations, args.seed)
     if args.no_named:
@@ -332,7 +343,8 @@ def main(argv: list[str] | None = None) -> None:
     before = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
     try:
         rows, engine = run_atlas(tasks, args.trials, args.scheduler, args.workers,
-                                 args.cache, refresh=args.refresh)
+                                 args.cache, refresh=args.refresh,
+                                 refresh_within=args.refresh_within)
     except SchedulerUnreachableError as err:
         parser.error(f"--scheduler: {err}")
     except KeyboardInterrupt as err:
