@@ -17,6 +17,7 @@ import re
 from pathlib import Path
 
 from softland.study import claims, paths
+from softland.study.atlas import readings_map
 from softland.study.readings import READING_KINDS
 
 DATA = paths.DATA
@@ -259,8 +260,8 @@ def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> st
                  if (v := _run(r["runs"], "naive", t))["violated_X"]]
         designed_safe = all(_run(r["runs"], "designed", t)["violated_X"] == 0
                             for r in named for t in ("fast", "slow"))
-        out += ["", "The atlas's named rows (the baseline, the old sensitivity sweep's "
-                "one-factor slice, the questioned baseline values; each a full design and "
+        out += ["", "The atlas's named rows (the baseline, the one-factor sensitivity "
+                "sweep, the questioned baseline values; each a full design and "
                 f"{atlas['engine']['trials']} seeded trials per rule and tuning) show where the "
                 "claim holds: the naive rule violated X in "
                 + ("; ".join(holds) if holds else "no named row") + ". "
@@ -489,8 +490,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
     short = {c: names.get(c, c) for c in atlas["holds"]}
     named = [r for r in rows if not is_sobol(r)]
     if named:
-        out += ["The named rows (the ledger baseline, the old sweep's one-factor slice fixed, "
-                "and the physical revisions the issue proposed, kept as rows):", "",
+        out += ["The named rows (the ledger baseline, the one-factor sensitivity sweep "
+                "and physical revisions of the baseline's values):", "",
                 _table(["row", "what differs", *short.values()],
                        [[f"`{r['id']}`", why.get(r["id"], ""),
                          *(r["decided"].get(c, _not_decided(r)) for c in short)]
@@ -609,6 +610,13 @@ def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
             f"{held}; {verdict}.")
 
 
+def _readings_map(atlas: dict | None) -> str:
+    """The readings map of ``atlas.json`` (:mod:`softland.study.atlas.readings_map`)."""
+    if atlas is None or "readings" not in atlas:
+        return "*No atlas with a readings map yet: run `nox -s atlas`.*"
+    return readings_map.markdown(atlas["readings"])
+
+
 def _not_decided(row: dict) -> str:
     """A named row's cell for a claim it does not decide: why (no design, or no start)."""
     if row.get("design") != "ok":
@@ -708,6 +716,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),
+        "readings_map": _readings_map(atlas),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from softland.study import claims, paths
+from softland.study.atlas import readings_map
 from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import _B, BASELINE, DIMENSIONS, NOT_VARIED
 from softland.study.atlas.task import PAPER_CLAIMS, configure, version
@@ -292,7 +293,8 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     holds = holds_fraction(rows)
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "versions": versions(rows),
-            "refreshed": refreshed(rows), "rows": rows,
+            "refreshed": refreshed(rows), "readings": readings_map.readings_map(rows),
+            "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
             "holds": holds, "paper_like": paper_like(rows),
             "nearest_reproducing": nearest_reproducing(rows),

@@ -1,0 +1,104 @@
+"""The verdict under every reading: which configurations reproduce every claim.
+
+The atlas's answer rests on three readings of the paper's words (the ledger's
+``readings``): "the constraints" (X, X by a visible amount, or C), "often" (a fraction of
+the steps with u_e != 0) and "a different sign" (the opposite sign, or also q_e = 0).
+:func:`readings_map` decides every claim of every simulated row under each combination,
+with the claims' own rules (:mod:`softland.study.claims`), so a reader sees the map
+rather than the one verdict of the ledger's reading (marked ``ledger``).
+
+A configuration reproduces every claim under a reading when W* exists with W in E(W*),
+C is certified, W* keeps "the constraints" in every trial of both tunings, W = I
+violates them in every trial of both tunings, and W*'s sign fraction reaches the 'often'
+threshold in at least one tuning (the rule of :func:`claims.sign_flips_often`).
+"""
+
+from __future__ import annotations
+
+from softland.study import claims
+from softland.study.atlas.row import OK, AtlasRow
+from softland.study.case_study import CaseStudy
+from softland.study.trials import TUNINGS, by_key
+
+#: The readings of "the constraints": the name of the trial count each one reads.
+CONSTRAINTS = {"X": "violated_X", "X visibly": "violated_X_visible", "C": "left_C"}
+#: The thresholds of 'often' the map is drawn at (fractions of the steps with u_e != 0).
+OFTEN = (0.05, 0.10, 0.15, 0.20, 0.25, 0.33, 0.50)
+#: The readings of "a different sign": the run summary's field each one reads.
+SIGNS = {"opposite": "sign_flip_fraction", "opposite or q_e = 0": "sign_differs_fraction"}
+#: The ledger's reading: X (the claims' default count), ``CaseStudy.often_fraction``, the
+#: opposite sign (:func:`softland.study.trials.sign_flips`).
+LEDGER = ("X", CaseStudy().often_fraction, "opposite")
+
+
+def reproduces_every_claim(row: AtlasRow | dict, constraints: str, often: float,
+                           sign: str) -> bool | None:
+    """Whether ``row`` reproduces every claim under one reading (None: the row did not
+    record the sign reading's fraction, an atlas row stored before it was counted)."""
+    row = AtlasRow.of(row)
+    if row.design != OK or not row.runs:
+        return False
+    if row.claims.get("weight_exists") != claims.REPRODUCED or \
+            row.claims.get("invariant_set_certified") != claims.REPRODUCED:
+        return False
+    runs = by_key(row.runs)
+    count = CONSTRAINTS[constraints]
+    if not claims.designed_rule_keeps_constraints(runs, count).reproduced or \
+            not claims.naive_rule_violates(runs, count).reproduced:
+        return False
+    fractions = [getattr(runs[("designed", t)], SIGNS[sign]) for t in TUNINGS]
+    if any(f is None for f in fractions):
+        return None
+    return max(fractions) >= often
+
+
+def readings_map(rows: list[dict]) -> dict[str, object]:
+    """Every reading's cell: the rows that reproduce every claim (ids), and how many rows
+    could not be decided because they did not record the sign reading.
+
+    Returns ``{"ledger": ..., "constraints": [...], "often": [...], "signs": [...],
+    "cells": [{"constraints", "often", "sign", "count", "ids", "unrecorded"}]}`` over
+    every row given (Sobol points and named rows; a row's id says which).
+    """
+    cells = []
+    for sign in SIGNS:
+        for constraints in CONSTRAINTS:
+            for often in OFTEN:
+                decided = [(r, reproduces_every_claim(r, constraints, often, sign))
+                           for r in rows]
+                ids = sorted(str(r["id"]) for r, ok in decided if ok)
+                cells.append({"constraints": constraints, "often": often, "sign": sign,
+                              "count": len(ids), "ids": ids,
+                              "unrecorded": sum(ok is None for _, ok in decided)})
+    return {"ledger": {"constraints": LEDGER[0], "often": LEDGER[1], "sign": LEDGER[2]},
+            "constraints": list(CONSTRAINTS), "often": list(OFTEN), "signs": list(SIGNS),
+            "rows": len(rows), "cells": cells}
+
+
+def markdown(table: dict, max_ids: int = 3) -> str:
+    """The map as one Markdown table per sign reading: rows the readings of "the
+    constraints", columns the 'often' thresholds; a cell is the count of configurations
+    and up to ``max_ids`` of their ids; the ledger's cell in bold."""
+    ledger = table["ledger"]
+    out = []
+    for sign in table["signs"]:
+        header = ["the constraints"] + [f"often >= {o:.0%}" for o in table["often"]]
+        lines = [f"*A different sign read as: {sign}.*", "",
+                 "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for constraints in table["constraints"]:
+            cells = [c for c in table["cells"]
+                     if c["sign"] == sign and c["constraints"] == constraints]
+            text = []
+            for c in cells:
+                shown = ", ".join(f"`{i}`" for i in c["ids"][:max_ids])
+                more = f" +{c['count'] - max_ids}" if c["count"] > max_ids else ""
+                cell = f"{c['count']}" + (f" ({shown}{more})" if c["count"] else "")
+                if c["unrecorded"]:
+                    cell += f"; {c['unrecorded']} unrecorded"
+                if (constraints, c["often"], sign) == (ledger["constraints"], ledger["often"],
+                                                        ledger["sign"]):
+                    cell = f"**{cell}** (ledger)"
+                text.append(cell)
+            lines.append("| " + " | ".join([constraints] + text) + " |")
+        out.append("\n".join(lines))
+    return "\n\n".join(out)

@@ -1,0 +1,77 @@
+"""The verdict under every reading (softland.study.atlas.readings_map)."""
+
+from __future__ import annotations
+
+import json
+
+from softland.study import paths
+from softland.study.atlas import readings_map as rm
+from softland.study.atlas.row import AtlasRow
+
+
+def _run(controller, tuning, trials=10, violated_X=0, visible=0, left_C=0, flips=0.0,
+         differs=0.0):
+    return {"controller": controller, "tuning": tuning, "trials": trials,
+            "violated_X": violated_X, "violated_X_visible": visible, "left_C": left_C,
+            "reached_target": trials, "max_violation": 0.0, "sign_flip_fraction": flips,
+            "fallback_steps": 0, "corrected_steps": 0, "steps": 100,
+            "mean_time_to_target": 5.0, "sign_differs_fraction": differs, "ran_away": 0}
+
+
+def _row(naive_left_C=10, naive_X=3, flips=0.12, differs=0.4, certified="reproduced"):
+    """W* stays in C; W = I leaves C in every trial but violates X in some: reproduces
+    every claim under "C" up to often = flips (opposite sign), not under "X"."""
+    runs = [_run("designed", "fast", flips=flips, differs=differs),
+            _run("designed", "slow", flips=flips / 2, differs=differs / 2),
+            _run("naive", "fast", left_C=naive_left_C, violated_X=naive_X),
+            _run("naive", "slow", left_C=naive_left_C, violated_X=naive_X)]
+    return {"id": "sobol_x", "values": {}, "design": "ok", "version": "v",
+            "softland_version": "0", "runs": runs,
+            "claims": {"weight_exists": "reproduced", "invariant_set_certified": certified}}
+
+
+def test_a_row_reproduces_every_claim_only_under_the_readings_its_counts_meet():
+    row = _row()
+    assert rm.reproduces_every_claim(row, "C", 0.10, "opposite")
+    assert not rm.reproduces_every_claim(row, "C", 0.15, "opposite")  # 12 % < 15 %
+    assert rm.reproduces_every_claim(row, "C", 0.33, "opposite or q_e = 0")  # 40 %
+    assert not rm.reproduces_every_claim(row, "X", 0.05, "opposite")  # naive: 3 of 10
+    assert not rm.reproduces_every_claim(_row(certified="not reproduced"), "C", 0.05,
+                                         "opposite")
+
+
+def test_a_row_without_the_sign_reading_is_unrecorded_not_false():
+    row = _row()
+    for r in row["runs"]:
+        del r["sign_differs_fraction"]
+    assert rm.reproduces_every_claim(row, "C", 0.05, "opposite or q_e = 0") is None
+    cell = next(c for c in rm.readings_map([row])["cells"]
+                if (c["constraints"], c["often"], c["sign"]) == ("C", 0.05,
+                                                                 "opposite or q_e = 0"))
+    assert cell == {**cell, "count": 0, "ids": [], "unrecorded": 1}
+
+
+def test_the_map_is_monotone_in_often_and_marks_the_ledger():
+    """Raising the 'often' threshold never adds a configuration; the ledger's cell is
+    the claims' own reading (X, CaseStudy.often_fraction, opposite)."""
+    table = rm.readings_map([_row(), _row(flips=0.3), _row(naive_X=10)])
+    for sign in table["signs"]:
+        for constraints in table["constraints"]:
+            counts = [c["count"] for c in table["cells"]
+                      if (c["sign"], c["constraints"]) == (sign, constraints)]
+            assert counts == sorted(counts, reverse=True)
+    assert table["ledger"] == {"constraints": "X", "often": 0.25, "sign": "opposite"}
+    assert "**" in rm.markdown(table) and "(ledger)" in rm.markdown(table)
+
+
+def test_the_committed_atlas_map_agrees_with_its_verdicts():
+    """At the ledger's reading the map counts the rows whose recorded verdicts reproduce
+    every claim (an independent path: the rows' stored claims)."""
+    data = json.loads((paths.DATA / "atlas.json").read_text())
+    cell = next(c for c in data["readings"]["cells"]
+                if (c["constraints"], c["often"], c["sign"]) == ("X", 0.25, "opposite"))
+    every = [r["id"] for r in data["rows"] if AtlasRow.of(r).claims and all(
+        AtlasRow.of(r).claims.get(k) == "reproduced" for k in
+        ("weight_exists", "invariant_set_certified", "designed_keeps_X", "naive_violates_X",
+         "sign_flips_often"))]
+    assert sorted(every) == cell["ids"]
