@@ -20,8 +20,10 @@ shared ``_FEASIBLE`` sentence). Prose never feeds a computation: the tests check
 version survives a reworded reason and changes with a constant.
 
 The modules of a version are given ones and every ``softland`` module they import,
-directly or not (:func:`code_files`); the package ``__init__`` files only re-export and
-are not followed, nor are the modules that key results (:data:`KEYING`).
+directly or not (:func:`code_files`). The package ``__init__`` files only re-export: they
+are not part of a version, but a name imported from a package (``from softland.mpc import
+QuantizedMPC``) is followed to the module its ``__init__`` takes it from. The modules
+that key results (:data:`KEYING`) are not followed.
 ``softland.__version__`` is recorded beside a result, not hashed: a release bump alone
 does not recompute anything.
 
@@ -71,22 +73,58 @@ def _imports(path: Path) -> tuple[str, ...]:
     return _imports_of(path, path.stat().st_mtime_ns)
 
 
+def _base(node: ast.ImportFrom, package: str) -> str:
+    """The absolute module a ``from ... import`` in ``package`` imports from."""
+    base = node.module or ""
+    if node.level:
+        anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+        base = f"{anchor}.{base}" if base else anchor
+    return base
+
+
+def _package_of(path: Path) -> str:
+    return ".".join(["softland", *path.relative_to(_PACKAGE).parent.parts])
+
+
 @functools.cache
 def _imports_of(path: Path, mtime_ns: int) -> tuple[str, ...]:
     del mtime_ns  # part of the cache key only: an edited file is parsed again
     tree = ast.parse(path.read_text(), filename=str(path))
-    package = ".".join(["softland", *path.relative_to(_PACKAGE).parent.parts])
+    package = _package_of(path)
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
-                base = f"{anchor}.{base}" if base else anchor
+            base = _base(node, package)
             out += [base] + [f"{base}.{a.name}" for a in node.names]
         elif isinstance(node, ast.Import):
             out += [a.name for a in node.names]
     return tuple(out)
+
+
+def _reexport(name: str) -> tuple[str, ...]:
+    """For a name imported from a softland package (``softland.mpc.Tuning``), the module
+    its ``__init__`` imports it from and that module's name (``softland.mpc.tuning``,
+    ``softland.mpc.tuning.Tuning``); () for anything else."""
+    package, _, attr = name.rpartition(".")
+    if package != "softland" and not package.startswith("softland."):
+        return ()
+    init = _PACKAGE.joinpath(*package.split(".")[1:], "__init__.py")
+    if not init.is_file():
+        return ()
+    return _reexports_of(init, init.stat().st_mtime_ns).get(attr, ())
+
+
+@functools.cache
+def _reexports_of(init: Path, mtime_ns: int) -> dict[str, tuple[str, ...]]:
+    del mtime_ns  # part of the cache key only: an edited file is parsed again
+    tree = ast.parse(init.read_text(), filename=str(init))
+    package = _package_of(init)
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = _base(node, package)
+            out |= {a.asname or a.name: (base, f"{base}.{a.name}") for a in node.names}
+    return out
 
 
 def code_files(modules: tuple[str, ...] | list[str],
@@ -103,8 +141,8 @@ def code_files(modules: tuple[str, ...] | list[str],
             continue
         path = module_file(module)
         seen[module] = path
-        if path is not None:
-            todo += _imports(path)
+        # A module's imports; for a name of a package, the module it is re-exported from.
+        todo += _imports(path) if path is not None else _reexport(module)
     files = sorted({p for p in seen.values() if p is not None})
     missing = [m for m in modules if seen.get(m) is None]
     if missing:
