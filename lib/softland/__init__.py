@@ -10,7 +10,8 @@ linear plant with a finite input set, one module per mathematical object:
 - :mod:`softland.relaxed_input`: Algorithm 1, the relaxed input set U;
 - :mod:`softland.invariance`: Pre (12), Algorithm 2, its certificate, C_xu (13);
 - :mod:`softland.exact`: the certificate rechecked in exact rational arithmetic;
-- :mod:`softland.mpc`: the MPC (11) as a QP (DAQP, OSQP);
+- :mod:`softland.mpc`: the MPC (11) as a condensed QP, its working-set solver (DAQP), the
+  OSQP backend and the recovery (certificates, projection, fallback);
 - :mod:`softland.simulation`: the closed loop (11) -> (7) -> (6) on a caller's plant;
 - :mod:`softland.plotting`: matplotlib helpers (the ``plot`` extra);
 - :mod:`softland.tolerances`: every numerical threshold, with its reason.

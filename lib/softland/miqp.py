@@ -35,8 +35,8 @@ import numpy as np
 
 from softland.mpc import (
     INF,
+    CondensedQP,
     InfeasibleStateError,
-    QuantizedMPC,
     SolverError,
     Status,
     StepResult,
@@ -56,7 +56,7 @@ class MixedIntegerMPC:
     Parameters
     ----------
     A, B, X, U, tuning, tol
-        As for :class:`softland.mpc.QuantizedMPC` (the same cost and prediction rows).
+        As for :class:`softland.mpc.CondensedQP` (the same cost and prediction rows).
     C_xq : Polytope
         The admissible set of C for an exactly applied input, in (x, u):
         ``softland.invariance.admissible_set(C, model, U, None)``.
@@ -66,13 +66,13 @@ class MixedIntegerMPC:
     Raises
     ------
     ValueError
-        On any argument :class:`QuantizedMPC` refuses, or an invalid Q (see
+        On any argument :class:`CondensedQP` refuses, or an invalid Q (see
         :func:`softland.rounding.validate_input_set`) of the wrong dimension.
     """
 
     def __init__(self, A, B, X: Polytope, U: Polytope, C_xq: Polytope, Q, tuning: Tuning,
                  tol: Tolerances = DEFAULT) -> None:
-        self.qp = QuantizedMPC(A, B, X, U, C_xq, tuning, tol=tol)
+        self.qp = CondensedQP(A, B, X, U, C_xq, tuning, tol=tol)
         Q = validate_input_set(Q)
         if Q.shape[1] != self.qp.m:
             raise ValueError(f"Q must have {self.qp.m} columns (the input dimension), got "
@@ -97,7 +97,7 @@ class MixedIntegerMPC:
 
     def candidates(self, x0) -> np.ndarray:
         """Indices j of Q with (x0, Q[j]) in C_xq (to ``qp_check``)."""
-        x0 = self.qp._state(x0)
+        x0 = self.qp.state(x0)
         r = self.qp.cb - self.qp.Cx @ x0
         return np.flatnonzero(np.all(self._CuQ <= r[:, None] + self.tol.qp_check, axis=0))
 
@@ -133,7 +133,7 @@ class MixedIntegerMPC:
             which says nothing about the state.
         """
         t0 = time.perf_counter()
-        x0 = self.qp._state(x0)
+        x0 = self.qp.state(x0)
         J = self.candidates(x0)
         if not len(J):
             raise InfeasibleStateError(f"no q in Q puts (x0, q) in C_xq at x0 = {x0}")
@@ -166,7 +166,7 @@ class MixedIntegerMPC:
     def cost(self, x0, z) -> float:
         """The QP's objective 1/2 z'Hz + (F x0)'z at stacked inputs z (for comparisons)."""
         z = np.asarray(z, dtype=float)
-        return float(0.5 * z @ self.qp.H @ z + (self.qp.F @ self.qp._state(x0)) @ z)
+        return float(0.5 * z @ self.qp.H @ z + (self.qp.F @ self.qp.state(x0)) @ z)
 
     def by_enumeration(self, x0) -> tuple[np.ndarray, float]:
         """(M) by enumeration: the relaxed QP with u_0 fixed to each candidate (a check).
@@ -182,7 +182,7 @@ class MixedIntegerMPC:
             If DAQP fails on some candidate otherwise: that candidate is undecided, so
             neither the optimum nor infeasibility is known.
         """
-        x0 = self.qp._state(x0)
+        x0 = self.qp.state(x0)
         f, m = self.qp.F @ x0, self.m
         best, best_val = None, np.inf
         for j in self.candidates(x0):

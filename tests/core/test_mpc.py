@@ -22,7 +22,6 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import softland.mpc
 from softland.mpc import InfeasibleStateError, QuantizedMPC, Tuning
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
@@ -320,11 +319,12 @@ def test_constraint_generation_equals_the_full_qp(design, vehicle, agreement_sta
 
 
 class Liar:
-    """A daqp module whose solves lie (claim optimal with a wrong z, or infeasible): both
-    ``daqp.solve`` and the persistent ``daqp.Model``, sharing one count of lies."""
+    """Replacements for ``daqp.solve`` and ``daqp.Model`` whose solves lie (claim optimal
+    with a wrong z, or infeasible), sharing one count of lies."""
 
     def __init__(self, lie: str, times: int):
         self.lie, self.times = lie, times
+        self.honest = daqp.solve
         liar = self
 
         class Model(daqp.Model):
@@ -346,7 +346,12 @@ class Liar:
         return np.zeros(n), 0.0, 1 if self.lie == "optimal" else -1, info
 
     def solve(self, H, f, A, bu, *args, **kw):
-        return self.tell(len(f), len(bu)) or daqp.solve(H, f, A, bu, *args, **kw)
+        return self.tell(len(f), len(bu)) or self.honest(H, f, A, bu, *args, **kw)
+
+    def install(self, monkeypatch) -> None:
+        """Every DAQP solve of the package (the working set's, the recovery's) lies."""
+        monkeypatch.setattr(daqp, "solve", self.solve)
+        monkeypatch.setattr(daqp, "Model", self.Model)
 
 
 @pytest.mark.parametrize("lie", ["optimal", "infeasible"])
@@ -358,17 +363,17 @@ def test_exit_flags_are_never_trusted(design, vehicle, monkeypatch, lie, times):
 
     One lie is absorbed by the cold full-QP solve; three reach the projection of the
     feasibility LP's point, which is only checked for admissibility."""
-    monkeypatch.setattr(softland.mpc, "daqp", Liar(lie, times))
-    mpc = build(design, vehicle, "slow")  # its persistent model lies too
     x = initial_states(CaseStudy(), design.C, np.random.default_rng(2), 1)[0]
-    z = full_qp(mpc, x)
+    z = full_qp(build(design, vehicle, "slow"), x)  # the reference, by an honest DAQP
+    Liar(lie, times).install(monkeypatch)
+    mpc = build(design, vehicle, "slow")  # its persistent model lies too
     res = mpc.step(x)
     assert np.isfinite(res.u0).all() and mpc.violation(x, res.u0) <= QP_CHECK
     expected = {1: {"optimal"}, 3: {"optimal", "corrected"}, 10**6: {"corrected"}}[times]
     assert res.status in expected
     if res.status == "optimal":
         assert np.allclose(res.u0, z[:2], atol=EXACT)
-    monkeypatch.setattr(softland.mpc, "daqp", daqp)  # honest again: the optimum, whatever before
+    monkeypatch.undo()  # honest again: the optimum, whatever before
     assert np.allclose(mpc.step(x).u0, z[:2], atol=EXACT)
 
 
@@ -415,8 +420,8 @@ def test_a_lie_of_the_warm_model_is_caught(design, vehicle):
     xs = initial_states(CaseStudy(), design.C, np.random.default_rng(5), 4)
     for x in xs[:3]:
         mpc.step(x)
-    assert mpc._ready  # the hot path: update + solve on the set-up model
-    mpc._daqp = LyingOnce(mpc._daqp)
+    assert mpc.solver.ready  # the hot path: update + solve on the set-up model
+    mpc.solver.model = LyingOnce(mpc.solver.model)
     x = xs[3]
     z = full_qp(mpc, x)
     res = mpc.step(x)
@@ -439,7 +444,7 @@ def test_an_interrupted_step_leaves_a_usable_controller(design, vehicle, monkeyp
     interrupted = 0
     for x in xs[1:]:
         with monkeypatch.context() as m:
-            m.setattr(mpc, "_kkt", interrupt)
+            m.setattr(mpc.solver, "kkt", interrupt)
             try:
                 mpc.step(x)
             except KeyboardInterrupt:
@@ -460,7 +465,7 @@ def test_copies_and_pickles_are_independent_controllers(design, vehicle):
     for x in xs[:4]:
         mpc.step(x)
     copies = [copy.copy(mpc), copy.deepcopy(mpc), pickle.loads(pickle.dumps(mpc))]
-    assert len({id(c._daqp) for c in (mpc, *copies)}) == 4
+    assert len({id(c.solver.model) for c in (mpc, *copies)}) == 4
     for i, x in enumerate(xs[4:]):
         ctrl = (mpc, *copies)[i % 4]
         assert np.allclose(ctrl.step(x).u0, full_qp(mpc, x)[:2], atol=EXACT)

@@ -77,6 +77,9 @@ def test_prose_edits_keep_every_row_current(tmp_path, what, edits):
     ("a tolerance", {"tolerances.py": (r"100,\n(\s+)\"Cap on Algorithm 2",
                                        r'101,\n\1"Cap on Algorithm 2')}),
     ("a statement of Algorithm 2", {"invariance.py": (r"\ndef ", "\n_EDITED = 1\n\n\ndef ")}),
+    # Imported as `from softland.mpc import QuantizedMPC`: followed through the re-export.
+    ("a statement of the MPC's working-set solver", {"mpc/working_set.py": (
+        r"\ndef ", "\n_EDITED = 1\n\n\ndef ")}),
     ("an error message a row records", {"relaxed_input.py": (
         r'f"Algorithm 1 fails at U_0', 'f"Algorithm 1 failed at U_0')}),
 ])
@@ -90,15 +93,17 @@ def test_the_row_version_covers_what_a_row_runs_and_nothing_else():
     import; not the baselines, plotting, report, the atlas's runner or analysis."""
     files = provenance.code_files(atlas.TASK_MODULES, atlas.NOT_CODE)
     names = {str(f.relative_to(PACKAGE)) for f in files}
-    assert {"mpc.py", "rounding.py", "invariance.py", "synthesis.py", "relaxed_input.py",
-            "simulation.py", "exact.py", "polyhedra.py", "tolerances.py", "study/design.py",
-            "study/closed_loop.py", "study/montecarlo.py", "study/claims.py",
-            "study/vehicle.py", "study/case_study.py", "study/atlas/task.py"} <= names
-    assert not names & {"miqp.py", "plotting.py", "__init__.py", "study/baselines.py",
-                        "study/report.py", "study/figures.py", "study/readings.py",
-                        "study/atlas/runner.py", "study/atlas/analysis.py",
-                        "study/atlas/space.py", "study/atlas/agreement.py",
-                        "study/provenance.py", "study/cache.py"}
+    assert {"mpc/condensed.py", "mpc/working_set.py", "mpc/recovery.py", "mpc/status.py",
+            "mpc/tuning.py", "mpc/controller.py", "rounding.py", "invariance.py",
+            "synthesis.py", "relaxed_input.py", "simulation.py", "exact.py", "polyhedra.py",
+            "tolerances.py", "study/design.py", "study/closed_loop.py",
+            "study/montecarlo.py", "study/claims.py", "study/vehicle.py",
+            "study/case_study.py", "study/atlas/task.py"} <= names
+    assert not names & {"miqp.py", "plotting.py", "__init__.py", "mpc/__init__.py",
+                        "study/baselines.py", "study/report.py", "study/figures.py",
+                        "study/readings.py", "study/atlas/runner.py",
+                        "study/atlas/analysis.py", "study/atlas/space.py",
+                        "study/atlas/agreement.py", "study/provenance.py", "study/cache.py"}
     # What is left out as documentation holds data only: no function or class to run.
     import ast
     import importlib
@@ -136,5 +141,5 @@ def test_an_unknown_module_or_a_bare_string_is_an_error_naming_the_argument():
     with pytest.raises(TypeError, match="exclude: a sequence"):
         provenance.code_version(["softland.mpc"], exclude="softland.polyhedra")
     # A failing call leaves nothing behind: the next one gives the same version.
-    assert provenance.code_version(["softland.mpc"]) == provenance.code_version(
-        ("softland.mpc",))
+    assert provenance.code_version(["softland.mpc.controller"]) == provenance.code_version(
+        ("softland.mpc.controller",))
