@@ -22,7 +22,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from softland.mpc import InfeasibleStateError, QuantizedMPC, Tuning
+from softland.mpc import INF, InfeasibleStateError, QuantizedMPC, Tuning, recovery
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.case_study import CaseStudy
@@ -93,6 +93,92 @@ def test_scalar_fallback_and_projection_outside():
     with pytest.raises(InfeasibleStateError):
         mpc.project_admissible([7.0], [0.0])
     assert mpc.project_admissible([3.5], [1.0])[0] == pytest.approx(0.5, abs=1e-8)
+
+
+def test_scalar_kkt_check_accepts_the_optimum_only():
+    """WorkingSetSolver.kkt: DAQP's optimum and multipliers of the full scalar QP pass at
+    1e-9; the same z moved by 1e-6 fails (stationarity is then off by ~1e-6)."""
+    mpc = scalar_mpc()
+    for x in (-3.9, 0.5, 3.0):  # the clip active below and above, and inactive
+        H, f, G, upper = mpc.qp_data([x])
+        keep = upper < 1e29
+        z, _, flag, info = daqp.solve(H, f, G[keep], upper[keep], np.full(keep.sum(), -1e30),
+                                      np.zeros(keep.sum(), dtype=np.intc))
+        assert flag == 1
+        lam = info["lam"]
+        assert mpc.solver.kkt(z, f, lam, G[keep], upper[keep], 1e-9)
+        assert not mpc.solver.kkt(z + 1e-6, f, lam, G[keep], upper[keep], 1e-9)
+
+
+def test_scalar_one_row_certificate():
+    """recovery.certify_one_row: at |x| > 5 the row |x| <= 5 of C_xu (no u in it) is met by
+    no u in U, an exact certificate; inside, no row is (no claim at x = 3.9)."""
+    mpc = scalar_mpc()
+    with pytest.raises(InfeasibleStateError, match="no u in U meets row 0 of C_xu"):
+        recovery.certify_one_row(mpc.qp, [7.0], mpc.qp.upper(np.array([7.0])))
+    assert recovery.certify_one_row(mpc.qp, [3.9], mpc.qp.upper(np.array([3.9]))) is None
+
+
+# --------------------------------------------------------------------------- condensed QP
+
+@settings(max_examples=30)
+@given(seed=st.integers(0, 2**32 - 1), tuning=st.sampled_from(["fast", "slow"]))
+def test_condensed_qp_is_the_mpc_it_condenses(design, vehicle, seed, tuning):
+    """VEHICLE: for random x_0 and z, (i) Phi x_0 + Gamma z are the states x_1..x_N of the
+    nominal model (11b); (ii) the row blocks X, U, C_xu of G z - g - S x_0 are the
+    residuals of x_k in X, u_k in U and (x_0, u_0) in C_xu (11c)-(11d); (iii)
+    1/2 z'Hz + (F x_0)'z is half the cost (11a) minus its terms in x_0 alone. All to
+    1e-9 relative to the size of the terms (sums of products of O(1e3) numbers)."""
+    case, (A, B) = vehicle
+    qp = build(design, vehicle, tuning).qp
+    n, m, N = qp.n, qp.m, qp.N
+    rng = np.random.default_rng(seed)
+    x0, z = rng.normal(0, 50, n), rng.normal(0, 1, N * m)
+    u = z.reshape(N, m)
+    xs = [x0]
+    for k in range(N):
+        xs.append(A @ xs[-1] + B @ u[k])
+    xs = np.array(xs)
+    pred = (qp.Phi @ x0 + qp.Gamma @ z).reshape(N, n)
+    assert np.allclose(pred, xs[1:], rtol=1e-9, atol=1e-9 * np.abs(xs).max())
+    res = qp.G @ z - qp.g - qp.S @ x0
+    X = case.X
+    scale = 1e-9 * (1.0 + np.abs(xs).max())
+    assert np.allclose(res[qp.rows_x], (xs[1:] @ X.A.T - X.b).ravel(), atol=scale)
+    assert np.allclose(res[qp.rows_u], (u @ qp.U.A.T - qp.U.b).ravel(), atol=1e-12)
+    assert np.allclose(res[qp.rows_c], qp.Cx @ x0 + qp.Cu @ u[0] - qp.cb, atol=scale)
+    Qx, R = qp.tuning.matrices()
+    cost = (sum(x @ Qx @ x for x in xs[1:N]) + xs[N] @ qp.P @ xs[N]
+            + sum(uk @ R @ uk for uk in u))
+    # The terms in x_0 alone: 1/2 (Phi x_0)' Qbar (Phi x_0), Qbar = diag(Q, ..., Q, P).
+    Qbar_Phi_x0 = np.concatenate([Qx @ x for x in (qp.Phi @ x0).reshape(N, n)[:-1]]
+                                 + [qp.P @ (qp.Phi @ x0)[-n:]])
+    const = 0.5 * (qp.Phi @ x0) @ Qbar_Phi_x0
+    condensed = 0.5 * z @ qp.H @ z + (qp.F @ x0) @ z
+    assert condensed == pytest.approx(0.5 * cost - const, rel=1e-9, abs=1e-9 * abs(const))
+
+
+@settings(max_examples=30)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_implied_and_unmeetable_rows_are_decided_by_every_u_in_U(design, vehicle, seed):
+    """VEHICLE: at a random x_0 near C, a C_xu row the QP marks implied (right side >=
+    ``implied``) is met by every vertex of U grown by qp_check (hence by every u the QP
+    returns), exactly; a row below ``lU_tol`` is violated by every vertex of U by more
+    than qp_check, so no u in U meets it: the one-row certificate is sound."""
+    qp = build(design, vehicle, "slow").qp
+    rng = np.random.default_rng(seed)
+    lo, hi = design.C.vertices.min(0), design.C.vertices.max(0)
+    x0 = rng.uniform(lo - 0.2 * (hi - lo), hi + 0.2 * (hi - lo))
+    r = qp.cb - qp.Cx @ x0
+    V = qp.U.vertices * (1.0 + QP_CHECK / np.min(qp.U.b))  # {U.A u <= U.b + qp_check} in it
+    CuV = qp.Cu @ V.T
+    implied = r >= qp.implied
+    assert implied.any()
+    assert np.all(CuV[implied] <= r[implied, None])
+    unmet = r < qp.lU_tol
+    assert np.all(qp.Cu[unmet] @ qp.U.vertices.T > r[unmet, None] + QP_CHECK)
+    _, _, _, upper = qp.qp_data(x0)
+    assert np.array_equal(upper[qp.rows_c] == INF, implied)
 
 
 # --------------------------------------------------------------------------- input checks
