@@ -16,8 +16,10 @@ import softland
 
 ROOT = Path(__file__).resolve().parents[2]
 
-CORE = sorted(m.name for m in pkgutil.iter_modules(softland.__path__)
-              if m.name != "study" and not m.ispkg)
+CORE = sorted(m.name for m in pkgutil.iter_modules(softland.__path__) if m.name != "study")
+# The core's one package, by concept (issue 20): its modules.
+MPC = sorted(m.name for m in pkgutil.iter_modules(
+    [str(Path(softland.__file__).parent / "mpc")]))
 
 
 def _loaded_after(imports: list[str]) -> set[str]:
@@ -34,10 +36,12 @@ def test_core_modules_are_the_expected_objects():
     assert set(CORE) == {"exact", "invariance", "miqp", "mpc", "plotting", "polyhedra",
                          "relaxed_input", "rounding", "simulation", "synthesis", "systems",
                          "tolerances", "vertex_enumeration"}
+    assert set(MPC) == {"condensed", "controller", "osqp_backend", "recovery", "status",
+                        "tuning", "working_set"}
 
 
 def test_no_core_module_loads_the_study():
-    loaded = _loaded_after([f"softland.{m}" for m in CORE])
+    loaded = _loaded_after([f"softland.{m}" for m in CORE] + [f"softland.mpc.{m}" for m in MPC])
     study = sorted(m for m in loaded if m.startswith("softland.study"))
     assert study == [], f"core modules imported {study}"
 
