@@ -99,6 +99,6 @@ def markdown(table: dict, max_ids: int = 3) -> str:
                                                         ledger["sign"]):
                     cell = f"**{cell}** (ledger)"
                 text.append(cell)
-            lines.append("| " + " | ".join([constraints] + text) + " |")
+            lines.append("| " + " | ".join([constraints, *text]) + " |")
         out.append("\n".join(lines))
     return "\n\n".join(out)
