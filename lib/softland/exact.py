@@ -317,6 +317,33 @@ def _invariance_slack(P: _ExactPolytope, keys: list, Ud: tuple[np.ndarray, int],
     return best, ok
 
 
+def _share_float_images(listed: np.ndarray, match: list, missing: set):
+    """Give each repeated listed point to a missing exact vertex with the same float image.
+
+    A listed point is the float of an exact vertex; two listed points that match one exact
+    vertex while another exact vertex rounds to the same floats (to 8 ulp) are the floats
+    of both. Returns the new match, how many listed points still merge, the missing set.
+    """
+    match, missing = list(match), set(missing)
+    images = {k: _float_point(k) for k in missing}
+    seen = set()
+    for i, k in enumerate(match):
+        if k is None:
+            continue
+        if k not in seen:
+            seen.add(k)
+            continue
+        x = listed[i]
+        eps = 8 * np.finfo(float).eps * max(1.0, float(np.max(np.abs(x))))
+        same = [j for j in sorted(missing) if np.max(np.abs(images[j] - x)) <= eps]
+        if same:
+            match[i] = same[0]
+            missing.discard(same[0])
+            seen.add(same[0])
+    matched = [k for k in match if k is not None]
+    return match, len(matched) - len(set(matched)), missing
+
+
 def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                       inputs: np.ndarray, X: Polytope | None = None,
                       cover: PolytopicSystem | None = None,
@@ -385,6 +412,15 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
                                 reason="no vertex matched or C is unbounded",
                                 notes="; ".join(reasons))
     missing = exact - set(matched)
+    if merged and missing:
+        # Distinct exact vertices closer than a float's rounding (C can have edges of
+        # ~1e-16, between nearly coincident rows) have one float image: each of its
+        # listed copies stands for one of them, as the float enumeration listed them.
+        match, merged, missing = _share_float_images(listed, match, missing)
+        reasons = [r for r in reasons if "merge into others" not in r]
+        if merged:
+            reasons.append(f"{merged} listed vertices merge into others")
+        matched = [k for k in match if k is not None]
     stray = set(matched) - exact  # impossible for exact vertices; kept as a guard
     if missing:
         reasons.append(f"{len(missing)} exact vertices are not listed")

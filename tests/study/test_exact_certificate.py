@@ -58,3 +58,19 @@ def test_design_json_records_the_recheck(committed):
     assert rec["vertices"] == exact.vertices
     assert rec["missing_vertices"] == exact.missing_vertices
     assert rec["min_slack"] == pytest.approx(exact.min_slack, rel=1e-12)
+
+
+def test_exact_vertices_with_one_float_image_are_each_listed_once():
+    """Two exact vertices 1e-20 apart round to the same floats: the float enumeration lists
+    that point twice, once for each; the recheck pairs the copies with both vertices
+    instead of calling one copy merged and one vertex missing. A third copy stays merged."""
+    from softland.exact import _share_float_images
+
+    k1, k2 = (1, 2, 3, 1), (10**20 + 1, 2 * 10**20, 3 * 10**20, 10**20)
+    listed = np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
+    match, merged, missing = _share_float_images(listed, [k1, k1], {k2})
+    assert sorted(match) == sorted([k1, k2]) and merged == 0 and missing == set()
+    far = (2, 2, 3, 1)  # a missing vertex with another float image is not taken
+    match, merged, missing = _share_float_images(np.vstack([listed, listed[:1]]),
+                                                 [k1, k1, k1], {k2, far})
+    assert merged == 1 and missing == {far}
