@@ -199,17 +199,19 @@ def inside_solvers():
                 acc[f"{key}_calls"] += 1
         return call
 
-    solve = cp.Problem.solve
+    # cvxpy's Clarabel interface: every solve goes through it, cvxpy's own Problem.solve
+    # and the sliced template problems of softland.synthesis alike.
+    from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
+
+    via_data = CLARABEL.solve_via_data
 
     def clarabel(self, *args, **kwargs):
-        try:
-            return solve(self, *args, **kwargs)
-        finally:
-            if self.solver_stats is not None and self.solver_stats.solve_time is not None:
-                acc["clarabel_s"] += self.solver_stats.solve_time
-                acc["clarabel_solves"] += 1
+        result = via_data(self, *args, **kwargs)
+        acc["clarabel_s"] += float(result.solve_time)
+        acc["clarabel_solves"] += 1
+        return result
 
-    patches = [(cp.Problem, "solve", clarabel),
+    patches = [(CLARABEL, "solve_via_data", clarabel),
                (highspy.Highs, "run", timed(highspy.Highs.run, "highs"))]
     patches += [(polyhedra, name, timed(getattr(polyhedra, name), "qhull"))
                 for name in ("HalfspaceIntersection", "ConvexHull")]
