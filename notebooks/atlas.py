@@ -39,7 +39,7 @@
 import matplotlib.pyplot as plt
 
 from softland.study import atlas, cases, paths
-from softland.study.figures import figure_atlas
+from softland.study.figures import figure_atlas, figure_exclusion
 
 data = atlas.load()
 print("atlas.json:", "missing: run `nox -s atlas`" if data is None else
@@ -119,4 +119,22 @@ if data is not None:
     choice = atlas.figure_choice(data["rows"])
     fig = figure_atlas(data, tuple(choice), choice, {d.name: d for d in atlas.DIMENSIONS})
     fig.savefig(paths.figure("atlas"), dpi=150)
+    plt.show()
+
+# %% [markdown]
+# ## Why the claims exclude each other
+#
+# Fig. 2(b) needs W = I to violate X in every trial (the right edge), Fig. 3 needs W* to
+# flip q_e 'often' (above the dashed line): no row sits in that corner. The counts behind
+# the figure (`atlas.exclusion`, also in `atlas.json`): how many rows reach each claim,
+# and both fractions by the size of U (Algorithm 1's k) and by k_e/k_a.
+
+# %%
+if data is not None:
+    exclusion = data.get("exclusion") or atlas.exclusion(data["rows"])
+    print({k: v for k, v in exclusion.items() if not isinstance(v, dict)})
+    print("by the size of U:", exclusion["by_U"])
+    print("by k_e/k_a quartile:", exclusion["by_k_e_over_k_a"])
+    fig = figure_exclusion({**data, "exclusion": exclusion})
+    fig.savefig(paths.figure("atlas_exclusion"), dpi=150)
     plt.show()

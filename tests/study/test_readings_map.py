@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from softland.study import paths
 from softland.study.atlas import readings_map as rm
 from softland.study.atlas.row import AtlasRow
@@ -75,3 +77,24 @@ def test_the_committed_atlas_map_agrees_with_its_verdicts():
         ("weight_exists", "invariant_set_certified", "designed_keeps_X", "naive_violates_X",
          "sign_flips_often"))]
     assert sorted(every) == cell["ids"]
+
+
+def test_the_exclusion_counts_are_the_rows_counted_directly():
+    """atlas.exclusion against a direct count over synthetic rows (a failed row and a row
+    without runs are left out)."""
+    from softland.study.atlas import analysis
+
+    rows = [_row(naive_X=10, flips=0.05), _row(naive_X=0, flips=0.3), _row(naive_X=3),
+            {"id": "f", "values": {}, "design": "failed", "error": "InvarianceError",
+             "reason": "InvarianceError: x", "runs": [], "claims": {}}]
+    for r, k, ratio in zip(rows, (0, 3, 1), (0.1, 0.5, 0.3)):
+        r["algorithm1_k"], r["values"] = k, {"k_e_over_k_a": ratio}
+    e = analysis.exclusion(rows, often=0.25)
+    assert e["rows"] == 3
+    assert (e["naive_violates_X_some"], e["naive_violates_X_every"]) == (2, 1)
+    assert (e["flips_often"], e["flips_10"]) == (1, 2)
+    assert (e["both_some_and_10"], e["both_every_and_10"]) == (1, 0)
+    assert e["by_U"]["k <= 1"]["rows"] == 2 and e["by_U"]["k >= 2"]["rows"] == 1
+    assert e["by_U"]["k >= 2"]["flips"] == pytest.approx(0.3)
+    assert analysis.naive_crossings_and_flips(rows[0]) == (1.0, 0.05)
+    assert analysis.naive_crossings_and_flips(rows[3]) is None

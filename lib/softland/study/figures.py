@@ -244,3 +244,63 @@ def figure_baselines(data: dict):
             ax.scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
             ax.legend(fontsize=7, loc="best")
     return fig
+
+
+def figure_exclusion(atlas: dict):
+    """Why no configuration holds every claim: per simulated atlas row, the fraction of
+    W = I's trials (both tunings) that violate X against W*'s sign-flip fraction (the
+    larger tuning's), coloured (a) by Algorithm 1's k (the size of U) and (b) by k_e/k_a;
+    triangles have time-varying parameters, hollow markers hold the last input after
+    leaving C. The claims of Fig. 2(b) and Fig. 3 together need a point at the right edge
+    (every trial) and above the 'often' line: the shaded corner."""
+    from softland.study.atlas import naive_crossings_and_flips
+
+    pts = [(r, p) for r in atlas["rows"] if (p := naive_crossings_and_flips(r)) is not None]
+    often = atlas["exclusion"]["often"]
+    x = np.array([p[0] for _, p in pts])
+    y = 100 * np.array([p[1] for _, p in pts])
+    k = np.array([r.get("algorithm1_k") or 0 for r, _ in pts], dtype=float)
+    ratio = np.array([float(r["values"].get("k_e_over_k_a", np.nan)) for r, _ in pts])
+    tv = np.array([bool(r["values"].get("time_varying")) for r, _ in pts])
+    hold = np.array([r["values"].get("after_exit") == "hold" for r, _ in pts])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True, constrained_layout=True)
+    colourings = [(k, "Algorithm 1's k (larger: a larger U)", "viridis", None),
+                  (ratio, "k_e / k_a (electric over pneumatic gain)", "plasma",
+                   matplotlib.colors.LogNorm())]
+    for ax, (c, label, cmap, norm), title in zip(axes, colourings, ("(a)", "(b)")):
+        ax.axvspan(0.98, 1.02, ymin=0, ymax=1, color="0.92", zorder=0)
+        ax.axhline(100 * often, color="k", lw=0.8, ls="--")
+        ax.axhline(10, color="0.5", lw=0.8, ls=":")
+        sc = None
+        for marker, m_tv in (("o", False), ("^", True)):
+            for filled in (True, False):
+                sel = (tv == m_tv) & (hold != filled)
+                if not sel.any():
+                    continue
+                kw = {"c": c[sel], "cmap": cmap, "norm": norm} if filled else {
+                    "facecolors": "none", "edgecolors": plt.get_cmap(cmap)(
+                        (norm or matplotlib.colors.Normalize(np.nanmin(c), np.nanmax(c)))(
+                            c[sel]))}
+                if not filled:
+                    ax.scatter(x[sel], y[sel], marker=marker, s=30, lw=1.0, **kw)
+                else:
+                    sc = ax.scatter(x[sel], y[sel], marker=marker, s=30, edgecolors="none",
+                                    vmin=None if norm else np.nanmin(c),
+                                    vmax=None if norm else np.nanmax(c), **kw)
+        if sc is not None:
+            fig.colorbar(sc, ax=ax, label=label)
+        ax.set_xlabel("W = I: fraction of trials that violate X (both tunings)")
+        ax.set_title(f"{title} coloured by {label.split(' (')[0]}", fontsize=10)
+        ax.set_xlim(-0.03, 1.03)
+        ax.text(1.0, 100 * often, f"'often' = {often:.0%} (ledger)", ha="right", va="bottom",
+                fontsize=7)
+        ax.text(1.0, 10, "10 %", ha="right", va="bottom", fontsize=7, color="0.4")
+    axes[0].set_ylabel("W*: steps with q_e of opposite sign to u_e [%]")
+    handles = [matplotlib.lines.Line2D([], [], ls="", marker="o", color="0.3",
+                                       label="parameters fixed per trial"),
+               matplotlib.lines.Line2D([], [], ls="", marker="^", color="0.3",
+                                       label="parameters redrawn every step"),
+               matplotlib.lines.Line2D([], [], ls="", marker="o", mfc="none", color="0.3",
+                                       label="after leaving C: hold the last input")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
+    return fig

@@ -610,6 +610,45 @@ def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
             f"{held}; {verdict}.")
 
 
+def _exclusion(atlas: dict | None) -> str:
+    """Why the claims exclude each other: the paragraph over ``atlas.json``'s
+    ``exclusion`` (:func:`softland.study.atlas.exclusion`) and its figure."""
+    if atlas is None or not (e := atlas.get("exclusion")) or not e.get("rows"):
+        return "*No atlas with the exclusion counts yet: run `nox -s atlas`.*"
+    u, q = e["by_U"], e["by_k_e_over_k_a"]
+    q1, q4 = q["quartile 1"], q["quartile 4"]
+    edges = e["k_e_over_k_a_quartile_edges"]
+    return "\n".join([
+        "![W = I's X violations against W*'s sign flips over the atlas]"
+        "(../figures/atlas_exclusion.png)", "",
+        f"Of the {e['rows']} simulated configurations, W = I violates X in some trial in "
+        f"{e['naive_violates_X_some']} and in every trial (Fig. 2(b) as printed) in "
+        f"{e['naive_violates_X_every']}; W* flips q_e in at least {e['often']:.0%} of the "
+        f"steps (the ledger's 'often') in {e['flips_often']} and in at least 10 % in "
+        f"{e['flips_10']}. {e['both_some_and_10']} configurations have both some violation "
+        f"by W = I and flips of at least 10 %, {e['both_every_and_10']} have a violation in "
+        "every trial together with flips of at least 10 %. Over the configurations the two "
+        f"fractions are hardly related (correlation {e['correlation']:+.2f}): what excludes "
+        "the claims is that each is rare at the strength the paper states it, and the "
+        "few configurations where W = I violates X in every trial are not among those "
+        "where W* flips.",
+        "",
+        f"Two dimensions pull them apart. A small U (Algorithm 1's k <= 1, "
+        f"{u['k <= 1']['rows']} configurations) goes with more violations by W = I "
+        f"({u['k <= 1']['naive_violates_X']:.1%} of its trials against "
+        f"{u['k >= 2']['naive_violates_X']:.1%} for k >= 2) and fewer flips by W* "
+        f"({u['k <= 1']['flips']:.1%} of the steps against {u['k >= 2']['flips']:.1%}). "
+        f"The gain ratio k_e/k_a moves the flips most: in its lowest quartile (below "
+        f"{edges[0]:.3g}) W* flips {q1['flips']:.1%} of the steps, in its highest (above "
+        f"{edges[2]:.3g}) {q4['flips']:.1%}, while W = I's violations do not fall with it "
+        f"({q1['naive_violates_X']:.1%} and {q4['naive_violates_X']:.1%} of its trials; "
+        "not monotone in between). These are associations over the atlas's space, not a "
+        "tested mechanism. Our reading, not checked here: a larger U lets the MPC request "
+        "inputs farther outside conv(Q), where rounding is more likely to change q_e's "
+        "sign, and a weak electric actuator makes W* weigh the electric channel's error "
+        "lightly, so that trading its sign costs little."])
+
+
 def _readings_map(atlas: dict | None) -> str:
     """The readings map of ``atlas.json`` (:mod:`softland.study.atlas.readings_map`)."""
     if atlas is None or "readings" not in atlas:
@@ -717,6 +756,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),
         "readings_map": _readings_map(atlas),
+        "exclusion": _exclusion(atlas),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),

@@ -21,7 +21,7 @@ from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import _B, BASELINE, DIMENSIONS, NOT_VARIED
 from softland.study.atlas.task import PAPER_CLAIMS, configure, version
 from softland.study.case_study import CaseStudy
-from softland.study.trials import by_key
+from softland.study.trials import TUNINGS, by_key
 
 
 def distance(values: dict[str, object]) -> float:
@@ -281,6 +281,58 @@ def figure_choice(rows: list[dict], count: int = 3) -> dict[str, list[str]]:
             for c in shown[:count]}
 
 
+def naive_crossings_and_flips(row: AtlasRow | dict) -> tuple[float, float] | None:
+    """(fraction of W = I's trials, both tunings, that violate X; W*'s sign-flip fraction,
+    the larger of the two tunings): the two numbers whose claims no row holds together.
+    None for a row without a Monte Carlo."""
+    row = AtlasRow.of(row)
+    if row.design != OK or not row.runs:
+        return None
+    runs = by_key(row.runs)
+    naive = [runs[("naive", t)] for t in TUNINGS]
+    return (sum(r.violated_X for r in naive) / sum(r.trials for r in naive),
+            max(runs[("designed", t)].sign_flip_fraction for t in TUNINGS))
+
+
+def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]:
+    """Why the claims exclude each other, in numbers over the simulated rows.
+
+    How many rows have W = I violate X in some trial and in every trial, how many have W*
+    flip at least ``often`` (default: the ledger's) and 10 % of the steps, how many both;
+    the correlation of the two fractions over the rows; and both fractions' means per
+    level of Algorithm 1's k (the size of U) and per quartile of k_e/k_a (the dimension that
+    moves the flips most, :func:`dimension_effects`).
+    """
+    often = CaseStudy().often_fraction if often is None else often
+    pairs = [(r, p) for r in rows if (p := naive_crossings_and_flips(r)) is not None]
+    if not pairs:
+        return {"rows": 0}
+    x = np.array([p[0] for _, p in pairs])
+    y = np.array([p[1] for _, p in pairs])
+    k = np.array([AtlasRow.of(r).algorithm1_k for r, _ in pairs], dtype=float)
+    ratio = np.array([float({**BASELINE, **r["values"]}["k_e_over_k_a"]) for r, _ in pairs])
+
+    def means(mask) -> dict[str, float | None]:
+        if not mask.any():  # an empty group has no mean
+            return {"rows": 0, "naive_violates_X": None, "flips": None}
+        return {"rows": int(mask.sum()), "naive_violates_X": float(x[mask].mean()),
+                "flips": float(y[mask].mean())}
+
+    edges = np.quantile(ratio, [0.25, 0.5, 0.75])
+    quart = np.searchsorted(edges, ratio, side="right")
+    small_U = k <= 1
+    return {"rows": len(pairs), "often": often,
+            "naive_violates_X_some": int(np.sum(x > 0)),
+            "naive_violates_X_every": int(np.sum(x == 1)),
+            "flips_often": int(np.sum(y >= often)), "flips_10": int(np.sum(y >= 0.10)),
+            "both_some_and_10": int(np.sum((x > 0) & (y >= 0.10))),
+            "both_every_and_10": int(np.sum((x == 1) & (y >= 0.10))),
+            "correlation": float(np.corrcoef(x, y)[0, 1]) if len(x) > 2 else float("nan"),
+            "by_U": {"k <= 1": means(small_U), "k >= 2": means(~small_U)},
+            "by_k_e_over_k_a": {f"quartile {q + 1}": means(quart == q) for q in range(4)},
+            "k_e_over_k_a_quartile_edges": edges.tolist()}
+
+
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
     # The rows' own task times: the atlas's cost, whichever run (or resumed runs) made them;
@@ -294,6 +346,7 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "versions": versions(rows),
             "refreshed": refreshed(rows), "readings": readings_map.readings_map(rows),
+            "exclusion": exclusion(rows),
             "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
             "holds": holds, "paper_like": paper_like(rows),
