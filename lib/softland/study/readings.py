@@ -215,6 +215,35 @@ READINGS: tuple[dict[str, str], ...] = (
     },
     {
         "kind": "gap",
+        "passage": "Fig. 2(b) and Fig. 3: the paper's figures, where the atlas finds their "
+                   "claims",
+        "reading": "three selection rules, each over the designed and simulated atlas rows "
+                   "(Sobol points and named rows), ties broken by the normalized distance "
+                   "to the baseline (as for the paper-like configuration), then by id: "
+                   "(a) 'Fig. 2 as printed': among the rows where W* keeps X in every trial "
+                   "of both tunings, the one where W = I crosses X's edge visibly (by more "
+                   "than visible_violation) in the most trials, runaways (trials that end "
+                   "beyond X by more than visible_violation) not counted as crossings; "
+                   "(b) 'Fig. 3 as printed': among the rows where W* keeps X in every "
+                   "trial, the one where W*'s sign-flip fraction (the larger tuning's) is "
+                   "largest, its Fig. 3 trial chosen by fig3_rule; (c) 'every claim': the "
+                   "rows that reproduce every claim under the most permissive reading of "
+                   "the readings map (atlas.readings_map: the reading with the most such "
+                   "rows; among equally many, the ledger's reading of 'the constraints' "
+                   "first, then the higher 'often', then the opposite sign), the nearest "
+                   "to the baseline drawn. The baseline's own Fig. 3 trial follows fig3_rule "
+                   "too. Each is drawn beside the baseline with one line: which claim it "
+                   "shows, which it misses",
+        "reason": "written on 2026-12-19, after the atlas's rows were seen (the issue that "
+                  "asks for these figures quotes their counts), but before any of these "
+                  "cases was drawn or its trials looked at; the rules name what each "
+                  "figure must show (a visible edge crossing, not a runaway; the most "
+                  "flips; every claim), so the choice follows the claim and not the look "
+                  "of a plot. The baseline's first seeded slow trial shows 0 % flips and "
+                  "cannot illustrate Fig. 3's claim",
+    },
+    {
+        "kind": "gap",
         "passage": "Sec. 4: the baseline's X_rci bound |x_q| <= 1.5 and gamma_max = 0.6 1/s, "
                    "which the atlas's issue calls unphysical (|x_q| <= 1 is invariant under "
                    "commands in [-1, 1]; 0.6 1/s allows 31 m/s at 50 m)",
