@@ -52,11 +52,11 @@ def test_the_subprocess_formula_is_the_atlas_version(tmp_path):
         r'"sample period \[s\] \(ledger 0.5\): each rounding error acts for dt"',
         '"the sample period, reworded"')}),
     ("a named row's why", {"study/atlas/space.py": (
-        r'"the old sweep\'s U_0 row"', '"U_0, as the sweep had it"')}),
+        r'"U = U_0 = conv\(Q\): Algorithm 1 stopped at k = 0"', '"U_0, as the sweep had it"')}),
     ("a ledger reason", {"study/case_study.py": (
         r'"sample period: a quarter of tau_a; "', '"the sample period, a quarter of tau_a; "')}),
     ("the ledger's shared sentence", {"study/case_study.py": (
-        r'"\(Algorithm 1 passes at U_0\); a starting point', '"(it passes at U_0); a start')}),
+        r'"at U_0\); a starting point', '"at U_0); a start')}),
     ("a docstring and a comment", {"invariance.py": (r'"""', '"""Reworded. ')}),
     ("a tolerance's reason", {"tolerances.py": (
         r'"Cap on Algorithm 2 \(the case study converges in ~27\)."', '"A cap."')}),

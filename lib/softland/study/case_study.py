@@ -36,8 +36,8 @@ def _report(value, unit: str, equation: str, reason: str):
 
 
 _FEASIBLE = (
-    "the configuration that the foundation issue reports feasible for the whole design "
-    "(Algorithm 1 passes at U_0); a starting point, not tuned to make a claim hold"
+    "a configuration for which the whole offline design is feasible (Algorithm 1 passes "
+    "at U_0); a starting point, not tuned to make a claim hold"
 )
 
 
@@ -56,7 +56,7 @@ class CaseStudy:
     k_a_max: float = _p(44.0, "kN", "(14b)", "see k_a_min")
     k_e_min: float = _p(
         9.0, "kN", "(14b)", "electric actuator: a quarter of the pneumatic authority, "
-        "+-10 %; with k_e in [18, 22] kN the foundation issue found W_0 outside E(W_0*)")
+        "+-10 %; with k_e in [18, 22] kN, W_0 lies outside E(W_0*) (Algorithm 1 fails at U_0)")
     k_e_max: float = _p(11.0, "kN", "(14b)", "see k_e_min")
     tau_a: float = _p(
         2.0, "s", "(14a)", "slow pneumatic actuator (four samples); taken as exactly known "
@@ -105,8 +105,8 @@ class CaseStudy:
     start_positions: tuple[float, float] = _online(
         (-50.0, -30.0), "m", "Monte Carlo", "landings start 30-50 m before the target, far "
         "from it and well inside X_rci (y >= -100 m)")
-    trials: int = _online(100, "1", "Monte Carlo", "the closed-loop issue asks at least 100 "
-                     "seeded trials per (rounding rule, tuning)")
+    trials: int = _online(100, "1", "Monte Carlo", "100 seeded trials per (rounding rule, "
+                     "tuning): a violation in 1 % of the trials shows with probability 63 %")
     sweep_trials: int = _online(50, "1", "sweep", "trials per (rule, tuning) in each sweep "
                                 "configuration: each one also reruns the whole design")
     max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "

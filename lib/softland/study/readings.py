@@ -245,11 +245,11 @@ READINGS: tuple[dict[str, str], ...] = (
     {
         "kind": "gap",
         "passage": "Sec. 4: the baseline's X_rci bound |x_q| <= 1.5 and gamma_max = 0.6 1/s, "
-                   "which the atlas's issue calls unphysical (|x_q| <= 1 is invariant under "
+                   "which look unphysical (|x_q| <= 1 is invariant under "
                    "commands in [-1, 1]; 0.6 1/s allows 31 m/s at 50 m)",
         "reading": "the baseline keeps 1.5 and 0.6; the physical values are atlas rows "
                    "('|x_q| <= 1.0', 'gamma_max = 0.2'), and the Sobol design spans gamma_max "
-                   "0.1-0.9 1/s (gamma_min times gamma_ratio), a superset of the issue's "
+                   "0.1-0.9 1/s (gamma_min times gamma_ratio), a superset of "
                    "0.12-0.6. Decided on 2026-12-17, with 208 of 266 rows stored, in which "
                    "both rows reproduce the same claims of the paper as the baseline ("
                    "'|x_q| <= 1.0' also loses the baseline's partial 'W = I leaves C')",
@@ -261,7 +261,7 @@ READINGS: tuple[dict[str, str], ...] = (
     },
     {
         "kind": "gap",
-        "passage": "the atlas's issue: 'the fractions of the space in which each claim holds'",
+        "passage": "the atlas's question: 'the fractions of the space in which each claim holds'",
         "reading": "the fraction over the Sobol points only (the 10 named rows sit at or near "
                    "the baseline and would weight it); each claim out of the points that "
                    "decide it: a failed design counts as 'not reproduced' for the claim its "

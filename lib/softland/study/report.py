@@ -291,8 +291,8 @@ def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> st
             f"{sum(r['steps'] for r in (*mc['runs'], *mc['runs_time_varying']))} steps of "
             "both Monte Carlos. The restricted QP is kept in one persistent DAQP model (set "
             "up again only when the working set changes), but its exit flag is never taken on "
-            "trust: version 0.1.0 trusted it, the model reported 'optimal' on QPs that are "
-            "infeasible, and such steps were counted as corrected; they are now fallbacks."]
+            "trust: a persistent model can report 'optimal' on a QP that is infeasible, so "
+            "every answer is checked, and such a step is a fallback."]
     if bench:
         be = bench["default_backend"]
         step, target = bench["mpc_step"][be]["median_us"], bench["targets"]["mpc_step_median_us"]
@@ -374,7 +374,7 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
                      f"{bench['montecarlo']['seconds']:.1f}", f"{t['montecarlo_s']:g}",
                      met(bench["montecarlo"]["seconds"], t["montecarlo_s"])])
         out += [f"Measured by `nox -s bench` (softland {bench['softland_version']}, Python "
-                f"{bench['python']}, {bench['machine']}); the targets are the issues':", "",
+                f"{bench['python']}, {bench['machine']}); the targets:", "",
                 _table(["measure", "value", "target", ""], rows)]
         # A NaN (no such run) compares false both ways: no sentence rather than a wrong one.
         verdict = None if not inside else (

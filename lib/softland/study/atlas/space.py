@@ -142,25 +142,25 @@ class NamedRow(NamedTuple):
 
 
 def named_rows() -> list[NamedRow]:
-    """The baseline, the old sweep's one-factor slice (intervals scaled around their own
+    """The baseline, the one-factor sensitivity sweep (intervals scaled around their own
     widths, as the sweep meant), and the questioned baseline values."""
     return [
         NamedRow("baseline", {}, "the ledger's values"),
         NamedRow("sweep: U = conv(Q)", {"relaxed_input": "conv_q"},
-                 "the old sweep's U_0 row"),
+                 "U = U_0 = conv(Q): Algorithm 1 stopped at k = 0"),
         NamedRow("sweep: gamma_max = 0.4", {"gamma_ratio": 0.4 / 0.15},
-                 "the old sweep's narrower cone"),
+                 "a narrower cone from above"),
         NamedRow("sweep: gamma_min = 0.25", {"gamma_min": 0.25, "gamma_ratio": 0.6 / 0.25},
-                 "the old sweep's narrower cone from below (outside the atlas's gamma_min "
+                 "a narrower cone from below (outside the atlas's gamma_min "
                  "range; gamma_max stays 0.6)"),
         NamedRow("sweep: intervals x 0.5",
                  {"m_width": 0.05, "b_width": 0.1, "gain_width": 0.05},
-                 "half of every interval's own half-width (the old sweep quartered b's)"),
+                 "half of every interval's own half-width"),
         NamedRow("sweep: intervals x 1.5",
                  {"m_width": 0.15, "b_width": 0.3, "gain_width": 0.15},
-                 "1.5 times every interval's own half-width (the old sweep shrank b's)"),
-        NamedRow("sweep: dt = 0.25 s", {"dt": 0.25}, "the old sweep's shorter sample period"),
-        NamedRow("sweep: dt = 1 s", {"dt": 1.0}, "the old sweep's longer sample period"),
+                 "1.5 times every interval's own half-width"),
+        NamedRow("sweep: dt = 0.25 s", {"dt": 0.25}, "a shorter sample period"),
+        NamedRow("sweep: dt = 1 s", {"dt": 1.0}, "a longer sample period"),
         NamedRow("gamma_max = 0.2", {"gamma_ratio": 0.2 / 0.15},
                  "a physical upper edge: 10 m/s at 50 m"),
         NamedRow("|x_q| <= 1.0", {"_rci_xq_max": 1.0},
