@@ -27,7 +27,8 @@ class Dimension:
     """One choice the paper leaves open: its range or levels, its scale, and why.
 
     ``scale`` is 'linear', 'log' or 'integer' (a continuous range ``[low, high]``) or
-    'factor' (one of ``levels``). ``baseline`` is the ledger's value.
+    'factor' (one of ``levels``). ``baseline`` is the ledger's value. ``label`` is its
+    name for a reader, with the unit in brackets (a figure's axis label).
     """
 
     name: str
@@ -37,6 +38,7 @@ class Dimension:
     low: float | None = None
     high: float | None = None
     levels: tuple = ()
+    label: str = ""
 
     def value(self, t: float):
         """The value at the unit-cube coordinate t in [0, 1)."""
@@ -68,52 +70,70 @@ _SLOW_Q, _R = _B.tuning_slow[0], _B.tuning_slow[1]
 DIMENSIONS: tuple[Dimension, ...] = (
     Dimension("gamma_min", "linear", "slowest allowed approach (4): 0.08-0.2 1/s brackets "
               "the ledger's 0.15; below 0.08 a 50 m landing takes over 10 min", 0.15,
-              0.08, 0.2),
+              0.08, 0.2,
+              label=r"slowest approach $\gamma_{min}$ [1/s]"),
     Dimension("gamma_ratio", "log", "fastest over slowest allowed approach, "
               "gamma_max / gamma_min (4): sampled as a ratio so that every point has "
               "gamma_max > gamma_min (sampling gamma_max on its own gave 8 of 256 invalid "
               "cones); 1.25-4.5 spans gamma_max = 0.1-0.9 1/s. The ledger's 0.6 / 0.15 = 4 "
               "allows 31 m/s at 50 m, which 1 m/s^2 of braking cannot use, so X's upper edge "
               "binds only near the target; gamma_max 0.12-0.3 is the physical range",
-              0.6 / 0.15, 1.25, 4.5),
+              0.6 / 0.15, 1.25, 4.5,
+              label=r"approach ratio $\gamma_{max}/\gamma_{min}$ [-]"),
     Dimension("relaxed_input", "factor", "which U_k Algorithm 1 returns (the ledger's "
               "relaxed_input): the paper's literal reading, U_0, or ours", "last_passing",
-              levels=("last_passing", "conv_q", "first_failing")),
+              levels=("last_passing", "conv_q", "first_failing"),
+              label=r"relaxed input set $\mathcal{U}_k$ (Algorithm 1)"),
     Dimension("position_over_velocity", "log", "the slow tuning's weight on position over "
               "that on velocity (ledger 1e-3; the fast tuning weighs position only): from "
-              "creeping to rushing", _SLOW_Q[0] / _SLOW_Q[1], 1e-4, 1e2),
+              "creeping to rushing", _SLOW_Q[0] / _SLOW_Q[1], 1e-4, 1e2,
+              label="slow tuning: position / velocity weight [-]"),
     Dimension("R", "log", "input weight of both tunings (geometric mean of R_e, R_a; "
               "ledger 1e-3): cheap to expensive inputs relative to a unit position error",
-              math.sqrt(_R[0] * _R[1]), 1e-4, 1e-1),
+              math.sqrt(_R[0] * _R[1]), 1e-4, 1e-1,
+              label="input weight $R$ (both tunings) [-]"),
     Dimension("R_e_over_R_a", "log", "electric over pneumatic input weight (ledger 1): the "
               "MPC's preference between the actuators, which Fig. 3's sign flips depend on",
-              _R[0] / _R[1], 0.1, 100.0),
+              _R[0] / _R[1], 0.1, 100.0,
+              label="input weight ratio $R_e/R_a$ [-]"),
     Dimension("N", "integer", "horizon [samples] (ledger 10): from shorter than tau_a/dt to "
-              "several pneumatic time constants", _B.horizon, 5, 30),
+              "several pneumatic time constants", _B.horizon, 5, 30,
+              label="MPC horizon $N$ [samples]"),
     Dimension("start_distance", "log", "distance to go at the start [m]: positions drawn in "
               "[-d, -0.6 d] (ledger d = 50: -50 to -30 m); X_rci reaches -max(100, 2 d)",
-              -_B.start_positions[0], 10.0, 100.0),
+              -_B.start_positions[0], 10.0, 100.0,
+              label="distance to go at the start [m]"),
     Dimension("start_speed", "factor", "initial speed within C's velocity interval (ledger "
               "start_speed): the middle half, the upper quarter, or C's upper boundary",
-              _B.start_speed, levels=("middle_half", "upper_quarter", "upper_boundary")),
+              _B.start_speed, levels=("middle_half", "upper_quarter", "upper_boundary"),
+              label=r"initial speed within $\mathcal{C}$"),
     Dimension("tau_a", "log", "pneumatic time constant [s] (ledger 2): flips grow as tau_a/dt "
-              "shrinks", _B.tau_a, 0.1, 3.0),
+              "shrinks", _B.tau_a, 0.1, 3.0,
+              label=r"pneumatic time constant $\tau_a$ [s]"),
     Dimension("dt", "log", "sample period [s] (ledger 0.5): each rounding error acts for dt",
-              _B.dt, 0.1, 1.0),
+              _B.dt, 0.1, 1.0,
+              label=r"sample period $\Delta t$ [s]"),
     Dimension("k_e_over_k_a", "linear", "electric over pneumatic authority (ledger 0.25); the "
-              "pneumatic gain stays 40 kN nominal", 0.25, 0.1, 0.5),
+              "pneumatic gain stays 40 kN nominal", 0.25, 0.1, 0.5,
+              label="electric / pneumatic gain $k_e/k_a$ [-]"),
     Dimension("m_width", "linear", "relative half-width of the mass interval (ledger 0.1)",
-              0.1, 0.05, 0.3),
+              0.1, 0.05, 0.3,
+              label="mass uncertainty, relative half-width [-]"),
     Dimension("b_width", "linear", "relative half-width of the friction interval (ledger "
-              "0.2)", 0.2, 0.2, 0.5),
+              "0.2)", 0.2, 0.2, 0.5,
+              label="friction uncertainty, relative half-width [-]"),
     Dimension("gain_width", "linear", "relative half-width of both actuator gains' intervals "
-              "(ledger 0.1)", 0.1, 0.05, 0.2),
+              "(ledger 0.1)", 0.1, 0.05, 0.2,
+              label="actuator gain uncertainty, relative half-width [-]"),
     Dimension("parameter_sampling", "factor", "how the true plants are drawn (ledger "
-              "parameter_sampling)", _B.parameter_sampling, levels=("uniform", "vertices")),
+              "parameter_sampling)", _B.parameter_sampling, levels=("uniform", "vertices"),
+              label="how the true plants are drawn"),
     Dimension("time_varying", "factor", "true parameters fixed per trial or redrawn every "
-              "step (xi time-varying, as (6) allows)", False, levels=(False, True)),
+              "step (xi time-varying, as (6) allows)", False, levels=(False, True),
+              label="true parameters redrawn every step"),
     Dimension("after_exit", "factor", "what the controller does where (11) is infeasible "
-              "(ledger after_exit)", _B.after_exit, levels=("fallback", "hold")),
+              "(ledger after_exit)", _B.after_exit, levels=("fallback", "hold"),
+              label=r"what the controller does outside $\mathcal{C}$"),
 )
 #: Choices the issue lists that the atlas does not vary yet, and why.
 NOT_VARIED = {
