@@ -65,7 +65,7 @@ from softland.study import cases, claims
 from softland.study.cache import cached
 from softland.study.closed_loop import initial_states
 from softland.study.design import design_for, relaxed_input_set
-from softland.study.figures import figure2
+from softland.study.figures import fig2_counts, figure2
 from softland.study.montecarlo import run
 from softland.study.report import load
 from softland.study.trials import summarize, tunings
@@ -264,12 +264,16 @@ print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
 #
 # The trials of the Monte Carlo above over the projected $\mathcal{X}_{rci}$ and
 # $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed, samples outside
-# $\mathcal{C}$ circled, and each title counts the trials that left either. $\mathcal{C}$
+# $\mathcal{C}$ circled, and each title counts, per tuning, the trials that left either
+# (the counts of `montecarlo.json`, checked below). $\mathcal{C}$
 # lives in $(y, \dot y, x_q)$: a sample outside it can project inside the green region
 # (its filter state $x_q$ is the coordinate that leaves). The axes are the baseline's
 # for the baseline, and fit the trajectories for another case (`Case.fig2_limits`).
 
 # %%
+shown = ("trials", "violated_X", "left_C")
+assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown} for r in mc["runs"]} == \
+    fig2_counts(runs), "Fig. 2's per-tuning counts are not montecarlo.json's"
 xlim, ylim = chosen.fig2_limits(runs)
 fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
 fig.savefig(paths.figure("fig2"), dpi=150)

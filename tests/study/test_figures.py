@@ -1,4 +1,5 @@
-"""The figures mark what the claims count: samples outside X and C in Fig. 2."""
+"""The figures mark what the claims count (samples outside X and C in Fig. 2, per tuning)
+and keep their legends and labels where a reader can use them."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ matplotlib.use("Agg")
 import numpy as np
 
 from softland.polyhedra import Polytope
-from softland.study.figures import figure2
+from softland.study.figures import fig2_counts, figure2
 
 
 def _trial(leave_C: bool, leave_X: bool) -> dict:
@@ -30,8 +31,9 @@ def test_fig2_counts_and_marks_the_trials_that_leave_X_and_C():
             ("naive", "slow"): [_trial(True, True)]}
     fig = figure2(runs, box, box)
     a, b = fig.axes
-    assert a.get_title().endswith("left X in 0/2 trials, left C in 0/2")
-    assert b.get_title().endswith("left X in 1/3 trials, left C in 2/3")
+    assert a.get_title().endswith("\nfast: left X 0/2, left C 0/2")
+    assert b.get_title().endswith("\nfast: left X 0/2, left C 1/2; slow: left X 1/1, left C 1/1")
+    assert fig2_counts(runs)[("naive", "slow")] == {"trials": 1, "violated_X": 1, "left_C": 1}
     markers = {line.get_marker(): 0 for line in b.lines}
     for line in b.lines:
         if line.get_marker() in ("o", "x"):
@@ -39,3 +41,22 @@ def test_fig2_counts_and_marks_the_trials_that_leave_X_and_C():
     assert markers["o"] == 4 and markers["x"] == 1
     labels = b.get_legend_handles_labels()[1]
     assert labels.count("outside C") == 1 and labels.count("outside X") == 1
+
+
+def test_fig2_has_one_legend_off_both_panels():
+    """The legend lists X, C, both tunings and both markers once, and its box meets
+    neither panel (inside, it covered the wedge of X outside C, where C's exits are)."""
+    box = Polytope.from_vertices(np.array([[-50.0, -1.0], [5.0, -1.0], [5.0, 9.0],
+                                           [-50.0, 9.0]]))
+    runs = {("designed", "fast"): [_trial(False, False)],
+            ("naive", "slow"): [_trial(True, True)]}
+    fig = figure2(runs, box, box)
+    fig.canvas.draw()
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [
+        r"$\mathcal{X}$ (projected)", r"$\mathcal{C}$ (projected)",
+        "fast tuning (maximizes approach velocity)", "slow tuning (minimizes approach velocity)",
+        "outside C", "outside X"]
+    box_px = legend.get_window_extent()
+    assert not any(box_px.overlaps(ax.get_window_extent()) for ax in fig.axes)

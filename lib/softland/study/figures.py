@@ -32,44 +32,59 @@ TUNING_STYLE = {"fast": ("tab:red", "fast tuning (maximizes approach velocity)")
                 "slow": ("tab:blue", "slow tuning (minimizes approach velocity)")}
 
 
+def fig2_counts(trajectories: dict) -> dict[tuple[str, str], dict[str, int]]:
+    """Per (rule, tuning): the trials, and those with a sample outside X
+    (``violated_X``) and outside C (``left_C``), the names and meaning of the counts in
+    ``montecarlo.json``; what Fig. 2's titles print."""
+    return {key: {"trials": len(trials),
+                  "violated_X": sum(bool(np.any(_field(t, "margin_X") < 0.0)) for t in trials),
+                  "left_C": sum(bool(np.any(_field(t, "margin_C") < 0.0)) for t in trials)}
+            for key, trials in trajectories.items()}
+
+
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
             ylim=(-1.2, 9.0)):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
     with arrays ``x``, ``margin_X`` and ``margin_C``); samples outside X are marked with
-    crosses, samples outside C with open circles, and each panel's title counts the trials
-    that left X and C. The default axes are the baseline's;
+    crosses, samples outside C with open circles, and each panel's title counts, per
+    tuning, the trials that left X and C (:func:`fig2_counts`). The legend sits below the
+    panels, off the data (inside, it covered the wedge of X outside C, where the
+    trajectories that leave C go). The default axes are the baseline's;
     ``softland.study.cases.Case.fig2_limits`` gives a case's.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
+    counts = fig2_counts(trajectories)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True, layout="constrained")
     for ax, rule in zip(axes, ("designed", "naive")):
         draw_phase_plane_sets(ax, X_proj, C_proj)
-        trials = left_X = left_C = 0
         for tuning, (color, label) in TUNING_STYLE.items():
             for i, tr in enumerate(trajectories.get((rule, tuning), [])):
                 x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
                         label=label if i == 0 else None)
-                trials += 1
-                for field, count, style, name in (("margin_C", "C", "o", "outside C"),
-                                                  ("margin_X", "X", "x", "outside X")):
+                for field, style, name in (("margin_C", "o", "outside C"),
+                                           ("margin_X", "x", "outside X")):
                     bad = _field(tr, field) < 0.0
                     if np.any(bad):
                         # One legend entry per marker, whichever trial shows it first.
                         seen = name in ax.get_legend_handles_labels()[1]
-                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none",
-                                color="k",
+                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none", color="k",
                                 label=None if seen else name)
-                        if count == "X":
-                            left_X += 1
-                        else:
-                            left_C += 1
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
-        ax.set_title(f"{RULE_TITLES[rule]}: left X in {left_X}/{trials} trials, left C in "
-                     f"{left_C}/{trials}", fontsize=10)
-        ax.legend(loc="upper right", fontsize=7)
+        per_tuning = "; ".join(
+            f"{tuning}: left X {c['violated_X']}/{c['trials']}, left C "
+            f"{c['left_C']}/{c['trials']}"
+            for tuning in TUNING_STYLE if (c := counts.get((rule, tuning))) is not None)
+        ax.set_title(f"{RULE_TITLES[rule]}\n{per_tuning}", fontsize=10)
+    # One legend for both panels, below them: every label once, in the order drawn.
+    legend = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(label, handle)
+    fig.legend(legend.values(), legend.keys(), loc="outside lower center",
+               ncol=len(legend), fontsize=8)
     return fig
 
 
