@@ -133,7 +133,7 @@ print(claim.summary())
 # ## Fig. 3
 
 # %%
-fig = figure3(traj, case.dt)
+fig = figure3(traj, case.dt, rule, tuning, trial)
 fig.savefig(paths.figure("fig3"), dpi=150)
 fig.savefig(paths.figure("fig3", "pdf"))
 plt.show()

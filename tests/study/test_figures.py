@@ -60,3 +60,18 @@ def test_fig2_has_one_legend_off_both_panels():
         "outside C", "outside X"]
     box_px = legend.get_window_extent()
     assert not any(box_px.overlaps(ax.get_window_extent()) for ax in fig.axes)
+
+
+def test_fig3_names_rule_tuning_and_trial_and_counts_its_flips():
+    """The title names what is shown and gives the trial's flip fraction (one of four
+    nonzero requests u_e met by a q_e of the opposite sign; q_e = 0 is no sign); both
+    axes say that the commands are normalized."""
+    from softland.study.figures import figure3
+
+    u = np.array([[1.0, 0.2], [-1.0, 0.2], [1.0, 0.2], [0.5, 0.2]])
+    q = np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 0.5], [1.0, 0.0]])
+    fig = figure3({"u": u, "q": q}, 0.5, "naive", "fast", 7)
+    title = fig.get_suptitle()
+    assert title.startswith("Monte Carlo trial 7, naive rule $W = I$, fast tuning")
+    assert title.endswith("in 25% of its 4 steps")
+    assert all("(normalized command)" in ax.get_ylabel() for ax in fig.axes)

@@ -14,6 +14,7 @@ from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.atlas import decided, is_sobol, measurement
 from softland.study.cases import trial_field as _field
+from softland.study.trials import sign_flips
 
 
 def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
@@ -88,23 +89,33 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     return fig
 
 
-def figure3(traj, dt: float):
+#: The rules and tunings as a reader names them (titles of Fig. 3).
+RULE_NAMES = {"designed": r"rounding rule (7) with $W^*$", "naive": r"naive rule $W = I$"}
+
+
+def figure3(traj, dt: float, rule: str, tuning: str, trial: int):
     """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators.
 
-    ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``.
+    ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``; ``rule``, ``tuning``
+    and ``trial`` name it in the title, with the fraction of its steps in which q_e has
+    the sign opposite to a nonzero u_e (:func:`softland.study.trials.sign_flips`, the
+    measure of the claim). Both commands are normalized (the levels of Q are -1 ... 1).
     """
     u, q = _field(traj, "u"), _field(traj, "q")
     t = dt * np.arange(len(u))
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.0), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.4), sharex=True, layout="constrained")
     for ax, j, name, sub in ((axes[0], 1, "pneumatic", "a"), (axes[1], 0, "electric", "e")):
         ax.step(t, u[:, j], where="post", color="tab:blue", label=f"requested $u_{sub}$")
         ax.step(t, q[:, j], where="post", color="tab:orange", linestyle="--",
                 label=f"implemented $q_{sub}$")
-        ax.set_ylabel(f"{name} command")
+        ax.set_ylabel(f"{name}: $u_{sub}$, $q_{sub}$\n(normalized command)")
         ax.grid(True, linewidth=0.3)
         # Outside the axes: inside, the legend hid the steps of the electric command.
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[1].set_xlabel("time [s]")
+    fig.suptitle(f"Monte Carlo trial {trial}, {RULE_NAMES[rule]}, {tuning} tuning: $q_e$ of "
+                 f"opposite sign to $u_e \\neq 0$ in {sign_flips(u, q):.0%} of its {len(u)} steps",
+                 fontsize=10)
     return fig
 
 
