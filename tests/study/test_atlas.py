@@ -321,12 +321,23 @@ def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
     assert np.allclose(points.get_offsets()[:, 0], [r["values"]["start_distance"] for r in rows])
     assert np.allclose(points.get_array(), [atlas.measurement(r, "naive_violates_X")
                                             for r in rows], atol=0)
+    # Axes named for a reader, with units: the dimensions' labels, not their identifiers.
+    D = {d.name: d for d in atlas.DIMENSIONS}
+    assert (fig.axes[1].get_xlabel(), fig.axes[1].get_ylabel()) == (
+        "distance to go at the start [m]", r"sample period $\Delta t$ [s]")
+    # Every label is words (no code identifier: no underscore outside the math).
+    assert all(d.label and "_" not in re.sub(r"\$[^$]*\$", "", d.label)
+               for d in atlas.DIMENSIONS)
+    # Four panels: two rows of two (one row of four is unreadable at page width).
+    three = ("naive_violates_X", "naive_violates_X_visibly", "naive_leaves_C")
+    fig = figure_atlas(data, three, {key: ["start_distance", "dt"] for key in three}, D)
+    a, b, c, d = (ax.get_position() for ax in fig.axes[:4])
+    assert a.y0 >= c.y1 and b.y0 >= d.y1 and a.x1 <= b.x0 and c.x1 <= d.x0
     # Two factor axes: each point within 0.25 of its level's index, jittered independently
     # on the two axes (not on a diagonal).
     dims = {"naive_violates_X": ["start_speed", "parameter_sampling"]}
     fig = figure_atlas(data, ("naive_violates_X",), dims, {d.name: d for d in atlas.DIMENSIONS})
     xy = fig.axes[1].collections[0].get_offsets()
-    D = {d.name: d for d in atlas.DIMENSIONS}
     index = np.array([[list(D[n].levels).index(r["values"][n]) for n in dims["naive_violates_X"]]
                       for r in rows])
     assert np.all(np.abs(xy - index) <= 0.25)

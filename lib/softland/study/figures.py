@@ -144,7 +144,14 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
     n = 1 + len(claims_shown)
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), constrained_layout=True)
+    # Two rows when there are more than two panels: one long row is unreadable at page width.
+    rows_of_panels = 1 if n <= 2 else 2
+    cols = -(-n // rows_of_panels)
+    fig, grid = plt.subplots(rows_of_panels, cols, figsize=(5.6 * cols, 4.6 * rows_of_panels),
+                             layout="constrained", squeeze=False)
+    axes = grid.ravel()
+    for spare in axes[n:]:
+        spare.set_visible(False)
     ax = axes[0]
     names = list(atlas["holds"])
     bottom = np.zeros(len(names))
@@ -188,16 +195,22 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
                                         (dimensions[dy], ax.set_yscale, ax.set_yticks)):
             if d.scale == "log":
                 set_scale("log")
+                # Plain numbers (0.2, 3), not 2x10^-1: minor ticks labelled on a short range.
+                axis = ax.xaxis if d is dimensions[dx] else ax.yaxis
+                axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+                axis.set_minor_formatter(matplotlib.ticker.FuncFormatter(_minor_log_label))
             elif d.scale == "factor":
-                set_ticks(range(len(d.levels)), [str(v) for v in d.levels], fontsize=7)
-        ax.set_xlabel(dx)
-        ax.set_ylabel(dy)
+                set_ticks(range(len(d.levels)), [_level_name(v) for v in d.levels],
+                          fontsize=7)
+        ax.set_xlabel(dimensions[dx].label or dx)
+        ax.set_ylabel(dimensions[dy].label or dy)
         ax.grid(True, linewidth=0.3)
         ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
         fig.colorbar(sc, ax=ax, shrink=0.8).set_label(MEASUREMENT_LABELS.get(claim, claim),
                                                       fontsize=8)
-        if k == 0:  # below the panel, as (a)'s: inside it would cover points
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+        if k == 0:  # one legend for the scatter panels, below them: inside it covers points
+            fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
+                       ncol=4)
     return fig
 
 
@@ -208,6 +221,19 @@ MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
                       "designed_keeps_X": "fraction of W* trials keeping X",
                       "designed_stays_in_C": "fraction of W* trials staying in C",
                       "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
+
+
+def _minor_log_label(v: float, _pos=None) -> str:
+    """A minor tick of a log axis labelled as a plain number at 2, 3, 4 and 5 x 10^k."""
+    lead = v / 10.0 ** np.floor(np.log10(v))
+    return f"{v:g}" if any(np.isclose(lead, d) for d in (2, 3, 4, 5)) else ""
+
+
+def _level_name(level) -> str:
+    """A factor level as a reader reads it: 'no' / 'yes' for a flag, words for a name."""
+    if isinstance(level, bool):
+        return "yes" if level else "no"
+    return str(level).replace("_", " ")
 
 
 def _axis_positions(d) -> object:
