@@ -75,3 +75,29 @@ def test_fig3_names_rule_tuning_and_trial_and_counts_its_flips():
     assert title.startswith("Monte Carlo trial 7, naive rule $W = I$, fast tuning")
     assert title.endswith("in 25% of its 4 steps")
     assert all("(normalized command)" in ax.get_ylabel() for ax in fig.axes)
+
+
+def test_baselines_labels_its_time_ticks_and_says_what_the_bars_mean():
+    """Over a time range inside one decade (120-900 us) the log axis still has labelled
+    ticks (plain numbers); the caption under the panels says what height, bar and line are,
+    and the legend with it meets neither panel."""
+    from softland.study.figures import BASELINES_CAPTION, figure_baselines
+
+    rows = [{"tuning": tuning, "controller": c, "time_varying": False, "trials": 10,
+             "cost_vs_designed": 0.001 * k, "cost_vs_designed_se": 0.0005,
+             "solve_us_median": 120.0 * (k + 1), "solve_us_p90": 150.0 * (k + 1) + 300.0,
+             "left_C": int(c == "naive"), "violated_X": 0}
+            for tuning in ("fast", "slow")
+            for k, c in enumerate(("designed", "naive", "hessian", "miqp"))]
+    fig = figure_baselines({"rows": rows, "trials": 10})
+    fig.canvas.draw()
+    for ax in fig.axes:
+        lo, hi = ax.get_xlim()
+        shown = [t.get_text() for t in ax.get_xticklabels()
+                 if lo <= t.get_position()[0] <= hi and t.get_text()]
+        assert len(shown) >= 3 and all(float(s) > 0 for s in shown)
+    (legend,) = fig.legends
+    assert legend.get_title().get_text().replace("\n", " ") == BASELINES_CAPTION
+    assert all(w in BASELINES_CAPTION for w in ("standard error", "median", "90th percentile"))
+    assert not any(legend.get_window_extent().overlaps(ax.get_window_extent())
+                   for ax in fig.axes)

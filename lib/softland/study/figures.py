@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 import zlib
 
 import matplotlib
@@ -257,13 +258,24 @@ CONTROLLER_STYLE = {"designed": ("tab:green", "o", r"MPC + rule (7), $W^*$"),
                     "miqp": ("tab:blue", "D", r"mixed-integer MPC, $q_0 \in \mathcal{Q}$")}
 
 
+#: What Fig. baselines' marks mean (its caption, printed under the panels).
+BASELINES_CAPTION = (
+    "Each marker: one controller over the paired trials. Height: the mean over trials of its "
+    "closed-loop cost (11a) over the designed rule's on the same trial, minus 1, in %; "
+    "vertical bar: $\\pm$ one standard error of that mean. Horizontal line: the time of one "
+    "step (QP solve + rounding) from its median (marker) to its 90th percentile. Filled: true "
+    "parameters fixed per trial; open: redrawn every step. Red ring: some trials left "
+    "$\\mathcal{C}$ or $\\mathcal{X}$ (count beside it).")
+
+
 def figure_baselines(data: dict):
     """The baselines: closed-loop cost relative to the designed rule (paired trials: the mean
     of the per-trial ratio, vertical bar +- one standard error) against the median time of
     one step (horizontal whisker to its 90th percentile), per tuning (panels) and
     realization (filled: fixed per trial, open: redrawn every step); a red ring marks a
-    controller whose trials left C or X."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=False, constrained_layout=True)
+    controller whose trials left C or X. The legend and :data:`BASELINES_CAPTION` sit
+    below the panels; the time axis is labelled at 1, 1.5, 2, 3, 5 and 7 x 10^k us."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), sharey=False, layout="constrained")
     for ax, tuning in zip(axes, ("fast", "slow")):
         for r in (r for r in data["rows"] if r["tuning"] == tuning):
             color, marker, label = CONTROLLER_STYLE[r["controller"]]
@@ -282,17 +294,21 @@ def figure_baselines(data: dict):
                     f", X {r['violated_X']}" if r["violated_X"] else ""), (x, y),
                     textcoords="offset points", xytext=(8, -12), fontsize=7, color="red")
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(
+            base=10.0, subs=(1.0, 1.5, 2.0, 3.0, 5.0, 7.0)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
         ax.axhline(0.0, color="0.5", linewidth=0.5)
-        ax.set_xlabel("one step, solve + rounding: median (whisker to p90) [µs]")
-        ax.set_ylabel("closed-loop cost (11a) vs designed rule, paired [%]")
+        ax.set_xlabel("time of one step, solve + rounding [µs] (log scale)")
+        ax.set_ylabel("closed-loop cost vs the designed rule [%]")
         ax.set_title(f"({'ab'[tuning == 'slow']}) {tuning} tuning "
                      f"({data['trials']} paired trials)", fontsize=10)
         ax.grid(True, which="both", linewidth=0.3)
-        if tuning == "fast":
-            ax.scatter([], [], s=60, marker="o", edgecolors="k", facecolors="none",
-                       label="open: xi redrawn every step")
-            ax.scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
-            ax.legend(fontsize=7, loc="best")
+    axes[0].scatter([], [], s=60, marker="o", edgecolors="k", facecolors="none",
+                    label="open: parameters redrawn every step")
+    axes[0].scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
+    # The caption is the legend's title: both below the panels, in the layout's room.
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=6,
+               fontsize=8, title=textwrap.fill(BASELINES_CAPTION, 190), title_fontsize=8,
+               alignment="left")
     return fig
