@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 import zlib
 
 import matplotlib
@@ -14,6 +15,7 @@ from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.atlas import decided, is_sobol, measurement
 from softland.study.cases import trial_field as _field
+from softland.study.trials import sign_flips
 
 
 def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
@@ -32,64 +34,89 @@ TUNING_STYLE = {"fast": ("tab:red", "fast tuning (maximizes approach velocity)")
                 "slow": ("tab:blue", "slow tuning (minimizes approach velocity)")}
 
 
+def fig2_counts(trajectories: dict) -> dict[tuple[str, str], dict[str, int]]:
+    """Per (rule, tuning): the trials, and those with a sample outside X
+    (``violated_X``) and outside C (``left_C``), the names and meaning of the counts in
+    ``montecarlo.json``; what Fig. 2's titles print."""
+    return {key: {"trials": len(trials),
+                  "violated_X": sum(bool(np.any(_field(t, "margin_X") < 0.0)) for t in trials),
+                  "left_C": sum(bool(np.any(_field(t, "margin_C") < 0.0)) for t in trials)}
+            for key, trials in trajectories.items()}
+
+
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
             ylim=(-1.2, 9.0)):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
     with arrays ``x``, ``margin_X`` and ``margin_C``); samples outside X are marked with
-    crosses, samples outside C with open circles, and each panel's title counts the trials
-    that left X and C. The default axes are the baseline's;
+    crosses, samples outside C with open circles, and each panel's title counts, per
+    tuning, the trials that left X and C (:func:`fig2_counts`). The legend sits below the
+    panels, off the data (inside, it covered the wedge of X outside C, where the
+    trajectories that leave C go). The default axes are the baseline's;
     ``softland.study.cases.Case.fig2_limits`` gives a case's.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
+    counts = fig2_counts(trajectories)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True, layout="constrained")
     for ax, rule in zip(axes, ("designed", "naive")):
         draw_phase_plane_sets(ax, X_proj, C_proj)
-        trials = left_X = left_C = 0
         for tuning, (color, label) in TUNING_STYLE.items():
             for i, tr in enumerate(trajectories.get((rule, tuning), [])):
                 x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
                         label=label if i == 0 else None)
-                trials += 1
-                for field, count, style, name in (("margin_C", "C", "o", "outside C"),
-                                                  ("margin_X", "X", "x", "outside X")):
+                for field, style, name in (("margin_C", "o", "outside C"),
+                                           ("margin_X", "x", "outside X")):
                     bad = _field(tr, field) < 0.0
                     if np.any(bad):
                         # One legend entry per marker, whichever trial shows it first.
                         seen = name in ax.get_legend_handles_labels()[1]
-                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none",
-                                color="k",
+                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none", color="k",
                                 label=None if seen else name)
-                        if count == "X":
-                            left_X += 1
-                        else:
-                            left_C += 1
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
-        ax.set_title(f"{RULE_TITLES[rule]}: left X in {left_X}/{trials} trials, left C in "
-                     f"{left_C}/{trials}", fontsize=10)
-        ax.legend(loc="upper right", fontsize=7)
+        per_tuning = "; ".join(
+            f"{tuning}: left X {c['violated_X']}/{c['trials']}, left C "
+            f"{c['left_C']}/{c['trials']}"
+            for tuning in TUNING_STYLE if (c := counts.get((rule, tuning))) is not None)
+        ax.set_title(f"{RULE_TITLES[rule]}\n{per_tuning}", fontsize=10)
+    # One legend for both panels, below them: every label once, in the order drawn.
+    legend = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(label, handle)
+    fig.legend(legend.values(), legend.keys(), loc="outside lower center",
+               ncol=len(legend), fontsize=8)
     return fig
 
 
-def figure3(traj, dt: float):
+#: The rules and tunings as a reader names them (titles of Fig. 3).
+RULE_NAMES = {"designed": r"rounding rule (7) with $W^*$", "naive": r"naive rule $W = I$"}
+
+
+def figure3(traj, dt: float, rule: str, tuning: str, trial: int):
     """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators.
 
-    ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``.
+    ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``; ``rule``, ``tuning``
+    and ``trial`` name it in the title, with the fraction of its steps in which q_e has
+    the sign opposite to a nonzero u_e (:func:`softland.study.trials.sign_flips`, the
+    measure of the claim). Both commands are normalized (the levels of Q are -1 ... 1).
     """
     u, q = _field(traj, "u"), _field(traj, "q")
     t = dt * np.arange(len(u))
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.0), sharex=True, constrained_layout=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 5.4), sharex=True, layout="constrained")
     for ax, j, name, sub in ((axes[0], 1, "pneumatic", "a"), (axes[1], 0, "electric", "e")):
         ax.step(t, u[:, j], where="post", color="tab:blue", label=f"requested $u_{sub}$")
         ax.step(t, q[:, j], where="post", color="tab:orange", linestyle="--",
                 label=f"implemented $q_{sub}$")
-        ax.set_ylabel(f"{name} command")
+        ax.set_ylabel(f"{name}: $u_{sub}$, $q_{sub}$\n(normalized command)")
         ax.grid(True, linewidth=0.3)
         # Outside the axes: inside, the legend hid the steps of the electric command.
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[1].set_xlabel("time [s]")
+    fig.suptitle(f"Monte Carlo trial {trial}, {RULE_NAMES[rule]}, {tuning} tuning: $q_e$ of "
+                 f"opposite sign to $u_e \\neq 0$ in {sign_flips(u, q):.0%} of its {len(u)} steps",
+                 fontsize=10)
     return fig
 
 
@@ -118,7 +145,14 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
     failed = [r for r in rows if r.get("design") != "ok" or not r.get("claims")]
     n = 1 + len(claims_shown)
-    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 4.2), constrained_layout=True)
+    # Two rows when there are more than two panels: one long row is unreadable at page width.
+    rows_of_panels = 1 if n <= 2 else 2
+    cols = -(-n // rows_of_panels)
+    fig, grid = plt.subplots(rows_of_panels, cols, figsize=(5.6 * cols, 4.6 * rows_of_panels),
+                             layout="constrained", squeeze=False)
+    axes = grid.ravel()
+    for spare in axes[n:]:
+        spare.set_visible(False)
     ax = axes[0]
     names = list(atlas["holds"])
     bottom = np.zeros(len(names))
@@ -162,16 +196,22 @@ def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, lis
                                         (dimensions[dy], ax.set_yscale, ax.set_yticks)):
             if d.scale == "log":
                 set_scale("log")
+                # Plain numbers (0.2, 3), not 2x10^-1: minor ticks labelled on a short range.
+                axis = ax.xaxis if d is dimensions[dx] else ax.yaxis
+                axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+                axis.set_minor_formatter(matplotlib.ticker.FuncFormatter(_minor_log_label))
             elif d.scale == "factor":
-                set_ticks(range(len(d.levels)), [str(v) for v in d.levels], fontsize=7)
-        ax.set_xlabel(dx)
-        ax.set_ylabel(dy)
+                set_ticks(range(len(d.levels)), [_level_name(v) for v in d.levels],
+                          fontsize=7)
+        ax.set_xlabel(dimensions[dx].label or dx)
+        ax.set_ylabel(dimensions[dy].label or dy)
         ax.grid(True, linewidth=0.3)
         ax.set_title(f"({chr(98 + k)}) {CLAIM_TITLES.get(claim, claim)}", fontsize=10)
         fig.colorbar(sc, ax=ax, shrink=0.8).set_label(MEASUREMENT_LABELS.get(claim, claim),
                                                       fontsize=8)
-        if k == 0:  # below the panel, as (a)'s: inside it would cover points
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
+        if k == 0:  # one legend for the scatter panels, below them: inside it covers points
+            fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
+                       ncol=4)
     return fig
 
 
@@ -182,6 +222,19 @@ MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
                       "designed_keeps_X": "fraction of W* trials keeping X",
                       "designed_stays_in_C": "fraction of W* trials staying in C",
                       "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
+
+
+def _minor_log_label(v: float, _pos=None) -> str:
+    """A minor tick of a log axis labelled as a plain number at 2, 3, 4 and 5 x 10^k."""
+    lead = v / 10.0 ** np.floor(np.log10(v))
+    return f"{v:g}" if any(np.isclose(lead, d) for d in (2, 3, 4, 5)) else ""
+
+
+def _level_name(level) -> str:
+    """A factor level as a reader reads it: 'no' / 'yes' for a flag, words for a name."""
+    if isinstance(level, bool):
+        return "yes" if level else "no"
+    return str(level).replace("_", " ")
 
 
 def _axis_positions(d) -> object:
@@ -205,13 +258,24 @@ CONTROLLER_STYLE = {"designed": ("tab:green", "o", r"MPC + rule (7), $W^*$"),
                     "miqp": ("tab:blue", "D", r"mixed-integer MPC, $q_0 \in \mathcal{Q}$")}
 
 
+#: What Fig. baselines' marks mean (its caption, printed under the panels).
+BASELINES_CAPTION = (
+    "Each marker: one controller over the paired trials. Height: the mean over trials of its "
+    "closed-loop cost (11a) over the designed rule's on the same trial, minus 1, in %; "
+    "vertical bar: $\\pm$ one standard error of that mean. Horizontal line: the time of one "
+    "step (QP solve + rounding) from its median (marker) to its 90th percentile. Filled: true "
+    "parameters fixed per trial; open: redrawn every step. Red ring: some trials left "
+    "$\\mathcal{C}$ or $\\mathcal{X}$ (count beside it).")
+
+
 def figure_baselines(data: dict):
     """The baselines: closed-loop cost relative to the designed rule (paired trials: the mean
     of the per-trial ratio, vertical bar +- one standard error) against the median time of
     one step (horizontal whisker to its 90th percentile), per tuning (panels) and
     realization (filled: fixed per trial, open: redrawn every step); a red ring marks a
-    controller whose trials left C or X."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), sharey=False, constrained_layout=True)
+    controller whose trials left C or X. The legend and :data:`BASELINES_CAPTION` sit
+    below the panels; the time axis is labelled at 1, 1.5, 2, 3, 5 and 7 x 10^k us."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), sharey=False, layout="constrained")
     for ax, tuning in zip(axes, ("fast", "slow")):
         for r in (r for r in data["rows"] if r["tuning"] == tuning):
             color, marker, label = CONTROLLER_STYLE[r["controller"]]
@@ -230,19 +294,23 @@ def figure_baselines(data: dict):
                     f", X {r['violated_X']}" if r["violated_X"] else ""), (x, y),
                     textcoords="offset points", xytext=(8, -12), fontsize=7, color="red")
         ax.set_xscale("log")
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(
+            base=10.0, subs=(1.0, 1.5, 2.0, 3.0, 5.0, 7.0)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
         ax.axhline(0.0, color="0.5", linewidth=0.5)
-        ax.set_xlabel("one step, solve + rounding: median (whisker to p90) [µs]")
-        ax.set_ylabel("closed-loop cost (11a) vs designed rule, paired [%]")
+        ax.set_xlabel("time of one step, solve + rounding [µs] (log scale)")
+        ax.set_ylabel("closed-loop cost vs the designed rule [%]")
         ax.set_title(f"({'ab'[tuning == 'slow']}) {tuning} tuning "
                      f"({data['trials']} paired trials)", fontsize=10)
         ax.grid(True, which="both", linewidth=0.3)
-        if tuning == "fast":
-            ax.scatter([], [], s=60, marker="o", edgecolors="k", facecolors="none",
-                       label="open: xi redrawn every step")
-            ax.scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
-            ax.legend(fontsize=7, loc="best")
+    axes[0].scatter([], [], s=60, marker="o", edgecolors="k", facecolors="none",
+                    label="open: parameters redrawn every step")
+    axes[0].scatter([], [], s=260, facecolors="none", edgecolors="red", label="left C / X")
+    # The caption is the legend's title: both below the panels, in the layout's room.
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=6,
+               fontsize=8, title=textwrap.fill(BASELINES_CAPTION, 190), title_fontsize=8,
+               alignment="left")
     return fig
 
 
