@@ -98,3 +98,21 @@ def test_the_exclusion_counts_are_the_rows_counted_directly():
     assert e["by_U"]["k >= 2"]["flips"] == pytest.approx(0.3)
     assert analysis.naive_crossings_and_flips(rows[0]) == (1.0, 0.05)
     assert analysis.naive_crossings_and_flips(rows[3]) is None
+
+
+def test_the_scale_out_plan_is_the_longest_first_schedule():
+    """makespan against hand-worked schedules; more workers never take longer, and the
+    floor is the longest task."""
+    from softland.study.atlas import analysis
+
+    assert analysis.makespan([4, 3, 3, 2], 2) == 6.0  # {4, 2} and {3, 3}
+    # Longest first gives {5, 3}, {4, 3, 3}... = 10; the optimum is 9 ({5, 4}, {3, 3, 3}):
+    # the plan is the runner's order, not the best schedule.
+    assert analysis.makespan([5, 4, 3, 3, 3], 2) == 10.0
+    rows = [{"seconds": s} for s in (3600.0, 1800.0, 1800.0, 900.0, 900.0)]
+    plan = analysis.scale_out(rows, workers=(1, 2, 3, 8))
+    hours = [p["hours"] for p in plan]
+    assert hours == sorted(hours, reverse=True)
+    assert hours[0] == pytest.approx(9000 / 3600) and hours[-1] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="workers"):
+        analysis.makespan([1.0], 0)

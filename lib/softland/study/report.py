@@ -464,7 +464,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            + f"); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
            f"initial state in C at the start positions; reasons in `atlas.json`), "
-           f"{len(ok)} evaluated.", "", _atlas_versions(atlas), "",
+           f"{len(ok)} evaluated.", "", _atlas_versions(atlas), "", _scale_out(atlas), "",
            "The fractions are of the space, the Sobol points only (the named rows, below, sit "
            "near the baseline). Each claim is out of the points that decide it "
            "(`atlas.verdicts`): a failed design counts against the claim its failure "
@@ -647,6 +647,22 @@ def _exclusion(atlas: dict | None) -> str:
         "inputs farther outside conv(Q), where rounding is more likely to change q_e's "
         "sign, and a weak electric actuator makes W* weigh the electric channel's error "
         "lightly, so that trading its sign costs little."])
+
+
+def _scale_out(atlas: dict) -> str:
+    """The atlas's wall time on N dask workers, on paper (``atlas.json``'s ``scale_out``)."""
+    plan = atlas.get("scale_out")
+    if not plan:
+        return ""
+    longest = max(atlas["rows"], key=lambda r: r.get("seconds") or 0.0)
+    floor = (longest.get("seconds") or 0.0) / 3600.0
+    times = ", ".join(f"{p['hours']:.1f} h on {p['workers']}" for p in plan)
+    return ("**On a cluster, on paper.** From the rows' recorded task times, submitted "
+            "longest first as the runner does and without scheduling overhead, the whole "
+            f"atlas takes {times} workers (`nox -s atlas -- --scheduler ADDRESS`). The floor "
+            f"is the longest row, `{longest['id']}` ({floor:.1f} h, dt = "
+            f"{float(longest['values'].get('dt', float('nan'))):.2f} s): more workers than "
+            "that leaves idle do not help.")
 
 
 def _readings_map(atlas: dict | None) -> str:

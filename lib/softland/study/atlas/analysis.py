@@ -333,6 +333,30 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
             "k_e_over_k_a_quartile_edges": edges.tolist()}
 
 
+def makespan(seconds: list[float], workers: int) -> float:
+    """Wall time of tasks of the given durations on ``workers`` equal workers, longest first
+    (the runner's order: each task goes to the worker that frees up first).
+
+    >>> makespan([4, 3, 3, 2], 2), makespan([4, 3, 3, 2], 1), makespan([10, 1, 1], 4)
+    (6.0, 12.0, 10.0)
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    free = [0.0] * workers
+    for s in sorted(seconds, reverse=True):
+        i = free.index(min(free))
+        free[i] += float(s)
+    return max(free)
+
+
+def scale_out(rows: list[dict], workers=(1, 2, 4, 8, 16, 32, 64)) -> list[dict[str, float]]:
+    """The atlas's wall time on N workers, on paper, from the rows' recorded task times
+    (longest first, as the runner submits them; no scheduling or transfer overhead): the
+    floor is the longest row."""
+    seconds = [float(r.get("seconds") or 0.0) for r in rows]
+    return [{"workers": n, "hours": makespan(seconds, n) / 3600.0} for n in workers]
+
+
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
     # The rows' own task times: the atlas's cost, whichever run (or resumed runs) made them;
@@ -346,7 +370,7 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "versions": versions(rows),
             "refreshed": refreshed(rows), "readings": readings_map.readings_map(rows),
-            "exclusion": exclusion(rows),
+            "exclusion": exclusion(rows), "scale_out": scale_out(rows),
             "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
             "holds": holds, "paper_like": paper_like(rows),
