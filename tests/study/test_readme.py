@@ -55,19 +55,14 @@ def test_citation_names_this_version():
     assert 'title: "Robust Soft-Landing Control with Quantized Input"' in text
 
 
-def test_versions_the_text_calls_earlier_are_older_than_this_one():
-    """The report's prose names versions as earlier ones ('version 0.1.0 trusted it', 'the
-    previous version of this report (0.1.0)'): each is older than the package's own
-    version, which said 0.1.0 too."""
-    from softland import __version__
-
-    def key(v):
-        return tuple(int(x) for x in v.split("."))
-
+def test_the_report_narrates_no_history():
+    """The report describes the code as it is: its template and prose name no package
+    version (no 'version 0.1.0 trusted it'); versions the report prints come from the data
+    files (the benchmark's, the engine's), not from its text."""
     texts = [ROOT / "paper/report.template.md", ROOT / "lib/softland/study/report.py"]
-    named = {v for p in texts for v in re.findall(r"\b\d+\.\d+\.\d+\b", p.read_text())}
-    assert named, "the texts name the earlier version"
-    assert all(key(v) < key(__version__) for v in named), (named, __version__)
+    named = {(p.name, v) for p in texts
+             for v in re.findall(r"\b\d+\.\d+\.\d+\b", p.read_text())}
+    assert not named, named
 
 
 def test_readme_quotes_the_monte_carlo_counts():
