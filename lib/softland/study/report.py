@@ -380,6 +380,15 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
         verdict = None if not inside else (
             "exceeds" if inside["solvers_s"] > t["offline_total_s"] else
             "stays below" if inside["solvers_s"] <= t["offline_total_s"] else None)
+        osqp, ref = steps.get("osqp"), bench["cvxpy_baseline"]["median_us"]
+        if osqp and osqp["median_us"] > ref:
+            out += ["", f"OSQP's step ({osqp['median_us'] / 1e3:.0f} ms) is slower than "
+                    f"re-solving the QP through cvxpy and Clarabel ({ref / 1e3:.0f} ms): it is "
+                    "a first-order method, and on the case study's degenerate QPs it needs "
+                    "thousands of iterations to reach osqp_eps (~3000, the reason of the "
+                    "tolerance osqp_max_iter in the ledger). It is kept as a second, "
+                    "independent solver of the same QP, whose answers are checked like "
+                    "DAQP's, not as a faster one."]
         if verdict:
             out += ["", f"The time inside Clarabel, Qhull and HiGHS alone "
                     f"({inside['solvers_s']:.1f} s of {o['total_s']:.1f} s) {verdict} the "
