@@ -674,11 +674,22 @@ def _scale_out(atlas: dict) -> str:
             "that leaves idle do not help.")
 
 
-def _readings_map(atlas: dict | None) -> str:
-    """The readings map of ``atlas.json`` (:mod:`softland.study.atlas.readings_map`)."""
+def _readings_map(atlas: dict | None, mc: dict | None = None) -> str:
+    """The readings map of ``atlas.json`` (:mod:`softland.study.atlas.readings_map`), and
+    what the q_e = 0 sign reading measures at the baseline (``montecarlo.json``)."""
     if atlas is None or "readings" not in atlas:
         return "*No atlas with a readings map yet: run `nox -s atlas`.*"
-    return readings_map.markdown(atlas["readings"])
+    out = readings_map.markdown(atlas["readings"])
+    runs = {(r["controller"], r["tuning"]): r for r in (mc or {}).get("runs", [])}
+    if all(runs.get((c, t), {}).get("sign_differs_fraction") is not None
+           for c in ("designed", "naive") for t in ("fast", "slow")):
+        f = {k: v["sign_differs_fraction"] for k, v in runs.items()}
+        out += ("\n\nWith q_e = 0 counted as a different sign, the baseline's W* differs in "
+                f"sign from u_e in {f[('designed', 'fast')]:.0%} (fast) and "
+                f"{f[('designed', 'slow')]:.0%} (slow) of the steps, and W = I in "
+                f"{f[('naive', 'fast')]:.0%} and {f[('naive', 'slow')]:.0%}: under that reading "
+                "the claim is met by the naive rule as well, so it says nothing about W*.")
+    return out
 
 
 def _not_decided(row: dict) -> str:
@@ -780,7 +791,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),
-        "readings_map": _readings_map(atlas),
+        "readings_map": _readings_map(atlas, mc),
         "exclusion": _exclusion(atlas),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
