@@ -473,7 +473,8 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
            + f"); {atlas['failed']} failed to design, "
            f"{len(rows) - atlas['failed'] - len(ok)} were designed but not simulated (no "
            f"initial state in C at the start positions; reasons in `atlas.json`), "
-           f"{len(ok)} evaluated.", "", _atlas_versions(atlas), "", _scale_out(atlas), "",
+           f"{len(ok)} evaluated.", "", _atlas_versions(atlas), "",
+           *((_scale_out(atlas), "") if atlas.get("scale_out") else ()),
            "The fractions are of the space, the Sobol points only (the named rows, below, sit "
            "near the baseline). Each claim is out of the points that decide it "
            "(`atlas.verdicts`): a failed design counts against the claim its failure "
