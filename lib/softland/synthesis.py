@@ -235,7 +235,8 @@ class Problem10:
     relaxation of (10), so a solution that satisfies every LMI is an optimum of (10)
     itself. The working set starts as ``working`` (all systems if None) and, after the
     first certified solution with all systems, shrinks to those within
-    ``tol.sdp_active`` of active; afterwards it only grows. The LMIs (10d) of the rows
+    ``tol.sdp_active`` of active; each later solve starts from the LMIs active at the
+    nearest solved alphas on either side and grows from there. The LMIs (10d) of the rows
     of U have a working set too (``rows``, all rows if None), checked and grown the
     same way. The reduced problems are slices of one compiled :class:`Template10`.
 
@@ -399,8 +400,9 @@ _INPUT_SCREEN = 0.8
 def likely_active_rows(U: Polytope, previous: EllipsoidalDesign) -> tuple[int, ...]:
     """Rows g'u <= l of U that the previous design's F E(P) nearly reaches (10d).
 
-    h(g) = max over x'Px <= 1 of g'F x = sqrt(g' F P^-1 F' g); rows with h/l >=
-    ``_INPUT_SCREEN`` (at least one row) start the working set of the next solve.
+    h(g) = max over x'Px <= 1 of g'F x = sqrt(g' F P^-1 F' g); rows with h/l at least
+    ``_INPUT_SCREEN`` times the largest h/l over the rows (so at least one row) start the
+    working set of the next solve.
     """
     FPF = previous.F @ np.linalg.solve(previous.P, previous.F.T)
     ratio = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", U.A, FPF, U.A), 0.0)) / U.b

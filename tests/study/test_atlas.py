@@ -561,10 +561,14 @@ def test_a_partial_refresh_leaves_the_rows_that_took_longer(tmp_path):
     assert rows[0]["version"] == atlas.version() == atlas.read_row(path)["version"]
 
 
-def test_refresh_within_needs_refresh(capsys):
+def test_refresh_within_needs_refresh_and_a_positive_time(capsys):
     with pytest.raises(SystemExit):
         atlas.main(["--refresh-within", "60"])
     assert "--refresh-within: only with --refresh" in capsys.readouterr().err
+    for bad in ("0", "-5", "nan", "inf"):
+        with pytest.raises(SystemExit):
+            atlas.main(["--refresh", "--refresh-within", bad])
+        assert "finite number of seconds > 0" in capsys.readouterr().err
 
 
 def test_fractions_of_the_space_count_failures_against_the_claim_they_disprove():

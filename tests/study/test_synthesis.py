@@ -17,6 +17,7 @@ from softland.synthesis import (
     likely_active_rows,
 )
 from softland.systems import PolytopicSystem
+from softland.tolerances import DEFAULT
 
 # Clarabel solves to ~1e-9; constraints re-evaluated in numpy hold to 1e-7 relative.
 TOL = 1e-7
@@ -248,7 +249,7 @@ def test_the_input_working_set_changes_the_cost_not_the_optimum(case, cover, U0,
     """Started from one row of U (10d), the violated rows join until none is: the same
     optimum as with every row (log det Y to 1e-7)."""
     one = design_weight(cover, case.X, U0, rows_hint=(0,))
-    assert one.alpha == design0.alpha
+    assert abs(one.alpha - design0.alpha) <= DEFAULT.alpha_tol
     assert one.logdet_Y == pytest.approx(design0.logdet_Y, abs=1e-7)
     assert one.certificate.margin >= -TOL
     rows = likely_active_rows(U0, design0)

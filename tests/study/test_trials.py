@@ -176,3 +176,14 @@ def test_a_row_names_a_bad_field():
         dataclasses.replace(failed, design="failed", error=None)
     with pytest.raises(TypeError, match="AtlasRow or its JSON"):
         AtlasRow.of([data])
+
+
+def test_a_runaway_ends_beyond_X_and_a_crossing_comes_back():
+    """ran_away reads the last state: a crossing of X's edge that returns is not a
+    runaway, nor is a trial that ends outside X by less than the threshold."""
+    from softland.study.trials import ran_away
+
+    assert ran_away(np.array([0.5, -0.3, -0.4]), 0.1)       # ends 0.4 outside
+    assert not ran_away(np.array([0.5, -0.3, 0.2]), 0.1)    # crossed and came back
+    assert not ran_away(np.array([0.5, -0.3, -0.05]), 0.1)  # ends outside, not visibly
+    assert not ran_away(np.array([]), 0.1)

@@ -620,43 +620,56 @@ def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
             f"{held}; {verdict}.")
 
 
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.1%}"
+
+
 def _exclusion(atlas: dict | None) -> str:
     """Why the claims exclude each other: the paragraph over ``atlas.json``'s
-    ``exclusion`` (:func:`softland.study.atlas.exclusion`) and its figure."""
+    ``exclusion`` (:func:`softland.study.atlas.exclusion`) and its figure; every
+    comparison it states is read from the numbers."""
     if atlas is None or not (e := atlas.get("exclusion")) or not e.get("rows"):
         return "*No atlas with the exclusion counts yet: run `nox -s atlas`.*"
-    u, q = e["by_U"], e["by_k_e_over_k_a"]
-    q1, q4 = q["quartile 1"], q["quartile 4"]
+    r = e["correlation"]
+    relation = ("cannot be correlated (too few points)" if not math.isfinite(r) else
+                f"are hardly related (correlation {r:+.2f})" if abs(r) < 0.3 else
+                f"are related (correlation {r:+.2f})")
+    together = ("none of the configurations where W = I violates X in every trial is among "
+                "those where W* flips 10 %" if e["both_every_and_10"] == 0 else
+                f"{e['both_every_and_10']} configurations have both")
+    out = ["![W = I's X violations against W*'s sign flips over the atlas]"
+           "(../figures/atlas_exclusion.png)", "",
+           f"Of the {e['rows']} simulated Sobol points, W = I violates X in some trial in "
+           f"{e['naive_violates_X_some']} and in every trial (Fig. 2(b) as printed) in "
+           f"{e['naive_violates_X_every']}; W* flips q_e in at least {e['often']:.0%} of the "
+           f"steps (the ledger's 'often') in {e['flips_often']} and in at least 10 % in "
+           f"{e['flips_10']}. {e['both_some_and_10']} have both some violation by W = I and "
+           f"flips of at least 10 %; {together}. Over the points the two fractions "
+           f"{relation}."]
+
+    def compare(a: dict, b: dict, key: str) -> str:
+        if a[key] is None or b[key] is None:
+            return "cannot be compared (an empty group)"
+        word = "more" if a[key] > b[key] else "fewer" if a[key] < b[key] else "as many"
+        return f"{word} ({_pct(a[key])} against {_pct(b[key])})"
+
+    small, large = e["by_U"]["k <= 1"], e["by_U"]["k >= 2"]
+    q1, q4 = e["by_k_e_over_k_a"]["quartile 1"], e["by_k_e_over_k_a"]["quartile 4"]
     edges = e["k_e_over_k_a_quartile_edges"]
-    return "\n".join([
-        "![W = I's X violations against W*'s sign flips over the atlas]"
-        "(../figures/atlas_exclusion.png)", "",
-        f"Of the {e['rows']} simulated configurations, W = I violates X in some trial in "
-        f"{e['naive_violates_X_some']} and in every trial (Fig. 2(b) as printed) in "
-        f"{e['naive_violates_X_every']}; W* flips q_e in at least {e['often']:.0%} of the "
-        f"steps (the ledger's 'often') in {e['flips_often']} and in at least 10 % in "
-        f"{e['flips_10']}. {e['both_some_and_10']} configurations have both some violation "
-        f"by W = I and flips of at least 10 %, {e['both_every_and_10']} have a violation in "
-        "every trial together with flips of at least 10 %. Over the configurations the two "
-        f"fractions are hardly related (correlation {e['correlation']:+.2f}): what excludes "
-        "the claims is that each is rare at the strength the paper states it, and the "
-        "few configurations where W = I violates X in every trial are not among those "
-        "where W* flips.",
-        "",
-        f"Two dimensions pull them apart. A small U (Algorithm 1's k <= 1, "
-        f"{u['k <= 1']['rows']} configurations) goes with more violations by W = I "
-        f"({u['k <= 1']['naive_violates_X']:.1%} of its trials against "
-        f"{u['k >= 2']['naive_violates_X']:.1%} for k >= 2) and fewer flips by W* "
-        f"({u['k <= 1']['flips']:.1%} of the steps against {u['k >= 2']['flips']:.1%}). "
-        f"The gain ratio k_e/k_a moves the flips most: in its lowest quartile (below "
-        f"{edges[0]:.3g}) W* flips {q1['flips']:.1%} of the steps, in its highest (above "
-        f"{edges[2]:.3g}) {q4['flips']:.1%}, while W = I's violations do not fall with it "
-        f"({q1['naive_violates_X']:.1%} and {q4['naive_violates_X']:.1%} of its trials; "
-        "not monotone in between). These are associations over the atlas's space, not a "
-        "tested mechanism. Our reading, not checked here: a larger U lets the MPC request "
-        "inputs farther outside conv(Q), where rounding is more likely to change q_e's "
-        "sign, and a weak electric actuator makes W* weigh the electric channel's error "
-        "lightly, so that trading its sign costs little."])
+    out += ["", "By the size of U: at the points where Algorithm 1 stopped at k <= 1 "
+            f"({small['rows']}), W = I violates X in {compare(small, large, 'naive_violates_X')} "
+            f"of its trials than at k >= 2 ({large['rows']}), and W* flips "
+            f"{compare(small, large, 'flips')} of the steps. By k_e/k_a: in its lowest "
+            f"quartile (below {edges[0]:.3g}) W* flips {compare(q1, q4, 'flips')} of the "
+            f"steps than in its highest (above {edges[2]:.3g}), and W = I violates X in "
+            f"{compare(q1, q4, 'naive_violates_X')} of its trials. (Means of the per-point "
+            "fractions.) "
+            "These are associations over the atlas's space, not a tested mechanism. Our "
+            "reading, not checked here: a larger U lets the MPC request inputs farther "
+            "outside conv(Q), where rounding is more likely to change q_e's sign, and a weak "
+            "electric actuator makes W* weigh the electric channel's error lightly, so that "
+            "trading its sign costs little."]
+    return "\n".join(out)
 
 
 def _scale_out(atlas: dict) -> str:
@@ -667,12 +680,16 @@ def _scale_out(atlas: dict) -> str:
     longest = max(atlas["rows"], key=lambda r: r.get("seconds") or 0.0)
     floor = (longest.get("seconds") or 0.0) / 3600.0
     times = ", ".join(f"{p['hours']:.1f} h on {p['workers']}" for p in plan)
-    return ("**On a cluster, on paper.** From the rows' recorded task times, submitted "
-            "longest first as the runner does and without scheduling overhead, the whole "
-            f"atlas takes {times} workers (`nox -s atlas -- --scheduler ADDRESS`). The floor "
-            f"is the longest row, `{longest['id']}` ({floor:.1f} h, dt = "
-            f"{float(longest['values'].get('dt', float('nan'))):.2f} s): more workers than "
-            "that leaves idle do not help.")
+    at_floor = next((p["workers"] for p in plan if p["hours"] <= floor * (1 + 1e-9)), None)
+    return ("**On a cluster, on paper.** From the rows' recorded task times (each row's, "
+            "at the code version that computed it), scheduled longest first and without "
+            f"scheduling overhead, the whole atlas takes {times} workers "
+            "(`nox -s atlas -- --scheduler ADDRESS`). The floor is the longest row, "
+            f"`{longest['id']}` ({floor:.1f} h, dt = "
+            f"{float(longest['values'].get('dt', float('nan'))):.2f} s)"
+            + (f", reached from {at_floor} workers on." if at_floor else ".")
+            + " The runner submits by expected cost (10/dt), not by recorded time, so a "
+            "real run's order differs a little.")
 
 
 def _readings_map(atlas: dict | None, mc: dict | None = None) -> str:
@@ -685,11 +702,15 @@ def _readings_map(atlas: dict | None, mc: dict | None = None) -> str:
     if all(runs.get((c, t), {}).get("sign_differs_fraction") is not None
            for c in ("designed", "naive") for t in ("fast", "slow")):
         f = {k: v["sign_differs_fraction"] for k, v in runs.items()}
+        often = atlas["readings"]["ledger"]["often"]
+        naive_meets = max(f[("naive", t)] for t in ("fast", "slow")) >= often
         out += ("\n\nWith q_e = 0 counted as a different sign, the baseline's W* differs in "
                 f"sign from u_e in {f[('designed', 'fast')]:.0%} (fast) and "
                 f"{f[('designed', 'slow')]:.0%} (slow) of the steps, and W = I in "
-                f"{f[('naive', 'fast')]:.0%} and {f[('naive', 'slow')]:.0%}: under that reading "
-                "the claim is met by the naive rule as well, so it says nothing about W*.")
+                f"{f[('naive', 'fast')]:.0%} and {f[('naive', 'slow')]:.0%}"
+                + (f": under that reading the naive rule meets the ledger's 'often' "
+                   f"({often:.0%}) too, so the claim does not tell the two rules apart."
+                   if naive_meets else "."))
     return out
 
 

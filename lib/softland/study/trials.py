@@ -146,9 +146,9 @@ def sign_differs(u: np.ndarray, q: np.ndarray, channel: int = 0,
 
 
 def ran_away(margin_X: np.ndarray, visible: float) -> bool:
-    """True if a trial ends beyond X by more than ``visible``: from some step on it stays
-    outside X by more than the visibility threshold for the rest of the trial (a
-    runaway after leaving C, not a crossing of X's edge that comes back).
+    """True if a trial's last state is beyond X by more than ``visible``: it left C and
+    did not come back within the visibility threshold before the trial ended (a runaway,
+    not a crossing of X's edge that comes back). Only the last state is read.
 
     >>> ran_away(np.array([1.0, -0.5, -2.0]), 0.1), ran_away(np.array([1.0, -0.5, 0.2]), 0.1)
     (True, False)

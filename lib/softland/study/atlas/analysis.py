@@ -295,21 +295,24 @@ def naive_crossings_and_flips(row: AtlasRow | dict) -> tuple[float, float] | Non
 
 
 def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]:
-    """Why the claims exclude each other, in numbers over the simulated rows.
+    """Why the claims exclude each other, in numbers over the simulated Sobol points.
 
     How many rows have W = I violate X in some trial and in every trial, how many have W*
     flip at least ``often`` (default: the ledger's) and 10 % of the steps, how many both;
-    the correlation of the two fractions over the rows; and both fractions' means per
-    level of Algorithm 1's k (the size of U) and per quartile of k_e/k_a (the dimension that
-    moves the flips most, :func:`dimension_effects`).
+    the correlation of the two fractions over the rows; and both fractions' means over the
+    rows (means of per-row fractions) per level of Algorithm 1's k (the size of U) and per
+    quartile of k_e/k_a (an empty group has None).
     """
     often = CaseStudy().often_fraction if often is None else often
-    pairs = [(r, p) for r in rows if (p := naive_crossings_and_flips(r)) is not None]
+    # The Sobol points only, as holds_fraction: the named rows sit near the baseline.
+    pairs = [(r, p) for r in rows
+             if is_sobol(r) and (p := naive_crossings_and_flips(r)) is not None]
     if not pairs:
         return {"rows": 0}
     x = np.array([p[0] for _, p in pairs])
     y = np.array([p[1] for _, p in pairs])
-    k = np.array([AtlasRow.of(r).algorithm1_k for r, _ in pairs], dtype=float)
+    k = np.array([np.nan if (v := AtlasRow.of(r).algorithm1_k) is None else v
+                  for r, _ in pairs], dtype=float)
     ratio = np.array([float({**BASELINE, **r["values"]}["k_e_over_k_a"]) for r, _ in pairs])
 
     def means(mask) -> dict[str, float | None]:
@@ -320,7 +323,7 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
 
     edges = np.quantile(ratio, [0.25, 0.5, 0.75])
     quart = np.searchsorted(edges, ratio, side="right")
-    small_U = k <= 1
+    small_U, known = k <= 1, np.isfinite(k)  # a row without k is in neither group
     return {"rows": len(pairs), "often": often,
             "naive_violates_X_some": int(np.sum(x > 0)),
             "naive_violates_X_every": int(np.sum(x == 1)),
@@ -328,7 +331,7 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
             "both_some_and_10": int(np.sum((x > 0) & (y >= 0.10))),
             "both_every_and_10": int(np.sum((x == 1) & (y >= 0.10))),
             "correlation": float(np.corrcoef(x, y)[0, 1]) if len(x) > 2 else float("nan"),
-            "by_U": {"k <= 1": means(small_U), "k >= 2": means(~small_U)},
+            "by_U": {"k <= 1": means(known & small_U), "k >= 2": means(known & ~small_U)},
             "by_k_e_over_k_a": {f"quartile {q + 1}": means(quart == q) for q in range(4)},
             "k_e_over_k_a_quartile_edges": edges.tolist()}
 

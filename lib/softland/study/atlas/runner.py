@@ -173,8 +173,8 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     ``refresh``, those of another version (their agreement within tolerance is tested,
     :mod:`softland.study.atlas.agreement`); with ``refresh`` a row of another version is
     recomputed and replaced; ``refresh_within`` (seconds) limits that to the rows whose
-    stored run took at most so long (a partial refresh: the rest stay as rows of their
-    version, read as before). With ``scheduler`` the tasks go to that
+    stored run took at most so long (a partial refresh: the rest, and rows that recorded
+    no time, stay as rows of their version, read as before). With ``scheduler`` the tasks go to that
     cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
     (default: one per core) on 127.0.0.1, without the dashboard (the scheduler's small
     HTTP server of health routes stays, also on 127.0.0.1), closed on return or on an
@@ -190,8 +190,9 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     keys = [row_key(values, trials) for _, values in tasks]
     for i, ((row_id, _), key) in enumerate(zip(tasks, keys)):
         old = read_row(cache_dir / f"{key}.json")
+        took = None if old is None else old.get("seconds")
         stale = refresh and old is not None and not is_current(old, current) and (
-            refresh_within is None or float(old.get("seconds") or np.inf) <= refresh_within)
+            refresh_within is None or (took is not None and float(took) <= refresh_within))
         if old is not None and not stale:
             # The key is the configuration, not its name: the row carries the task's id.
             rows[i] = {**old, "id": row_id}
@@ -312,6 +313,14 @@ def _positive(text: str) -> int:
     return value
 
 
+def _seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds > 0."""
+    value = float(text)
+    if not np.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
     parser.add_argument("--configurations", type=_positive, default=CONFIGURATIONS,
@@ -327,7 +336,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--refresh", action="store_true",
                         help="recompute the stored rows of other code versions (longest "
                              "first; an interrupted refresh resumes)")
-    parser.add_argument("--refresh-within", type=float, default=None, metavar="SECONDS",
+    parser.add_argument("--refresh-within", type=_seconds, default=None, metavar="SECONDS",
                         help="with --refresh: only the rows whose stored run took at most "
                              "SECONDS (the others stay rows of their version)")
     args = parser.parse_args(argv)
