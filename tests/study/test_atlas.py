@@ -715,3 +715,19 @@ def test_an_unreachable_scheduler_is_a_usage_error_naming_it(tmp_path, monkeypat
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and "--scheduler" in err and "tcp://127.0.0.1:1" in err
     assert not (tmp_path / "a.json").exists() and not list(tmp_path.glob("rows/*.json"))
+
+
+def test_a_rewrite_from_stored_rows_keeps_the_last_computing_run(tmp_path):
+    """atlas.json rewritten without computing (every row stored) keeps the engine of the
+    run that last computed rows, so the refresh's wall time is not lost; a missing or
+    broken file gives None."""
+    path = tmp_path / "atlas.json"
+    assert runner._last_computing_run(path) is None
+    run = {"seconds": 3600.0, "refresh": True, "computed": 224}
+    path.write_text(json.dumps({"engine": run}))
+    assert runner._last_computing_run(path) == run
+    path.write_text(json.dumps({"engine": {"seconds": 0.0, "computed": 0,
+                                           "last_computing_run": run}}))
+    assert runner._last_computing_run(path) == run
+    path.write_text("{not json")
+    assert runner._last_computing_run(path) is None

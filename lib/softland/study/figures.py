@@ -315,7 +315,7 @@ def figure_baselines(data: dict):
 
 
 def figure_exclusion(atlas: dict):
-    """Why no configuration holds every claim: per simulated atlas row, the fraction of
+    """Why no configuration holds every claim: per simulated Sobol point, the fraction of
     W = I's trials (both tunings) that violate X against W*'s sign-flip fraction (the
     larger tuning's), coloured (a) by Algorithm 1's k (the size of U) and (b) by k_e/k_a;
     triangles have time-varying parameters, hollow markers hold the last input after
@@ -323,7 +323,9 @@ def figure_exclusion(atlas: dict):
     (every trial) and above the 'often' line: the shaded corner."""
     from softland.study.atlas import naive_crossings_and_flips
 
-    pts = [(r, p) for r in atlas["rows"] if (p := naive_crossings_and_flips(r)) is not None]
+    # The Sobol points, as atlas.exclusion counts them (the named rows sit near the baseline).
+    pts = [(r, p) for r in atlas["rows"]
+           if is_sobol(r) and (p := naive_crossings_and_flips(r)) is not None]
     often = atlas["exclusion"]["often"]
     x = np.array([p[0] for _, p in pts])
     y = 100 * np.array([p[1] for _, p in pts])

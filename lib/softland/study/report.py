@@ -443,6 +443,14 @@ def _atlas_versions(atlas: dict) -> str:
                                                          for c, (a, b) in ch.items())
                                     for i, ch in list(r["changes"].items())[:10])
                    if r["changes"] else "") + ".")
+    run = atlas["engine"] if atlas["engine"].get("computed", 1) else \
+        atlas["engine"].get("last_computing_run")
+    if run and run.get("seconds"):
+        what = ("refresh" if run.get("refresh") else "run") + (
+            f" of the rows that took at most {run['refresh_within_s']:g} s"
+            if run.get("refresh_within_s") else "")
+        out += (f" The last {what} took {run['seconds'] / 3600:.1f} h of wall time on "
+                f"{run.get('scheduler', '?')} at code version `{run.get('code_version', '?')}`.")
     return out
 
 

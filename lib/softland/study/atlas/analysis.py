@@ -330,7 +330,9 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
             "flips_often": int(np.sum(y >= often)), "flips_10": int(np.sum(y >= 0.10)),
             "both_some_and_10": int(np.sum((x > 0) & (y >= 0.10))),
             "both_every_and_10": int(np.sum((x == 1) & (y >= 0.10))),
-            "correlation": float(np.corrcoef(x, y)[0, 1]) if len(x) > 2 else float("nan"),
+            # Undefined (NaN) for fewer than 3 points or a constant fraction.
+            "correlation": (float(np.corrcoef(x, y)[0, 1])
+                            if len(x) > 2 and x.std() > 0 and y.std() > 0 else float("nan")),
             "by_U": {"k <= 1": means(known & small_U), "k >= 2": means(known & ~small_U)},
             "by_k_e_over_k_a": {f"quartile {q + 1}": means(quart == q) for q in range(4)},
             "k_e_over_k_a_quartile_edges": edges.tolist()}

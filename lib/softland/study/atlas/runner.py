@@ -266,6 +266,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                     if closing is not None:
                         closing.close()
     engine["seconds"] = time.perf_counter() - t0
+    engine["computed"] = total - cached  # rows computed by this run (0: all were stored)
     return [rows[i] for i in range(len(tasks))], engine
 
 
@@ -311,6 +312,17 @@ def _positive(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
+
+
+def _last_computing_run(path: Path) -> dict | None:
+    """The engine of the last run that computed rows, from the atlas.json at ``path``."""
+    try:
+        old = json.loads(Path(path).read_text())["engine"]
+    except (OSError, ValueError, KeyError):
+        return None
+    if old.get("computed", 1):  # an engine before 'computed' was recorded computed rows
+        return {k: v for k, v in old.items() if k != "last_computing_run"}
+    return old.get("last_computing_run")
 
 
 def _seconds(text: str) -> float:
@@ -373,6 +385,9 @@ def main(argv: list[str] | None = None) -> None:
         print(f"atlas: {len(errors)} tasks failed; they are not stored, so a rerun retries "
               f"them. {args.out} is not written.", file=sys.stderr)
         raise SystemExit(1)
+    if not engine["computed"]:
+        # A rewrite from stored rows keeps the last run that computed rows (its wall time).
+        engine["last_computing_run"] = _last_computing_run(args.out)
     data = analysis.atlas_json(rows, engine, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
