@@ -77,6 +77,14 @@ def test_the_committed_atlas_map_agrees_with_its_verdicts():
         ("weight_exists", "invariant_set_certified", "designed_keeps_X", "naive_violates_X",
          "sign_flips_often"))]
     assert sorted(every) == cell["ids"]
+    # A reading the map records as reproduced somewhere (under C): checked the same way,
+    # against the rows' stored verdicts with "the constraints" read as C.
+    cell_C = next(c for c in data["readings"]["cells"]
+                  if (c["constraints"], c["often"], c["sign"]) == ("C", 0.05, "opposite"))
+    assert cell_C["count"] > 0
+    for i in cell_C["ids"]:
+        row = next(AtlasRow.of(r) for r in data["rows"] if r["id"] == i)
+        assert row.claims["naive_leaves_C"] == "reproduced"
 
 
 def test_the_exclusion_counts_are_the_rows_counted_directly():
@@ -86,8 +94,9 @@ def test_the_exclusion_counts_are_the_rows_counted_directly():
 
     rows = [_row(naive_X=10, flips=0.05), _row(naive_X=0, flips=0.3), _row(naive_X=3),
             {"id": "f", "values": {}, "design": "failed", "error": "InvarianceError",
-             "reason": "InvarianceError: x", "runs": [], "claims": {}}]
-    for r, k, ratio in zip(rows, (0, 3, 1), (0.1, 0.5, 0.3)):
+             "reason": "InvarianceError: x", "runs": [], "claims": {}},
+            {**_row(naive_X=10, flips=0.5), "runs": []}]  # designed, no Monte Carlo
+    for r, k, ratio in zip(rows, (0, 3, 1, 0, 0), (0.1, 0.5, 0.3, 0.2, 0.2)):
         r["algorithm1_k"], r["values"] = k, {"k_e_over_k_a": ratio}
     e = analysis.exclusion(rows, often=0.25)
     assert e["rows"] == 3
@@ -98,6 +107,7 @@ def test_the_exclusion_counts_are_the_rows_counted_directly():
     assert e["by_U"]["k >= 2"]["flips"] == pytest.approx(0.3)
     assert analysis.naive_crossings_and_flips(rows[0]) == (1.0, 0.05)
     assert analysis.naive_crossings_and_flips(rows[3]) is None
+    assert analysis.naive_crossings_and_flips(rows[4]) is None
 
 
 def test_the_scale_out_plan_is_the_longest_first_schedule():

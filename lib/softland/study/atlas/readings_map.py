@@ -31,25 +31,40 @@ SIGNS = {"opposite": "sign_flip_fraction", "opposite or q_e = 0": "sign_differs_
 LEDGER = ("X", CaseStudy().often_fraction, "opposite")
 
 
+def _decided_once(row: AtlasRow | dict) -> tuple[set[str], dict[str, float | None]] | None:
+    """What every reading of a row rests on, decided once: the readings of "the
+    constraints" under which both rules' claims hold, and W*'s sign fraction (larger
+    tuning) per sign reading (None: not recorded). None if a design claim fails or the
+    row has no Monte Carlo."""
+    row = AtlasRow.of(row)
+    if row.design != OK or not row.runs:
+        return None
+    if row.claims.get("weight_exists") != claims.REPRODUCED or \
+            row.claims.get("invariant_set_certified") != claims.REPRODUCED:
+        return None
+    runs = by_key(row.runs)
+    held = {name for name, count in CONSTRAINTS.items()
+            if claims.designed_rule_keeps_constraints(runs, count).reproduced
+            and claims.naive_rule_violates(runs, count).reproduced}
+    fractions = {}
+    for sign, field in SIGNS.items():
+        f = [getattr(runs[("designed", t)], field) for t in TUNINGS]
+        fractions[sign] = None if any(v is None for v in f) else max(f)
+    return held, fractions
+
+
+def _verdict(decided, constraints: str, often: float, sign: str) -> bool | None:
+    if decided is None or constraints not in decided[0]:
+        return False
+    fraction = decided[1][sign]
+    return None if fraction is None else fraction >= often
+
+
 def reproduces_every_claim(row: AtlasRow | dict, constraints: str, often: float,
                            sign: str) -> bool | None:
     """Whether ``row`` reproduces every claim under one reading (None: the row did not
     record the sign reading's fraction, an atlas row stored before it was counted)."""
-    row = AtlasRow.of(row)
-    if row.design != OK or not row.runs:
-        return False
-    if row.claims.get("weight_exists") != claims.REPRODUCED or \
-            row.claims.get("invariant_set_certified") != claims.REPRODUCED:
-        return False
-    runs = by_key(row.runs)
-    count = CONSTRAINTS[constraints]
-    if not claims.designed_rule_keeps_constraints(runs, count).reproduced or \
-            not claims.naive_rule_violates(runs, count).reproduced:
-        return False
-    fractions = [getattr(runs[("designed", t)], SIGNS[sign]) for t in TUNINGS]
-    if any(f is None for f in fractions):
-        return None
-    return max(fractions) >= often
+    return _verdict(_decided_once(row), constraints, often, sign)
 
 
 def readings_map(rows: list[dict]) -> dict[str, object]:
@@ -60,16 +75,16 @@ def readings_map(rows: list[dict]) -> dict[str, object]:
     "cells": [{"constraints", "often", "sign", "count", "ids", "unrecorded"}]}`` over
     every row given (Sobol points and named rows; a row's id says which).
     """
+    decided = [(str(r["id"]), _decided_once(r)) for r in rows]
     cells = []
     for sign in SIGNS:
         for constraints in CONSTRAINTS:
             for often in OFTEN:
-                decided = [(r, reproduces_every_claim(r, constraints, often, sign))
-                           for r in rows]
-                ids = sorted(str(r["id"]) for r, ok in decided if ok)
+                ok = [(i, _verdict(d, constraints, often, sign)) for i, d in decided]
+                ids = sorted(i for i, v in ok if v)
                 cells.append({"constraints": constraints, "often": often, "sign": sign,
                               "count": len(ids), "ids": ids,
-                              "unrecorded": sum(ok is None for _, ok in decided)})
+                              "unrecorded": sum(v is None for _, v in ok)})
     return {"ledger": {"constraints": LEDGER[0], "often": LEDGER[1], "sign": LEDGER[2]},
             "constraints": list(CONSTRAINTS), "often": list(OFTEN), "signs": list(SIGNS),
             "rows": len(rows), "cells": cells}
