@@ -126,3 +126,6 @@ def test_the_scale_out_plan_is_the_longest_first_schedule():
     assert hours[0] == pytest.approx(9000 / 3600) and hours[-1] == pytest.approx(1.0)
     with pytest.raises(ValueError, match="workers"):
         analysis.makespan([1.0], 0)
+    for bad in ([float("nan"), 1.0], [float("inf")], [-1.0]):
+        with pytest.raises(ValueError, match="seconds must be finite"):
+            analysis.makespan(bad, 2)

@@ -347,6 +347,10 @@ def makespan(seconds: list[float], workers: int) -> float:
     """
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
+    seconds = np.asarray(seconds, dtype=float)
+    if not np.all(np.isfinite(seconds)) or np.any(seconds < 0):
+        raise ValueError("seconds must be finite durations >= 0 (a NaN would make every "
+                         "wall time NaN)")
     free = [0.0] * workers
     for s in sorted(seconds, reverse=True):
         i = free.index(min(free))
