@@ -6,7 +6,8 @@ flip fraction ``electric_sign_flips`` (``montecarlo.json``) or ``sign_flip_fract
 ``sign_flip_fraction``. This renames the keys in ``figures/data/montecarlo.json`` (and the
 paper-like case's, if present) and rewrites every atlas row through
 ``softland.study.atlas.row.AtlasRow`` (fields a row of its time lacked become null, which
-reads as before: no error, no exact enumeration, not replaced). Every number is kept as
+reads as before: no error, no exact enumeration, not replaced; later, the
+``algorithm2_margin`` a row of its time did not record). Every number is kept as
 it was. Idempotent: a second run changes nothing. Run from the repository's root with
 ``PYTHONPATH=lib python .ci/migrate_run_summary.py``.
 """

@@ -251,8 +251,9 @@ print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}
 #   thousand rows); beyond n = 4 expect Algorithm 2's projections to dominate.
 # - **If it fails**: `InfeasibleDesignError` from Algorithm 1 (no $W^*$ for this
 #   $\mathcal{Q}$: refine $\mathcal{Q}$, widen $\mathcal{X}$ or shrink the uncertainty);
-#   Algorithm 2 not converging within `rci_max_iterations`, or a certificate that does not
-#   hold (a bigger `rci_margin`, fewer kept systems with a box D); `Tuning` refuses
+#   Algorithm 2 not converging within `max_iterations` (default `rci_max_iterations`), a C
+#   whose facets outgrow `rci_max_facets_coarse`, or a certificate that does not hold (a
+#   bigger `rci_margin`, fewer kept systems with a box D); `Tuning` refuses
 #   weights without a stabilizing DARE. `softland.exact.exact_certificate` rechecks a
 #   certificate in rational arithmetic.
 # - **Section 3**: with many vertex systems, keep a few in `reduce_cover` and let the box

@@ -24,7 +24,9 @@ and for every vertex v an LP finds u in U with H_C (A_i v + B_i u - B_i w) + h_D
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -365,7 +367,11 @@ def vertex_lps(C: Polytope, V: np.ndarray, model: ReducedModel, U: Polytope,
 
 @dataclass(frozen=True, eq=False)
 class RCISet:
-    """A certified robust control invariant set and how Algorithm 2 reached it."""
+    """A certified robust control invariant set and how Algorithm 2 reached it.
+
+    ``margin``, ``merge`` and ``stop`` are the settings the returned C was computed
+    with (the ledger's, or the coarse ones after too many facets; see :func:`algorithm2`).
+    """
 
     C: Polytope
     X_rci: Polytope
@@ -373,12 +379,16 @@ class RCISet:
     iterations: list[dict[str, float]] = field(default_factory=list)
     margin: float = 0.0
     seconds: float = 0.0
+    merge: float = 0.0
+    stop: float = 0.0
+    coarse: bool = False
 
     def to_json(self) -> dict[str, object]:
-        """Iterations, size, margin and certificate of C as JSON."""
+        """Iterations, size, settings and certificate of C as JSON."""
         return {"iterations": len(self.iterations), "per_iteration": self.iterations,
                 "facets": len(self.C.b), "vertices": len(self.C.vertices),
-                "margin": self.margin, "seconds": self.seconds,
+                "margin": self.margin, "tolerance": self.stop, "merge": self.merge,
+                "coarse": self.coarse, "seconds": self.seconds,
                 "certificate": self.certificate.to_json()}
 
 
@@ -394,15 +404,66 @@ def _one_copy(P: Polytope, X: Polytope, tol: Tolerances = DEFAULT) -> Polytope:
     return Polytope(P.A[keep], P.b[keep], P.vertices)
 
 
+class _OutgrownError(Exception):
+    """Omega_k has more facets than the iteration's cap."""
+
+    def __init__(self, k: int, facets: int, gap: float) -> None:
+        super().__init__(k, facets, gap)
+        self.k, self.facets, self.gap = k, facets, gap
+
+
+def _iterate(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
+             tol: Tolerances, margin: float, max_iterations: int, max_facets: int,
+             dt: float | None) -> tuple[Polytope, list[dict[str, float]]]:
+    """Omega_{k+1} = Pre(Omega_k) ∩ Omega_k from X_rci until the gap is within ``tol.rci_stop``."""
+    Omega, iterations, gap = X_rci, [], np.inf
+    for k in range(max_iterations):
+        t = time.perf_counter()
+        try:
+            new = predecessor(Omega, model, U, W, X_rci, tol, margin)
+        except GeometryError as err:
+            raise InvarianceError(
+                f"Algorithm 2, iteration {k + 1}: Pre(Omega) ∩ Omega is empty or "
+                f"degenerate ({err}); no robust control invariant set inside X_rci") from err
+        gap = float(max(0.0, np.max(Omega.vertices @ new.A.T - new.b)))
+        iterations.append({"k": k + 1, "facets": len(new.b), "vertices": len(new.vertices),
+                           "gap": gap, "seconds": time.perf_counter() - t})
+        Omega = new
+        if gap <= tol.rci_stop:
+            return Omega, iterations
+        if len(new.b) > max_facets:
+            raise _OutgrownError(k + 1, len(new.b), gap)
+    gaps = [it["gap"] for it in iterations[-11:]]
+    rate = (gaps[-1] / gaps[0]) ** (1.0 / (len(gaps) - 1)) if len(gaps) > 1 and gaps[0] > 0 \
+        else 1.0
+    ahead = f" ({max_iterations * dt:g} s of look-ahead at dt = {dt:g} s)" if dt else ""
+    trend = (f"the gap shrank by a factor {rate:.3f} per iteration over the last "
+             f"{len(gaps) - 1}, so about {math.ceil(math.log(tol.rci_stop / gap) / math.log(rate))}"
+             f" more iterations would be needed" if rate < 1.0
+             else "the gap stopped shrinking")
+    raise InvarianceError(
+        f"Algorithm 2 reached no fixed point within its cap of {max_iterations} iterations"
+        f"{ahead}: Omega still moves by {gap:.3g} > {tol.rci_stop:g}; {trend}")
+
+
 def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
-               tol: Tolerances = DEFAULT) -> RCISet:
+               tol: Tolerances = DEFAULT, *, max_iterations: int | None = None,
+               dt: float | None = None) -> RCISet:
     """Algorithm 2 from Omega_0 = X_rci, stopped at a certified fixed point.
 
     Stops when every vertex of Omega_k satisfies the rows of Omega_{k+1} to within
     ``tol.rci_stop`` (Omega_{k+1} ⊆ Omega_k holds by construction). If the certificate
     fails, the iteration is repeated once with a doubled margin (logged); a set that
     still does not certify raises :class:`InvarianceError`, as does an empty set or
-    hitting ``tol.rci_max_iterations``.
+    reaching ``max_iterations`` without a fixed point.
+
+    Qhull's cost follows the size of Omega (at small sample periods its facets grow
+    by ~20 per iteration over 100+ iterations). When Omega_k passes
+    ``tol.rci_max_facets`` facets, the iteration restarts with margin, merge radius and
+    stop all ``tol.rci_coarse`` times larger (a logged fallback, recorded in the result
+    as ``coarse``): fewer, merged facets, a C smaller by about the larger margin, the
+    same certificate. Past ``tol.rci_max_facets_coarse`` facets as well, the
+    description of C outgrows the method and :class:`InvarianceError` says so.
 
     Parameters
     ----------
@@ -415,59 +476,73 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
     W : Polytope or None
         Rounding-error set (9); None for no rounding.
     tol : Tolerances
-        Margin, merging, stopping and iteration settings.
+        Margin, merging, stopping and facet settings.
+    max_iterations : int, optional
+        The look-ahead cap: Omega_k is the set kept in X for k steps; default
+        ``tol.rci_max_iterations`` (the case study passes a horizon in seconds over dt).
+    dt : float, optional
+        The sample period, only to state the look-ahead in seconds in a failure.
 
     Returns
     -------
     RCISet
         C (vertices and irredundant rows), its certificate, the per-iteration sizes and
-        the margin used.
+        the settings used.
     """
     t0 = time.perf_counter()
     if X_rci.vertices is None:
         raise ValueError("Algorithm 2 starts from a bounded X_rci (intersect X with a box)")
     if U.vertices is None or (W is not None and W.vertices is None):
         raise ValueError("U and the error set W must be bounded polytopes with vertices")
-    margin = tol.rci_margin
-    for _attempt in range(2):
-        Omega, iterations = X_rci, []
-        for k in range(tol.rci_max_iterations):
-            t = time.perf_counter()
-            try:
-                new = predecessor(Omega, model, U, W, X_rci, tol, margin)
-            except GeometryError as err:
-                raise InvarianceError(
-                    f"Algorithm 2, iteration {k + 1}: Pre(Omega) ∩ Omega is empty or "
-                    f"degenerate ({err}); no robust control invariant set inside X_rci") from err
-            gap = float(max(0.0, np.max(Omega.vertices @ new.A.T - new.b)))
-            iterations.append({"k": k + 1, "facets": len(new.b), "vertices": len(new.vertices),
-                               "gap": gap, "seconds": time.perf_counter() - t})
-            Omega = new
-            if gap <= tol.rci_stop:
-                break
-        else:
-            raise InvarianceError(f"Algorithm 2 did not converge in {tol.rci_max_iterations} "
-                                  f"iterations (last gap {gap:.3g} > {tol.rci_stop:g})")
-        # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside the copy
-        # predecessor() appends; C carries each row once (the iterates are left as they
-        # were, so C is the same set with the same vertices).
-        Omega = _one_copy(Omega, X_rci, tol)
+    max_iterations = tol.rci_max_iterations if max_iterations is None else max_iterations
+    if int(max_iterations) != max_iterations or max_iterations < 1:
+        raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
+    f = tol.rci_coarse
+    levels = [(tol, tol.rci_max_facets, False),
+              (dataclasses.replace(tol, rci_margin=f * tol.rci_margin,
+                                   rci_merge=f * tol.rci_merge, rci_stop=f * tol.rci_stop),
+               tol.rci_max_facets_coarse, True)]
+    for level, (run, max_facets, coarse) in enumerate(levels):
+        margin = run.rci_margin
         try:
-            cert = certify(Omega, model, U, W, X_rci, tol)
-        except GeometryError as err:
-            raise InvarianceError(f"Algorithm 2: the certificate's exact vertex enumeration "
-                                  f"of C failed ({err})") from err
-        log.info("Algorithm 2: %d iterations, %d facets, %d vertices (%d listed by Qhull), "
-                 "min slack %.2e", len(iterations), len(Omega.b), len(cert.slack),
-                 len(Omega.vertices), cert.min_slack)
-        if cert.holds:
-            return RCISet(Omega, X_rci, cert, iterations, margin, time.perf_counter() - t0)
-        log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack %.2e) with "
-                    "margin %.1e; recomputing with margin %.1e", cert.min_slack,
-                    cert.X_slack, margin, 2 * margin)
-        margin *= 2.0
-    raise InvarianceError(f"Algorithm 2 produced a set that fails its certificate "
-                          f"(min slack {cert.min_slack:.2e}) even with margin {margin / 2:.1e}")
+            for _attempt in range(2):
+                Omega, iterations = _iterate(model, X_rci, U, W, run, margin,
+                                             int(max_iterations), max_facets, dt)
+                # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside
+                # the copy predecessor() appends; C carries each row once (the iterates are
+                # left as they were, so C is the same set with the same vertices).
+                Omega = _one_copy(Omega, X_rci, run)
+                try:
+                    cert = certify(Omega, model, U, W, X_rci, run)
+                except GeometryError as err:
+                    raise InvarianceError(f"Algorithm 2: the certificate's exact vertex "
+                                          f"enumeration of C failed ({err})") from err
+                log.info("Algorithm 2: %d iterations, %d facets, %d vertices (%d listed by "
+                         "Qhull), min slack %.2e%s", len(iterations), len(Omega.b),
+                         len(cert.slack), len(Omega.vertices), cert.min_slack,
+                         " (coarse settings)" if coarse else "")
+                if cert.holds:
+                    return RCISet(Omega, X_rci, cert, iterations, margin,
+                                  time.perf_counter() - t0, run.rci_merge, run.rci_stop, coarse)
+                log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack %.2e) "
+                            "with margin %.1e; recomputing with margin %.1e", cert.min_slack,
+                            cert.X_slack, margin, 2 * margin)
+                margin *= 2.0
+        except _OutgrownError as out:
+            if level + 1 < len(levels):
+                log.warning("Algorithm 2: Omega has %d facets > %d at iteration %d (gap %.2e); "
+                            "restarting with margin, merge and stop x%g", out.facets,
+                            max_facets, out.k, out.gap, f)
+                continue
+            raise InvarianceError(
+                f"Algorithm 2: Omega's description outgrew the method: {out.facets} facets "
+                f"(> {max_facets}) at iteration {out.k} with margin, merge and stop x{f:g}, "
+                f"still {out.gap:.3g} from a fixed point; each iteration's Qhull "
+                f"enumeration grows with the facets") from None
+        raise InvarianceError(f"Algorithm 2 produced a set that fails its certificate "
+                              f"(min slack {cert.min_slack:.2e}) even with margin "
+                              f"{margin / 2:.1e}")
+    raise AssertionError("unreachable")
 
 
 def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,

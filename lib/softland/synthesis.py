@@ -83,7 +83,7 @@ class EllipsoidalDesign:
     alpha_curve: list[dict[str, object]] = field(default_factory=list)
     solves: int = 0
     seconds: float = 0.0
-    #: Vertex systems whose LMIs (10b) were in the solver's working set at the end.
+    #: Vertex systems whose LMIs (10b) are active at alpha* (within ``tol.sdp_active``).
     working: tuple[int, ...] = ()
 
     def contains_errors(self, points, tol: Tolerances = DEFAULT) -> tuple[bool, float]:
@@ -267,15 +267,18 @@ class Problem10:
         if X.dim != n or U.dim != m:
             raise ValueError(f"X must live in R^{n} and U in R^{m}; got R^{X.dim}, R^{U.dim}")
         for name, S in (("X", X), ("U", U)):
+            if not (np.all(np.isfinite(S.A)) and np.all(np.isfinite(S.b))):
+                raise ValueError(f"problem (10): the rows of {name} must be finite")
             if np.min(S.b) <= 0.0:
                 raise ValueError(f"problem (10) needs 0 in the interior of {name} (all b > 0)")
         if template is not None and (template.systems is not systems or template.Xset is not X):
             raise ValueError("template was compiled for other vertex systems or another X")
         self.systems, self.Xset, self.Uset, self.tol = systems, X, U, tol
         everything = tuple(range(len(systems)))
-        self.working = everything if working is None else tuple(sorted(set(working)))
+        self.working = everything if working is None else _indices("working", working,
+                                                                   len(systems))
         all_rows = tuple(range(len(U.b)))
-        self.rows = all_rows if rows is None else tuple(sorted(set(rows)))
+        self.rows = all_rows if rows is None else _indices("rows", rows, len(U.b))
         self.template = Template10(systems, X) if template is None else template
         #: The LMIs (10b) and rows of U (10d) active at each certified alpha.
         self._active: dict[float, tuple[tuple[int, ...], tuple[int, ...]]] = {}
@@ -292,6 +295,10 @@ class Problem10:
         an "optimal_inaccurate" that certifies is kept); anything else is an infeasible
         alpha (log det Y = -inf), never an exception.
         """
+        if not (math.isfinite(alpha) and 0.0 < alpha < 1.0):
+            # (10b) needs 1 - alpha > 0 and alpha > 0: at alpha = 0 the LMI still has a
+            # finite log det Y on small problems, a value of no design.
+            raise ValueError(f"problem (10) needs alpha in (0, 1); got alpha = {alpha!r}")
         everything = tuple(range(len(self.systems)))
         all_rows = tuple(range(len(self.Uset.b)))
         if self._active:
@@ -334,6 +341,16 @@ class Problem10:
             if self.rows == all_rows:
                 self.rows = self._active[alpha][1]
             return value, sol, status
+
+    def active(self, alpha: float) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """The LMIs (10b) and rows of U (10d) active at a certified ``alpha`` already solved.
+
+        (The working sets after the last solve belong to the last alpha the line search
+        tried, not necessarily to alpha*.)
+        """
+        if alpha not in self._active:
+            raise ValueError(f"alpha = {alpha!r} has no certified solution to report on")
+        return self._active[alpha]
 
     def _solve_working(self, alpha: float) -> tuple[float, tuple | None, str]:
         """Solve the problem of the current working set; certificate over all LMIs."""
@@ -390,6 +407,14 @@ class Problem10:
         L[:, 0, 0] = self.Uset.b**2
         L[:, 0, 1:], L[:, 1:, 0], L[:, 1:, 1:] = gZ, gZ, Xs
         return Certificate(inv, state, _rel_min_eig(L))
+
+
+def _indices(name: str, values, size: int) -> tuple[int, ...]:
+    """Sorted distinct indices in range(size), or a ValueError naming ``name``."""
+    idx = sorted({int(v) for v in values})
+    if idx and (idx[0] < 0 or idx[-1] >= size):
+        raise ValueError(f"{name} must index range({size}); got {idx}")
+    return tuple(idx)
 
 
 #: Rows of U whose support ratio under the previous design reaches this start in the
@@ -520,4 +545,4 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     return EllipsoidalDesign(
         alpha=alpha_star, W=0.5 * (W + W.T), P=0.5 * (P + P.T), F=Zs @ P, logdet_Y=value,
         certificate=cert, alpha_curve=curve, solves=len(cache),
-        seconds=time.perf_counter() - t0, working=prob.working)
+        seconds=time.perf_counter() - t0, working=prob.active(alpha_star)[0])

@@ -122,7 +122,26 @@ class Tolerances:
         "Algorithm 2 stops when Omega_k lies within this of Omega_{k+1}.")
     rci_max_iterations: int = _offline(
         100,
-        "Cap on Algorithm 2 (the case study converges in ~27).")
+        "Default cap on Algorithm 2's iterations for a caller that gives none; the case "
+        "study gives a look-ahead horizon in seconds instead (CaseStudy.rci_horizon).")
+    rci_max_facets: int = _offline(
+        800,
+        "Facets of Omega_k past which Algorithm 2 restarts with the coarse settings "
+        "(rci_coarse): Qhull's time per iteration follows Omega's size (0.07 s at 175 "
+        "facets, ~1 s at 1,000, 3-8 s at 2,800, measured at dt = 0.11 s, where the "
+        "ledger's settings reach 800 facets in ~20 of the ~115 iterations needed); the "
+        "baseline's C has 542.")
+    rci_max_facets_coarse: int = _offline(
+        2000,
+        "Facets past which the coarse iteration gives up: Omega's description outgrows "
+        "the method (measured: the coarse iteration at dt = 0.11 s reached its fixed "
+        "point at ~1,300 facets).")
+    rci_coarse: float = _offline(
+        10.0,
+        "Factor on rci_margin, rci_merge and rci_stop for the coarse iteration: the same "
+        "ratios as the ledger's (so the certificate has the same headroom), and about half "
+        "the facets at dt = 0.11 s (merging at 5e-4 against 5e-5), for a C smaller by "
+        "about 1 cm (or 0.01 m/s).")
     lp_roundoff: float = _offline(
         1e-7,
         "Error accepted in an LP optimum that is exactly zero in exact arithmetic (C in "

@@ -233,3 +233,55 @@ def test_certificate_row_generation_matches_the_full_vertex_lps():
         u = cert.inputs[j]
         assert cert.slack[j] == pytest.approx(np.min(b - G @ u), abs=1e-15)
         assert np.all(d.U.A @ u <= d.U.b + DEFAULT.lp_roundoff)
+
+
+def _double_integrator(dt: float = 0.2):
+    """x+ = [[1, dt], [0, 1]] x + [dt^2/2, dt] (u - w): C's boundary needs many facets."""
+    A = np.array([[[1.0, dt], [0.0, 1.0]]])
+    B = np.array([[[dt * dt / 2], [dt]]])
+    return ReducedModel.exact(PolytopicSystem(A, B)), box(1.0, 1.0), box(1.0), box(0.1)
+
+
+def test_too_many_facets_restart_with_the_coarse_settings_and_still_certify():
+    model, X, U, W = _double_integrator()
+    fine = algorithm2(model, X, U, W, DEFAULT)
+    assert not fine.coarse and fine.margin == DEFAULT.rci_margin
+    assert len(fine.C.b) > 6
+    tol = dataclasses.replace(DEFAULT, rci_max_facets=6)
+    res = algorithm2(model, X, U, W, tol)
+    f = DEFAULT.rci_coarse
+    assert res.coarse and res.certificate.holds
+    assert res.margin == pytest.approx(f * DEFAULT.rci_margin, rel=1e-12)
+    assert res.merge == pytest.approx(f * DEFAULT.rci_merge, rel=1e-12)
+    assert res.stop == pytest.approx(f * DEFAULT.rci_stop, rel=1e-12)
+    # The larger margin gives a smaller set: the coarse C lies in the fine one.
+    assert fine.C.contains(res.C.vertices, 1e-9).all()
+    assert res.to_json()["coarse"] is True
+
+
+def test_a_set_that_outgrows_both_caps_fails_in_terms_of_the_method():
+    model, X, U, W = _double_integrator()
+    tol = dataclasses.replace(DEFAULT, rci_max_facets=6, rci_max_facets_coarse=6)
+    with pytest.raises(InvarianceError, match="outgrew the method"):
+        algorithm2(model, X, U, W, tol)
+
+
+def test_the_look_ahead_cap_states_seconds_and_the_trend():
+    model, X, U, W = _double_integrator()
+    with pytest.raises(InvarianceError, match=r"cap of 3 iterations \(0\.6 s of look-ahead "
+                                              r"at dt = 0\.2 s\).*(more iterations|stopped)"):
+        algorithm2(model, X, U, W, DEFAULT, max_iterations=3, dt=0.2)
+    for bad in (0, 2.5, -1):
+        with pytest.raises(ValueError, match="max_iterations"):
+            algorithm2(model, X, U, W, DEFAULT, max_iterations=bad)
+
+
+def test_the_case_study_caps_algorithm2_by_a_horizon_in_seconds():
+    case = CaseStudy()
+    assert case.rci_iterations * case.dt >= case.rci_horizon
+    assert (case.rci_iterations - 1) * case.dt < case.rci_horizon
+    assert CaseStudy(dt=0.1).rci_iterations == round(case.rci_horizon / 0.1)
+    with pytest.raises(ValueError, match="rci_horizon"):
+        CaseStudy(rci_horizon=0.1)
+    with pytest.raises(ValueError, match="rci_horizon"):
+        CaseStudy(rci_horizon=float("nan"))

@@ -59,7 +59,7 @@ def test_the_subprocess_formula_is_the_atlas_version(tmp_path):
         r'"at U_0\); a starting point', '"at U_0); a start')}),
     ("a docstring and a comment", {"invariance.py": (r'"""', '"""Reworded. ')}),
     ("a tolerance's reason", {"tolerances.py": (
-        r'"Cap on Algorithm 2 \(the case study converges in ~27\)."', '"A cap."')}),
+        r'"Cap on Algorithm 1; the case study needs about five."', '"A cap."')}),
 ])
 def test_prose_edits_keep_every_row_current(tmp_path, what, edits):
     """Rewording leaves the version, so every stored row stays current."""
@@ -74,8 +74,8 @@ def test_prose_edits_keep_every_row_current(tmp_path, what, edits):
         'each rounding error acts for dt", 0.4,')}),
     ("a ledger number", {"study/case_study.py": (r"dt: float = _p\(0.5,",
                                                  "dt: float = _p(0.4,")}),
-    ("a tolerance", {"tolerances.py": (r"100,\n(\s+)\"Cap on Algorithm 2",
-                                       r'101,\n\1"Cap on Algorithm 2')}),
+    ("a tolerance", {"tolerances.py": (r"800,\n(\s+)\"Facets of Omega_k",
+                                       r'801,\n\1"Facets of Omega_k')}),
     ("a statement of Algorithm 2", {"invariance.py": (r"\ndef ", "\n_EDITED = 1\n\n\ndef ")}),
     # Imported as `from softland.mpc import QuantizedMPC`: followed through the re-export.
     ("a statement of the MPC's working-set solver", {"mpc/working_set.py": (

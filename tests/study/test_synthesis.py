@@ -126,6 +126,30 @@ def test_bad_inputs(case, cover, U0):
         Problem10(cover, shifted, U0)
     with pytest.raises(ValueError, match="R\\^2"):
         Problem10(cover, case.X, Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0]))
+    nan_U = Polytope(U0.A, np.where(np.arange(len(U0.b)) == 0, np.nan, U0.b))
+    with pytest.raises(ValueError, match="rows of U must be finite"):
+        Problem10(cover, case.X, nan_U)
+    with pytest.raises(ValueError, match="working must index range"):
+        Problem10(cover, case.X, U0, working=[0, len(cover)])
+    with pytest.raises(ValueError, match="rows must index range"):
+        Problem10(cover, case.X, U0, rows=[-1])
+    prob = Problem10(cover, case.X, U0)
+    # alpha = 0 or 1 leaves a diagonal block of (10b) zero: no design, whatever the solver says.
+    for alpha in (0.0, 1.0, -0.5, float("nan")):
+        with pytest.raises(ValueError, match="alpha in \\(0, 1\\)"):
+            prob.solve(alpha)
+    with pytest.raises(ValueError, match="no certified solution"):
+        prob.active(0.5)
+
+
+def test_the_design_reports_the_lmis_active_at_alpha_star(case, cover, U0, design0):
+    """The working set returned is that of alpha*, not of the last alpha the search tried."""
+    prob = Problem10(cover, case.X, U0)
+    _, sol, _ = prob.solve(design0.alpha)
+    cert = sol[3]
+    active = tuple(np.flatnonzero(cert.invariance < DEFAULT.sdp_active).tolist())
+    assert design0.working == active
+    assert design0.certificate.invariance[list(active)].max() < DEFAULT.sdp_active
 
 
 @pytest.fixture(scope="module")

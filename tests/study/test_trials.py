@@ -126,7 +126,10 @@ def test_sign_flips_leave_out_requests_without_a_sign():
     u = np.array([[1.0, 0], [-2.0, 0], [tiny, 0], [3.0, 0]])
     q = np.array([[-1.0, 0], [-1.0, 0], [-1.0, 0], [0.0, 0]])
     assert sign_flips(u, q) == pytest.approx(1 / 3, abs=1e-15)
+    # q_e = 0 for u_e = 3 differs in sign, it is not opposite.
+    assert sign_flips(u, q, zero_differs=True) == pytest.approx(2 / 3, abs=1e-15)
     assert sign_flips(np.array([[tiny, 0]]), np.array([[-1.0, 0]])) == 0.0
+    assert sign_flips(np.array([[tiny, 0]]), np.array([[0.0, 0]]), zero_differs=True) == 0.0
     assert sign_flips(np.zeros((0, 2)), np.zeros((0, 2))) == 0.0
 
 

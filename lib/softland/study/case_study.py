@@ -13,6 +13,7 @@ kN / t = m / s^2 and the matrices are of unit scale.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -62,6 +63,12 @@ class CaseStudy:
         2.0, "s", "(14a)", "slow pneumatic actuator (four samples); taken as exactly known "
         "because the paper lists only m, b, k_a, k_e as uncertain")
     dt: float = _p(0.5, "s", "(3)", "sample period: a quarter of tau_a; " + _FEASIBLE)
+    rci_horizon: float = _p(
+        50.0, "s", "Algorithm 2",
+        "look-ahead cap of Algorithm 2 (iterations = rci_horizon / dt): Omega_k is the set "
+        "kept in X for k dt seconds, and it stops changing once k dt exceeds the slowest "
+        "landing the cone allows (measured: 13.5 s at the baseline, 11.4 s at dt = 0.11 s); "
+        "50 s is over three times that, and the former cap of 100 iterations at dt = 0.5 s")
     gamma_min: float = _p(0.15, "1/s", "(4)", "slowest allowed approach: speed 0.15 m/s per "
                           "metre to go; " + _FEASIBLE)
     gamma_max: float = _p(0.6, "1/s", "(4)", "fastest allowed approach: 0.6 m/s per metre "
@@ -169,6 +176,9 @@ class CaseStudy:
                                  f"{getattr(self, hi)}")
         if not (self.tau_a > 0 and self.dt > 0):
             raise ValueError("tau_a and dt must be positive")
+        if not (math.isfinite(self.rci_horizon) and self.rci_horizon >= self.dt):
+            raise ValueError(f"rci_horizon must be finite and at least dt, got "
+                             f"{self.rci_horizon!r}")
         if not 0.0 < self.gamma_min < self.gamma_max:
             raise ValueError(f"eq. (4) needs 0 < gamma_min < gamma_max, got "
                              f"gamma_min={self.gamma_min}, gamma_max={self.gamma_max}")
@@ -178,6 +188,11 @@ class CaseStudy:
             raise ValueError("X_rci needs rci_y_min < x_min and rci_xq_max > 0")
 
     # -- derived values -------------------------------------------------------------
+    @property
+    def rci_iterations(self) -> int:
+        """Algorithm 2's cap: the look-ahead ``rci_horizon`` in steps of dt."""
+        return math.ceil(self.rci_horizon / self.dt - 1e-9)
+
     @property
     def nominal(self) -> dict[str, float]:
         """Nominal parameters (the estimate xi-hat of (11b)): interval midpoints."""

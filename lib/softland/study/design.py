@@ -171,8 +171,7 @@ def _export(case: CaseStudy, tol: Tolerances, systems: PolytopicSystem,
         "C": rci.C.to_json(),
         # H-representation only: its vertices (thousands, in R^5) are not needed.
         "C_xu": {"A": C_xu.A.tolist(), "b": C_xu.b.tolist()},
-        "algorithm2": {**rci.to_json(), "tolerance": tol.rci_stop,
-                       "merge": tol.rci_merge},
+        "algorithm2": rci.to_json(),
         "exact_certificate": exact.to_json() if exact is not None else None,
         "seconds": seconds,
     }
@@ -201,8 +200,8 @@ def relaxed_input_set(case: CaseStudy, systems: PolytopicSystem,
     return alg1
 
 
-def _direct(fn, *args):
-    return fn(*args)
+def _direct(fn, *args, **kwargs):
+    return fn(*args, **kwargs)
 
 
 def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
@@ -227,10 +226,10 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
 
         hits = []
 
-        def call(fn, *args):  # the cached call, noting which stages were loaded
-            if is_cached(fn, *args):
+        def call(fn, *args, **kwargs):  # the cached call, noting which stages were loaded
+            if is_cached(fn, *args, **kwargs):
                 hits.append(fn.__name__)
-            return cached(fn, *args)
+            return cached(fn, *args, **kwargs)
     else:
         call, hits = _direct, []
     t0 = time.perf_counter()
@@ -240,7 +239,8 @@ def compute_design(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
     t2 = time.perf_counter()
     X_rci = case.X_rci
     reduced = reduce_cover(systems, RATIO_BOX_CORNERS, X_rci, Polytope.from_vertices(case.Q))
-    rci = call(algorithm2, reduced, X_rci, alg1.U, alg1.error_set, tol)
+    rci = call(algorithm2, reduced, X_rci, alg1.U, alg1.error_set, tol,
+               max_iterations=case.rci_iterations, dt=case.dt)
     t3 = time.perf_counter()
     recheck = None
     if exact:

@@ -105,9 +105,15 @@ READINGS: tuple[dict[str, str], ...] = (
         "passage": "Algorithm 2: 'until Omega_{k+1} = Omega_k'",
         "reading": "every Pre row tightened by tolerances.rci_margin, facets merged at "
                    "rci_merge, stop when Omega_k lies within rci_stop of Omega_{k+1}; the "
-                   "result is returned only if the vertex-LP certificate holds",
+                   "result is returned only if the vertex-LP certificate holds; the "
+                   "iteration is capped by a look-ahead in seconds (CaseStudy.rci_horizon), "
+                   "and an Omega_k past rci_max_facets facets restarts with margin, merge "
+                   "and stop rci_coarse times larger",
         "reason": "exact equality is never met in floating point; the margin makes the "
-                  "approximate fixed point exactly invariant, and the certificate proves it",
+                  "approximate fixed point exactly invariant (a vertex within the stop of "
+                  "Omega_{k+1} has successors inside it when the margin exceeds the stop), "
+                  "and the certificate proves it; the paper gives no cap, and at small dt "
+                  "the facets, hence Qhull's cost, grow with every iteration",
     },
     {
         "kind": "typo",

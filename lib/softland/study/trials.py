@@ -103,38 +103,21 @@ def run_paired(loops: Mapping[tuple[str, str], Loop], case: CaseStudy, C: Polyto
 
 
 def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
-               tol: Tolerances = DEFAULT) -> float:
-    """Fraction of steps with ``u[:, channel] != 0`` whose ``q[:, channel]`` has the opposite sign.
+               tol: Tolerances = DEFAULT, *, zero_differs: bool = False) -> float:
+    """Fraction of steps with ``u[:, channel] != 0`` whose ``q[:, channel]`` has another sign.
 
     Fig. 3's observation, for the electric command (channel 0 of q = [q_e, q_a]). A
     request within the QP's accuracy (``tolerances.qp_primal``) of zero has no sign and is
-    left out; no such step gives 0.
-
-    Examples
-    --------
-    >>> u, q = np.array([[1.0], [-1.0], [0.0], [2.0]]), np.array([[-1.0], [-1.0], [1.0], [1.0]])
-    >>> sign_flips(u, q)  # the first of the three steps with u_e != 0 flips
-    0.3333333333333333
-    """
-    u, q = np.asarray(u), np.asarray(q)
-    if u.size == 0:
-        return 0.0
-    u, q = u[:, channel], q[:, channel]
-    moving = np.abs(u) > tol.qp_primal
-    return float(np.mean(np.sign(q[moving]) == -np.sign(u[moving]))) if moving.any() else 0.0
-
-
-def sign_differs(u: np.ndarray, q: np.ndarray, channel: int = 0,
-                 tol: Tolerances = DEFAULT) -> float:
-    """Like :func:`sign_flips`, with an implemented q = 0 counted as a different sign.
-
-    The other reading of Fig. 3's "a different sign" (``readings``): a request u_e != 0
-    rounded to q_e = 0 counts too.
+    left out; no such step gives 0. "Another sign" is the opposite sign, or with
+    ``zero_differs`` the other reading of "a different sign" (``readings``): a request
+    u_e != 0 rounded to q_e = 0 counts too.
 
     Examples
     --------
     >>> u, q = np.array([[1.0], [-1.0], [0.0], [2.0]]), np.array([[-1.0], [0.0], [1.0], [1.0]])
-    >>> sign_differs(u, q)  # the first two of the three steps with u_e != 0
+    >>> sign_flips(u, q)  # the first of the three steps with u_e != 0 flips
+    0.3333333333333333
+    >>> sign_flips(u, q, zero_differs=True)  # and the second is rounded to q_e = 0
     0.6666666666666666
     """
     u, q = np.asarray(u), np.asarray(q)
@@ -142,7 +125,11 @@ def sign_differs(u: np.ndarray, q: np.ndarray, channel: int = 0,
         return 0.0
     u, q = u[:, channel], q[:, channel]
     moving = np.abs(u) > tol.qp_primal
-    return float(np.mean(np.sign(q[moving]) != np.sign(u[moving]))) if moving.any() else 0.0
+    if not moving.any():
+        return 0.0
+    differs = np.sign(q[moving]) != np.sign(u[moving]) if zero_differs \
+        else np.sign(q[moving]) == -np.sign(u[moving])
+    return float(np.mean(differs))
 
 
 def ran_away(margin_X: np.ndarray, visible: float) -> bool:
@@ -166,7 +153,8 @@ class RunSummary:
     see in Fig. 2); ``max_violation`` is the largest distance outside X (in the units of
     X's rows, 0 if none); ``mean_time_to_target`` is over the landed trials only (None if
     none landed); ``sign_flip_fraction`` is :func:`sign_flips` over all the steps and
-    ``sign_differs_fraction`` :func:`sign_differs` (q_e = 0 counted as a different sign);
+    ``sign_differs_fraction`` :func:`sign_flips` with ``zero_differs`` (q_e = 0 counted
+    as a different sign);
     ``ran_away`` counts the trials that end beyond X by more than ``visible_violation``
     (:func:`ran_away`), apart from those that only crossed X's edge.
 
@@ -217,8 +205,9 @@ class RunSummary:
             steps=sum(t.steps for t in trajs),
             mean_time_to_target=(float(np.mean([t.steps * t.dt for t in reached]))
                                  if reached else None),
-            sign_differs_fraction=sign_differs(np.concatenate(steps),
-                                               np.concatenate([t.q for t in trajs])),
+            sign_differs_fraction=sign_flips(np.concatenate(steps),
+                                             np.concatenate([t.q for t in trajs]),
+                                             zero_differs=True),
             ran_away=sum(ran_away(t.margin_X, visible) for t in trajs))
 
     @property

@@ -54,6 +54,10 @@ class AtlasRow:
     certificate_min_slack, certificate_vertices, certificate_enumeration
         Algorithm 2's certificate: its least slack, the vertices it checked and how they
         were enumerated (None: Qhull's list, a row written before the exact enumeration).
+    algorithm2_margin : float or None
+        The margin C was computed with: ``rci_margin``, or ``rci_coarse`` times it when
+        Omega outgrew ``rci_max_facets`` (:func:`softland.invariance.algorithm2`); None for a
+        row written before it was recorded.
     algorithm1_k, algorithm1_stop, max_wWw
         Algorithm 1's chosen k, why it stopped, and Corollary 2's max w'W*w.
     C_vertices : int or None
@@ -79,6 +83,7 @@ class AtlasRow:
     certificate_min_slack: float | None = None
     certificate_vertices: int | None = None
     certificate_enumeration: Mapping[str, object] | None = None
+    algorithm2_margin: float | None = None
     algorithm1_k: int | None = None
     algorithm1_stop: str | None = None
     max_wWw: float | None = None

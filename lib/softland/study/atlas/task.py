@@ -132,6 +132,7 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
         found.update(design=OK, certificate_min_slack=cert["min_slack"],
                      certificate_vertices=cert.get("vertices"),
                      certificate_enumeration=cert.get("vertex_enumeration"),
+                     algorithm2_margin=raw["algorithm2"]["margin"],
                      algorithm1_k=raw["algorithm1_chosen_k"],
                      algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
                      C_vertices=raw["algorithm2"]["vertices"],
