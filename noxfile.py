@@ -37,6 +37,9 @@ NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
 #: The notebooks that draw a case study's Fig. 1-3 (run again for the paper-like case).
 CASE_NOTEBOOKS = NOTEBOOKS[1:4]
 ATLAS_JSON = Path("figures/data/atlas.json")
+#: The cases the atlas picks (softland.study.paths.CASES without the baseline; nox does not
+#: import the package, so the names are repeated here and a test checks they agree).
+ATLAS_CASES = ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 NOTEBOOK_HTML = Path("figures/notebooks")
 # In the kernel, figures are shown inline (into the HTML); savefig writes the same files as
@@ -80,27 +83,29 @@ def _run_notebooks(session: nox.Session, notebooks=NOTEBOOKS, html: Path = NOTEB
     session.run("jupyter", "nbconvert", "--to", "html", *executed, env=env)
 
 
-def _paper_like(session: nox.Session) -> None:
-    """The atlas's paper-like case: its pipeline and Fig. 1-3 notebooks (once atlas.json
-    exists and names a configuration other than the baseline's; the atlas itself is
-    ``nox -s atlas``, hours, not part of this session)."""
+def _atlas_cases(session: nox.Session) -> None:
+    """The atlas's cases: the paper-like configuration and the picks of the figure
+    selection rules (softland.study.cases), each with its pipeline and Fig. 1-3 notebooks,
+    once atlas.json exists and names a configuration other than the baseline's (the atlas
+    itself is ``nox -s atlas``, hours, not part of this session)."""
     if not ATLAS_JSON.exists():
-        session.log("figures/data/atlas.json not written yet: no paper-like case")
+        session.log("figures/data/atlas.json not written yet: no atlas cases")
         return
-    # Only the marked line: silent output also carries stderr (the warning of a case that
-    # does not qualify, which is drawn all the same).
-    out = session.run("python", "-c", "from softland.study.cases import unavailable; "
-                      "print('UNAVAILABLE:', unavailable('paper_like') or '')",
-                      silent=True, env=ENV)
-    why = [line.split(":", 1)[1].strip() for line in str(out).splitlines()
-           if line.startswith("UNAVAILABLE:")]
-    if why and why[-1]:
-        session.log(f"no paper-like case: {why[-1]}")
-        return
-    session.run("python", "-m", "softland.study", "pipeline", "--case", "paper_like",
-                env={**ENV, "SOFTLAND_CASE": "paper_like"})
-    _run_notebooks(session, CASE_NOTEBOOKS, NOTEBOOK_HTML / "paper_like",
-                   {**NOTEBOOK_ENV, "SOFTLAND_CASE": "paper_like"})
+    for case in ATLAS_CASES:
+        # Only the marked line: silent output also carries stderr (the warning of a case
+        # that does not qualify, which is drawn all the same).
+        out = session.run("python", "-c", "from softland.study.cases import unavailable; "
+                          f"print('UNAVAILABLE:', unavailable({case!r}) or '')",
+                          silent=True, env=ENV)
+        why = [line.split(":", 1)[1].strip() for line in str(out).splitlines()
+               if line.startswith("UNAVAILABLE:")]
+        if why and why[-1]:
+            session.log(f"no case {case}: {why[-1]}")
+            continue
+        session.run("python", "-m", "softland.study", "pipeline", "--case", case,
+                    env={**ENV, "SOFTLAND_CASE": case})
+        _run_notebooks(session, CASE_NOTEBOOKS, NOTEBOOK_HTML / case,
+                       {**NOTEBOOK_ENV, "SOFTLAND_CASE": case})
 
 
 def _record(session: nox.Session, install_s: float, t0: float) -> None:
@@ -142,7 +147,7 @@ def figures(session: nox.Session) -> None:
     session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
     session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
-    _paper_like(session)
+    _atlas_cases(session)
     _record(session, install_s, t0)
     _merge_timings()
     # Last: the report and the README's timing table read everything written above.

@@ -60,7 +60,7 @@ from softland.study.figures import figure1
 from softland.study.report import load
 from softland.study.vehicle import corner_models, discrete_model, polytopic_cover, sample_parameters
 
-chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
 # Every value of the case study, with unit and reason (the ledger), and the case's files
 # (paths.DATA, paths.figure(...)) under the names of softland.study.paths.
 case, paths = chosen.study, chosen.paths

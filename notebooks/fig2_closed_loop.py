@@ -77,7 +77,7 @@ from softland.study.vehicle import (
     sample_parameters,
 )
 
-chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
 # The ledger (every value with unit, equation and reason) and the case's files
 # (paths.DATA, paths.DESIGN, paths.figure(...)) under the names of softland.study.paths.
 case, paths = chosen.study, chosen.paths
@@ -124,9 +124,13 @@ print(f"kept {len(reduced.systems)} of {len(cover)} systems; D = "
 # $\mathcal{C}$ with the largest slack; $\mathcal{C}$ is robust control invariant iff
 # every slack is $\ge 0$. In the table, `gap` is how far the vertices of $\Omega_k$
 # lie outside $\Omega_{k+1}$ (the stopping measure) and `s` the seconds per iteration.
+# The iteration is capped by a look-ahead in seconds (the ledger's `rci_horizon` over
+# dt); an $\Omega_k$ with more than `tol.rci_max_facets` facets restarts with coarser
+# settings (`rci.coarse`, the margin below says which).
 
 # %%
-rci = cached(algorithm2, reduced, case.X_rci, alg1.U, alg1.error_set, tol)
+rci = cached(algorithm2, reduced, case.X_rci, alg1.U, alg1.error_set, tol,
+             max_iterations=case.rci_iterations, dt=case.dt)
 cert = rci.certificate
 print(" k | facets | vertices | gap      | s")
 print("\n".join(f"{it['k']:2d} | {it['facets']:6d} | {it['vertices']:8d} | {it['gap']:.2e} | "
@@ -220,7 +224,9 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 
 # %%
 design = design_for(case, tol, paths.DESIGN)
-runs = cached(run, design, case)
+# The realization the atlas scored the case with: parameters fixed per trial, or redrawn
+# every step (`chosen.time_varying`; the baseline's Fig. 2 has them fixed).
+runs = cached(run, design, case, time_varying=chosen.time_varying)
 rows = [r.to_json() for r in summarize(runs, case.visible_violation)]
 print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
 print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
@@ -246,18 +252,20 @@ assert len(rci.iterations) == d["algorithm2"]["iterations"]
 assert {k: exact.to_json()[k] for k in ("invariant", "listed_complete", "vertices")} == {
     k: d["exact_certificate"][k] for k in ("invariant", "listed_complete", "vertices")}
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
-first = runs[("designed", "slow")][0]
+first = cached(run, design, case)[("designed", "slow")][0]  # fixed parameters, as above
 assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \
     "the step-by-step trial is not the Monte Carlo's trial 0"
 counted = ("trials", "violated_X", "left_C", "reached_target", "fallback_steps",
            "corrected_steps", "sign_flip_fraction")
 assert [{k: r[k] for k in counted} for r in rows] == [
-    {k: r[k] for k in counted} for r in mc["runs"]], "live Monte Carlo != montecarlo.json"
+    {k: r[k] for k in counted} for r in mc[chosen.runs_key]], \
+    "live Monte Carlo != montecarlo.json"
 print("live design and Monte Carlo = design.json and montecarlo.json; the step-by-step "
       "trial = the Monte Carlo's trial 0")
+shown_runs = claims.runs(mc, chosen.runs_key)
 print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
-                                       claims.designed_rule_keeps_constraints(claims.runs(mc)),
-                                       claims.naive_rule_violates(claims.runs(mc)))))
+                                       claims.designed_rule_keeps_constraints(shown_runs),
+                                       claims.naive_rule_violates(shown_runs))))
 
 # %% [markdown]
 # ## Fig. 2
@@ -272,8 +280,9 @@ print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
 
 # %%
 shown = ("trials", "violated_X", "left_C")
-assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown} for r in mc["runs"]} == \
-    fig2_counts(runs), "Fig. 2's per-tuning counts are not montecarlo.json's"
+assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown}
+        for r in mc[chosen.runs_key]} == fig2_counts(runs), \
+    "Fig. 2's per-tuning counts are not montecarlo.json's"
 xlim, ylim = chosen.fig2_limits(runs)
 fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
 fig.savefig(paths.figure("fig2"), dpi=150)

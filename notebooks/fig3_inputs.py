@@ -57,7 +57,7 @@ from softland.study.report import load
 from softland.study.trials import sign_flips, tunings
 from softland.study.vehicle import nominal_model
 
-chosen = cases.selected()  # $SOFTLAND_CASE: 'baseline' (default) or 'paper_like'
+chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
 case, paths = chosen.study, chosen.paths  # the ledger; the case's files
 tol = DEFAULT
 stored_runs = load_trajectories(paths.TRAJECTORIES)  # every trial the pipeline stored
@@ -81,8 +81,9 @@ mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu, tunings(
 rr = RoundingRule(design.Q, rule_weight(design, rule))
 x0 = initial_states(case, design.C, np.random.default_rng(case.seed), case.trials)[trial]
 traj = simulate_vehicle(mpc, rr, case, case.X, design.C, x0,
-                        np.random.default_rng([case.seed, trial]), case.max_steps)
-print(f"x0 = {np.round(x0, 3).tolist()}, true (m, b, k_a, k_e) = "
+                        np.random.default_rng([case.seed, trial]), case.max_steps,
+                        time_varying=chosen.time_varying)
+print(f"x0 = {np.round(x0, 3).tolist()}, true (m, b, k_a, k_e) at the first step = "
       f"{np.round(traj.params[0], 3).tolist()}")
 print(f"{traj.steps} steps ({traj.steps * case.dt:.1f} s), reached the target: "
       f"{traj.reached_target}; smallest margin to X {traj.margin_X.min():.3f}, to C "
@@ -125,7 +126,8 @@ stored = stored_runs[(rule, tuning)][trial]
 assert all(np.array_equal(stored[name], getattr(traj, name)) for name in ("x", "u", "q")), \
     "the re-simulated trial differs from the stored one"
 files = load(paths.DATA)
-claim = claims.sign_flips_often(files["design"], claims.runs(files["montecarlo"]))
+claim = claims.sign_flips_often(files["design"], claims.runs(files["montecarlo"],
+                                                            chosen.runs_key))
 print("re-simulated trial = stored trial (x, u, q bit for bit)")
 print(claim.summary())
 

@@ -141,17 +141,48 @@ def test_the_baselines_own_configuration_is_no_second_case(tree, qualifies):
     assert cases.unavailable("paper_like") is None and cases.unavailable("baseline") is None
 
 
-def test_a_configuration_scored_with_per_step_parameters_is_no_second_case(tree):
-    """The notebooks draw the true parameters once per trial: a configuration the atlas
-    scored with them redrawn every step is not drawn (its figures would show another
-    experiment), and it is not the baseline either, though configure() cannot tell them
-    apart."""
+def test_a_configuration_scored_with_per_step_parameters_is_drawn_so(tree):
+    """A configuration the atlas scored with the true parameters redrawn every step is a
+    case of its own (not the baseline, though configure() cannot tell them apart), and its
+    figures show the per-step runs."""
     values = {**atlas.BASELINE, "time_varying": True}
     assert atlas.configure(values) == CaseStudy() and not atlas.is_baseline(values)
     write_atlas(tree, paper_like_entry(values, id="sobol_100", qualifies=False))
-    with pytest.raises(cases.CaseNotAvailableError, match="redrawn every step"):
-        cases.selected("paper_like")
-    assert "another experiment" in cases.unavailable("paper_like")
+    case = cases.selected("paper_like")
+    assert case.time_varying and case.runs_key == "runs_time_varying"
+    assert cases.unavailable("paper_like") is None
+    assert not cases.selected("baseline").time_varying
+    assert cases.selected("baseline").runs_key == "runs"
+
+
+def test_a_selection_rules_pick_is_a_case(tree):
+    """atlas.json's cases[name] is read like the paper-like entry; a rule that found no
+    row says why."""
+    entry = {"rule": "fig2_as_printed", "criterion": "W* keeps X", "id": "sobol_001",
+             "values": dict(NEAR), "distance": 1.0, "misses": ["sign_flips_often"],
+             "why": None}
+    none = {"rule": "fig3_as_printed", "id": None, "values": None,
+            "why": "W*'s q_e never has the opposite sign"}
+    path = tree / "data" / "atlas.json"
+    path.write_text(json.dumps({"cases": {"fig2_as_printed": entry,
+                                          "fig3_as_printed": none}}))
+    case = cases.selected("fig2_as_printed")
+    assert case.atlas_id == "sobol_001" and case.missed == ("sign_flips_often",)
+    assert case.criterion == "W* keeps X" and case.paths.DATA == tree / "data" / \
+        "fig2_as_printed"
+    with pytest.raises(cases.CaseNotAvailableError, match="never has the opposite sign"):
+        cases.selected("fig3_as_printed")
+    assert "no configuration" in cases.unavailable("every_claim")
+
+
+def test_nox_knows_every_atlas_case():
+    import ast
+
+    tree_ = ast.parse((Path(__file__).parents[2] / "noxfile.py").read_text())
+    names = [n for n in ast.walk(tree_) if isinstance(n, ast.Assign)
+             and any(getattr(t, "id", None) == "ATLAS_CASES" for t in n.targets)]
+    assert ast.literal_eval(names[0].value) == paths.CASES[1:]
+    assert paths.FIGURE_CASES == paths.CASES[2:]
 
 
 def test_missing_atlas_is_a_clear_error(tree):
@@ -164,7 +195,7 @@ def test_missing_atlas_is_a_clear_error(tree):
 def test_an_atlas_without_paper_like_values_is_a_clear_error(tree, entry):
     path = tree / "data" / "atlas.json"
     path.write_text(json.dumps({"rows": []} if entry is None else {"paper_like": entry}))
-    with pytest.raises(cases.CaseNotAvailableError, match="no paper-like configuration"):
+    with pytest.raises(cases.CaseNotAvailableError, match="no configuration for the case"):
         cases.selected("paper_like")
 
 
@@ -272,7 +303,7 @@ def fake_stages(monkeypatch):
                  for r in ("designed", "naive") for t in ("fast", "slow")}
         rows = [{"controller": r, "tuning": t, "trials": case.trials, "violated_X": 0, "left_C": 0,
                  "reached_target": case.trials} for (r, t) in fixed]
-        return {"runs": rows}, fixed
+        return {"runs": rows, "runs_time_varying": rows}, fixed, fixed
 
     def write_recording(path, runs, *planes, selected):
         calls["recording"].append((Path(path), selected))

@@ -1,6 +1,6 @@
 """Which case study the pipeline and the figure notebooks run: the baseline or the paper-like one.
 
-Two cases have their own data and figures:
+Every case has its own data and figures:
 
 - ``baseline``: the ledger's values (``CaseStudy()``), data in ``figures/data/``, figures
   ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the ledger's ``fig3_trial``;
@@ -11,7 +11,11 @@ Two cases have their own data and figures:
   ``figures/data/paper_like/``, figures in ``figures/paper_like/``; Fig. 3 shows the trial
   that the ledger's ``fig3_rule`` picks (:func:`median_flip_trial`). Not available
   (:func:`unavailable` says why) before the atlas has run, or when its configuration is
-  the baseline's own.
+  the baseline's own;
+- ``fig2_as_printed``, ``fig3_as_printed``, ``every_claim``: the picks of the selection
+  rules written in ``readings.READINGS`` (:mod:`softland.study.atlas.figure_cases`), read
+  from ``atlas.json`` key ``cases``, in the same way as the paper-like case; their trials
+  are simulated with the realization the atlas scored them with (``time_varying``).
 
 The case is named by ``--case`` (pipeline) or the environment variable ``SOFTLAND_CASE``
 (default ``baseline``), so the same notebooks draw either case. To regenerate the
@@ -63,7 +67,11 @@ class Case:
     ``MONTECARLO``, ``TRAJECTORIES``, ``figure()``). For the paper-like case ``atlas_id``
     is the atlas row's id, ``values`` its configuration, ``distance`` its normalized
     distance to the baseline and ``qualifies`` whether it meets the paper-like criterion
-    (False: the atlas's closest configuration, which misses ``missed``).
+    (False: the atlas's closest configuration, which misses ``missed``). A case a selection
+    rule picked (``fig2_as_printed``, ...) has its rule's ``criterion`` and the claims it
+    misses under the ledger's readings in ``missed``. ``time_varying``: the atlas scored
+    the configuration with the true parameters redrawn every step, so its figures are
+    drawn from such trials.
     """
 
     name: str
@@ -74,6 +82,14 @@ class Case:
     distance: float | None = None
     qualifies: bool | None = None
     missed: tuple[str, ...] = ()
+    time_varying: bool = False
+    criterion: str | None = None
+
+    @property
+    def runs_key(self) -> str:
+        """The key of ``montecarlo.json`` whose runs the case's figures show: ``runs``
+        (parameters drawn once per trial) or ``runs_time_varying`` (redrawn every step)."""
+        return "runs_time_varying" if self.time_varying else "runs"
 
     def fig3_trial(self, trajectories: dict) -> tuple[str, str, int]:
         """(rule, tuning, trial index) of Fig. 3.
@@ -102,7 +118,8 @@ class Case:
         """Where the case came from (written to ``paths.CASE`` by the pipeline)."""
         return {"case": self.name, "atlas_id": self.atlas_id, "values": self.values,
                 "distance": self.distance, "qualifies": self.qualifies,
-                "missed": list(self.missed), "fig3_rule": self.study.fig3_rule,
+                "missed": list(self.missed), "criterion": self.criterion,
+                "time_varying": self.time_varying, "fig3_rule": self.study.fig3_rule,
                 "trials": self.study.trials}
 
 
@@ -115,21 +132,29 @@ def case_name(name: str | None = None) -> str:
     return name
 
 
-def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:
-    """The ``paper_like`` entry of ``atlas.json``; :class:`CaseNotAvailableError` if the file is
-    missing or the entry has no configuration."""
+def atlas_entry(name: str = "paper_like", atlas_path: Path | None = None) -> dict[str, object]:
+    """The atlas's pick for the case ``name``: ``atlas.json``'s ``paper_like`` entry, or its
+    ``cases[name]`` (a selection rule of :mod:`softland.study.atlas.figure_cases`);
+    :class:`CaseNotAvailableError` if the file is missing or the entry has no configuration."""
     path = paths.ATLAS if atlas_path is None else Path(atlas_path)
     if not path.exists():
         raise CaseNotAvailableError(
-            f"the paper-like case needs the claim atlas's {path}, which does not exist; run "
+            f"the case {name!r} needs the claim atlas's {path}, which does not exist; run "
             f"the atlas first (`nox -s atlas` or `python -m softland.study atlas`), or use "
             f"{ENV_VAR}=baseline")
-    entry = json.loads(path.read_text()).get("paper_like") or {}
+    atlas = json.loads(path.read_text())
+    entry = (atlas.get("paper_like") if name == "paper_like"
+             else (atlas.get("cases") or {}).get(name)) or {}
     if not entry.get("values"):
-        raise CaseNotAvailableError(
-            f"{path} has no paper-like configuration (key 'paper_like' has no 'values': no "
-            f"atlas row had a design and a Monte Carlo); there is no paper-like case to draw")
+        why = entry.get("why") or "no atlas row had a design and a Monte Carlo"
+        raise CaseNotAvailableError(f"{path} has no configuration for the case {name!r} "
+                                    f"({why}); there is no such case to draw")
     return entry
+
+
+def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:
+    """The ``paper_like`` entry of ``atlas.json`` (:func:`atlas_entry`)."""
+    return atlas_entry("paper_like", atlas_path)
 
 
 def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
@@ -145,40 +170,41 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     name = case_name(name)
     if name == "baseline":
         return Case(name, CaseStudy(), paths.for_case(name))
-    entry = paper_like_entry(atlas_path)
+    entry = atlas_entry(name, atlas_path)
     from softland.study import atlas
 
     # Exactly as atlas.evaluate builds it (configure applies the named rows' _rci_xq_max).
+    missed = entry.get("missed") if name == "paper_like" else entry.get("misses")
     case = Case(name, atlas.configure(entry["values"]), paths.for_case(name),
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
-                qualifies=entry.get("qualifies"), missed=tuple(entry.get("missed") or ()))
+                qualifies=entry.get("qualifies", True), missed=tuple(missed or ()),
+                time_varying=bool(entry["values"].get("time_varying", False)),
+                criterion=entry.get("criterion"))
     why = not_drawn(entry)
     if why:
-        raise CaseNotAvailableError(f"no second case study: {why}")
-    if not case.qualifies:
+        raise CaseNotAvailableError(f"no case {name!r}: {why}")
+    if name == "paper_like" and not case.qualifies:
         log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
                     "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
     return case
 
 
 def not_drawn(entry: dict) -> str | None:
-    """Why the atlas's ``paper_like`` entry is not drawn as a second case study (None if it
-    is): the baseline's own configuration (its Fig. 1-3 are the baseline's), or one scored
-    with the true parameters redrawn every step, which the figure notebooks do not simulate
-    (they draw them once per trial: the figures would show another experiment)."""
+    """Why an atlas entry is not drawn as a case of its own (None if it is): the
+    baseline's own configuration (its Fig. 1-3 are the baseline's). A configuration
+    scored with the true parameters redrawn every step is drawn so (``time_varying``)."""
     from softland.study import atlas
 
-    label = (f"the atlas's paper-like configuration {entry.get('id')!r} ("
-             + ("qualifies" if entry.get("qualifies") else "the closest; it does not qualify")
-             + ")")
+    if "rule" in entry:
+        label = f"the atlas's pick {entry.get('id')!r} of the rule {entry['rule']!r}"
+    else:
+        label = (f"the atlas's paper-like configuration {entry.get('id')!r} ("
+                 + ("qualifies" if entry.get("qualifies")
+                    else "the closest; it does not qualify") + ")")
     if atlas.is_baseline(entry.get("values")):
         return (f"{label} is the baseline itself (the same ledger values): its Fig. 1-3 are "
                 "the baseline's")
-    if (entry.get("values") or {}).get("time_varying"):
-        return (f"{label} was scored with the true parameters redrawn every step "
-                "(time_varying), which the figure notebooks do not simulate (they draw them "
-                "once per trial): its figures would show another experiment")
     return None
 
 

@@ -79,14 +79,15 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
 
 
 def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
-    """Run the Monte Carlo (fixed and per-step realizations); return (json, fixed runs)."""
+    """Run the Monte Carlo (fixed and per-step realizations); return (json, fixed runs,
+    per-step runs)."""
     from softland.study.cache import cached
 
     t0 = time.perf_counter()
     # Through the cache with the arguments of the Fig. 2 notebook: computed once for both.
     fixed = cached(run, design, case, backend=backend)
     t1 = time.perf_counter()
-    varying = run(design, case, time_varying=True, backend=backend)
+    varying = cached(run, design, case, time_varying=True, backend=backend)
     t2 = time.perf_counter()
     data = {
         "seed": case.seed,
@@ -103,4 +104,4 @@ def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
         "runs_time_varying": [r.to_json() for r in summarize(varying, case.visible_violation)],
         "seconds": {"fixed": t1 - t0, "time_varying": t2 - t1},
     }
-    return data, fixed
+    return data, fixed, varying

@@ -57,7 +57,9 @@ def figure(name: str, suffix: str = "png") -> Path:
 
 
 #: The case studies with their own data and figures (see :mod:`softland.study.cases`).
-CASES = ("baseline", "paper_like")
+CASES = ("baseline", "paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
+#: The cases the atlas's selection rules pick (:mod:`softland.study.atlas.figure_cases`).
+FIGURE_CASES = CASES[2:]
 
 
 @dataclass(frozen=True)

@@ -77,10 +77,12 @@ def main(argv: list[str] | None = None) -> None:
         folder.mkdir(parents=True, exist_ok=True)
     write_design(files.DESIGN, case, force=args.force)
     design = load_design(files.DESIGN)
-    data, fixed = montecarlo_json(design, case)  # case.trials trials per (rule, tuning)
+    data, fixed, varying = montecarlo_json(design, case)  # case.trials per (rule, tuning)
     files.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
-    save_trajectories(files.TRAJECTORIES, fixed)
-    fig3 = chosen.fig3_trial(fixed)
+    # The figures show the realization the atlas scored the case with.
+    shown = varying if chosen.time_varying else fixed
+    save_trajectories(files.TRAJECTORIES, shown)
+    fig3 = chosen.fig3_trial(shown)
     if chosen.name == "baseline":
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
                         selected=fig3)
@@ -89,7 +91,7 @@ def main(argv: list[str] | None = None) -> None:
                                          indent=1) + "\n")
     print(f"case {chosen.name}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id
                                    else "") + f": data in {files.DATA}; Fig. 3 shows {fig3}")
-    for row in data["runs"]:
+    for row in data["runs_time_varying" if chosen.time_varying else "runs"]:
         print(f"{row['controller']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "
               f"reached {row['reached_target']}/{row['trials']}")

@@ -376,9 +376,13 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     rows = [{**r, "decided": v, "measurements": {c: measurement(r, c) for c in v}}
             for r, v in ((r, verdicts(r)) for r in rows)]
     holds = holds_fraction(rows)
+    from softland.study.atlas.figure_cases import figure_cases  # it reads distance()
+
+    readings = readings_map.readings_map(rows)
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,
             "engine": engine, "seed": seed, "versions": versions(rows),
-            "refreshed": refreshed(rows), "readings": readings_map.readings_map(rows),
+            "refreshed": refreshed(rows), "readings": readings,
+            "cases": figure_cases(rows, readings),
             "exclusion": exclusion(rows), "scale_out": scale_out(rows),
             "rows": rows,
             "failed": sum(r.get("design") != "ok" for r in rows),
