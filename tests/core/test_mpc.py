@@ -95,6 +95,31 @@ def test_scalar_fallback_and_projection_outside():
     assert mpc.project_admissible([3.5], [1.0])[0] == pytest.approx(0.5, abs=1e-8)
 
 
+def test_fallback_keeps_the_request_in_U_to_qp_check_and_its_direction(monkeypatch):
+    """A solver that returns a point outside U by more than qp_check (DAQP at its default
+    tolerance did so by 1.8e-7 beside two nearly parallel rows of U) for both the soft QP
+    and the projection: the fallback scales the request into U, it does not coast on
+    u = 0 (which turned braking into coasting and 26 of 50 trials of an atlas row into
+    violations of X). Every DAQP call of the fallback runs at qp_primal."""
+    mpc = scalar_mpc()
+    calls = []
+    real = daqp.solve
+
+    def outside(H, f, A, bupper, blower, sense, **kw):
+        calls.append(kw.get("primal_tol"))
+        z, fval, flag, info = real(H, f, A, bupper, blower, sense, **kw)
+        z = np.asarray(z, dtype=float).copy()
+        z[0] = -(1.0 + 1.8e-7)  # the hard row |u| <= 1 broken by 1.8e-7
+        return z, fval, flag, info
+
+    monkeypatch.setattr(recovery.daqp, "solve", outside)
+    res = mpc.fallback([7.0])  # x > 5: the soft QP wants u = -1 (towards the set)
+    assert res.status == "fallback"
+    assert abs(res.u0[0]) <= 1.0 - QP_CHECK + 1e-15
+    assert res.u0[0] == pytest.approx(-1.0, abs=1e-8)  # the request's direction, scaled
+    assert calls and all(t == DEFAULT.qp_primal for t in calls)
+
+
 def test_scalar_kkt_check_accepts_the_optimum_only():
     """WorkingSetSolver.kkt: DAQP's optimum and multipliers of the full scalar QP pass at
     1e-9; the same z moved by 1e-6 fails (stationarity is then off by ~1e-6)."""

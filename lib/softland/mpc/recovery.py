@@ -14,6 +14,7 @@ offers them as methods.
 
 from __future__ import annotations
 
+import logging
 import time
 
 import daqp
@@ -22,6 +23,8 @@ from scipy.optimize import linprog
 
 from softland.mpc.condensed import INF, CondensedQP, _vector
 from softland.mpc.status import InfeasibleStateError, Status, StepResult
+
+log = logging.getLogger(__name__)
 
 
 def certify_one_row(qp: CondensedQP, x0, upper) -> None:
@@ -90,7 +93,7 @@ def project_admissible(qp: CondensedQP, x0, u0) -> np.ndarray:
     G = np.vstack([qp.Cu, qp.U.A])
     b = np.r_[qp.cb - qp.Cx @ x0, qp.U.b] - qp.tol.qp_check
     u, _, flag, _ = daqp.solve(np.eye(qp.m), -u0, G, b, np.full(len(b), -INF),
-                               np.zeros(len(b), dtype=np.intc))
+                               np.zeros(len(b), dtype=np.intc), primal_tol=qp.tol.qp_primal)
     u = np.asarray(u, dtype=float)
     if flag >= 0 and np.isfinite(u).all() and qp.violation(x0, u) <= qp.tol.qp_check:
         return u
@@ -112,8 +115,12 @@ def fallback(qp: CondensedQP, x0) -> StepResult:
     """Soft-constrained (11) for a state outside the feasible set (e.g. after naive rounding).
 
     The X and C_xu rows become soft (DAQP sense 8) with the U rows kept hard, so the
-    QP always has a solution; the step is recorded as "fallback". Its u0 is checked to
-    be finite and in U (to ``qp_check``); if not, the nearest point of U is returned.
+    QP always has a solution; the step is recorded as "fallback". Every DAQP solve here
+    runs at ``qp_primal`` (DAQP's default tolerance let a hard U row be violated by
+    1.8e-7 where two rows of U are nearly parallel). Its u0 is checked to be finite and
+    in U (to ``qp_check``); if not, the nearest point of U is returned, and if that fails
+    its check too, u0 is scaled towards 0 (interior to U) until it is in U: the request
+    keeps its direction (a braking request stays one), where an input of 0 would coast.
 
     Raises
     ------
@@ -126,14 +133,27 @@ def fallback(qp: CondensedQP, x0) -> StepResult:
     upper = qp.g + qp.S @ x0  # all rows: the soft ones may need to be violated
     sense = np.full(len(upper), 8, dtype=np.intc)  # soft: X rows and C_xu rows
     sense[qp.rows_u] = 0  # hard: u_k in U
-    z, _, flag, _ = daqp.solve(qp.H, qp.F @ x0, qp.G, upper, np.full(len(upper), -INF), sense)
+    z, _, flag, _ = daqp.solve(qp.H, qp.F @ x0, qp.G, upper, np.full(len(upper), -INF), sense,
+                               primal_tol=tol.qp_primal)
     z = np.asarray(z, dtype=float)
     u0 = z[: qp.m].copy()
     if flag < 0 or not np.isfinite(u0).all() or np.max(U.A @ u0 - U.b) > tol.qp_check:
         base = np.where(np.isfinite(u0), u0, 0.0) if flag >= 0 else np.zeros(qp.m)
         u0, _, flag, _ = daqp.solve(np.eye(qp.m), -base, U.A, U.b - tol.qp_check,
-                                    np.full(len(U.b), -INF), np.zeros(len(U.b), dtype=np.intc))
+                                    np.full(len(U.b), -INF), np.zeros(len(U.b), dtype=np.intc),
+                                    primal_tol=tol.qp_primal)
         u0 = np.asarray(u0, dtype=float)
-        if flag < 0 or np.max(U.A @ u0 - U.b) > tol.qp_check:
-            u0 = np.zeros(qp.m)  # 0 is interior to U (checked at construction)
+        if flag < 0 or not np.isfinite(u0).all() or np.max(U.A @ u0 - U.b) > tol.qp_check:
+            u0 = _into_U(U, base if flag < 0 or not np.isfinite(u0).all() else u0, tol)
     return StepResult(u0, Status.FALLBACK, time.perf_counter() - t0, 0, z)
+
+
+def _into_U(U, u, tol) -> np.ndarray:
+    """u scaled towards 0 (interior to U, checked at construction) until it meets every
+    row of U with ``qp_check`` to spare: exact, in closed form, whatever a solver did."""
+    log.warning("fallback: the soft QP's input and its projection are outside U; the "
+                "input is scaled into U instead")
+    reach = U.A @ u
+    room = U.b - tol.qp_check
+    scale = min([1.0, *(room[reach > room] / reach[reach > room])])
+    return scale * u
