@@ -135,12 +135,14 @@ def test_verdicts_follow_the_numbers():
     """Each verdict follows its rule: exits and no guarantee win, cost and speed by tie bands."""
     v = baselines.verdicts(_synthetic(naive_cost=-0.01, naive_left=5, naive_us=50.0))
     naive = v[0]
-    assert "wins on guarantee" in naive and ("safety (trials that left X: naive 0, designed 0; "
-                                             "left C: naive 10, designed 0; of 200 each)") in naive
-    assert "loses on cost (naive -1.00%" in naive and "step time (naive x0.5)" in naive
+    assert "wins on guarantee" in naive and (
+        "safety (trials that left X: naive 0, designed 0; left C: naive 10, designed 0; of "
+        "200 each, both realizations pooled)") in naive
+    assert "loses on cost (naive -1.000%" in naive and "step time (naive x0.5)" in naive
+    assert "tie band +-0.100%" in naive
     miqp = v[4]
     assert "wins on time to target" in miqp and "step time (miqp x10.0)" in miqp
-    assert "loses on cost (miqp -1.00%" in miqp
+    assert "loses on cost (miqp -1.000%" in miqp
     tie = baselines.verdicts(_synthetic(naive_cost=0.0005, naive_left=0, naive_us=110.0))[0]
     assert "ties on cost" in tie and "step time (naive x1.1)" in tie.split("ties on")[1]
     worse = baselines.verdicts(_synthetic(0.0, 0, 100.0, designed_left=3))[2]  # vs hessian

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
 
@@ -83,7 +81,7 @@ def test_blueprint_layout(rrd, runs):
         [f"{r} rule" for r in rules]
     for v, rule in zip(phase["children"], rules, strict=True):
         assert v["class"] == "2D" and v["origin"] == "/"
-        assert v["contents"] == ["/phase/sets/**", f"/phase/{rule}/**"]
+        assert v["contents"] == ["/phase/sets/**", "/phase/axes/**", f"/phase/{rule}/**"]
         (x_range, y_range), = ((b["x_range"], b["y_range"])
                                 for b in v["properties"]["VisualBounds2D"]["range"])
         assert x_range[0] < 0.0 < x_range[1] and y_range[0] < 0.0 < y_range[1]
@@ -115,12 +113,13 @@ def test_views_select_the_logged_entities(rrd, runs):
         shown = {e for e in entities if any(selects(q, e) for q in queries)}
         assert shown, v["name"]
         if v["class"] == "2D":
-            rule = v["contents"][1].split("/")[2]
-            assert {e.split("/")[1] for e in shown} == {"sets", rule}
+            rule = v["contents"][2].split("/")[2]
+            assert {e.split("/")[1] for e in shown} == {"sets", "axes", rule}
             assert {f"phase/{rule}/{t}/trials" for r, t in runs if r == rule} <= shown
     series = read_series(rrd)
     assert {e for e in series if e.startswith("margins/")} == \
-        {f"margins/{r}/{t}/{s}" for r, t in runs for s in "XC"} | {"margins/zero"}
+        {f"margins/{r}/{t}/{s}" for r, t in runs for s in "XC"} | {"margins/zero"} | \
+        {"margins/selected/X", "margins/selected/C"}
     assert {e for e in series if e.startswith("inputs/")} == \
         {f"inputs/{a}/{k}" for a in "ae" for k in "uq"}
 
@@ -137,22 +136,35 @@ def test_inputs_are_the_selected_trial_in_seconds(rrd, runs):
             np.testing.assert_allclose(s.time, s.step * traj.dt, rtol=0, atol=1e-9)
 
 
-def test_margins_are_every_trial(rrd, runs):
-    """Instance j of a margins entity is one trial throughout; the names say which."""
+def test_margins_are_the_worst_trial_and_the_selected_one(rrd, runs):
+    """margins/{rule}/{tuning}/{X,C} is, at each step, the smallest margin over the trials
+    still running (recomputed here trial by trial); margins/selected/* is the Fig. 3
+    trial's own."""
     series = read_series(rrd)
     for (rule, tuning), trajs in runs.items():
         for s in ("X", "C"):
-            entity = f"margins/{rule}/{tuning}/{s}"
-            names = read_static(rrd, entity, "SeriesLines:names")
-            order = [int(re.search(r"trial (\d+):", n).group(1)) for n in names]
-            assert sorted(order) == list(range(len(trajs)))
-            back = series[entity]
-            for j, i in enumerate(order):
-                rows = [k for k, row in enumerate(back.values) if len(row) > j]
-                want = getattr(trajs[i], f"margin_{s}")
-                assert np.array_equal(back.step[rows], np.arange(len(want)))
-                assert np.array_equal([back.values[k][j] for k in rows], want)
-                np.testing.assert_allclose(back.time[rows], trajs[i].time, rtol=0, atol=1e-9)
+            back = series[f"margins/{rule}/{tuning}/{s}"]
+            n = max(len(t.x) for t in trajs)
+            want = [min(getattr(t, f"margin_{s}")[k] for t in trajs if len(t.x) > k)
+                    for k in range(n)]
+            assert np.array_equal(back.step, np.arange(n))
+            np.testing.assert_allclose(np.ravel(back.values), want, rtol=0, atol=0)
+            np.testing.assert_allclose(back.time, back.step * trajs[0].dt, rtol=0, atol=1e-9)
+    sel = runs[SELECTED[:2]][SELECTED[2]]
+    for s in ("X", "C"):
+        back = series[f"margins/selected/{s}"]
+        assert np.array_equal(np.ravel(back.values), getattr(sel, f"margin_{s}"))
+
+
+def test_the_phase_planes_have_axes_in_m_and_m_per_s(rrd):
+    labels = read_static(rrd, "phase/axes/ticks", "Points2D:labels")
+    assert "-50 m" in labels and "0 m" in labels and "2 m/s" in labels and "8 m/s" in labels
+    names = read_static(rrd, "phase/axes/names", "Points2D:labels")
+    assert names == ["position y [m]", "velocity y' [m/s]"]
+
+
+def test_the_zero_line_spans_the_longest_trial(rrd, runs):
+    series = read_series(rrd)
     zero = series["margins/zero"]
     t_end = max(len(t.x) for v in runs.values() for t in v) - 1
     assert np.array_equal(zero.values, [0.0, 0.0]) and list(zero.step) == [0, 1]

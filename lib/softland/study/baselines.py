@@ -234,19 +234,21 @@ def verdicts(data: dict) -> list[str]:
                 (wins if worse else loses).append(
                     f"safety (trials that left X: {name} {left['violated_X']}, designed "
                     f"{left_d['violated_X']}; left C: {name} {left['left_C']}, designed "
-                    f"{left_d['left_C']}; of {trials} each)")
+                    f"{left_d['left_C']}; of {trials} each, both realizations pooled)")
             unlanded = sum(r["trials"] - r["reached_target"] for r in rows)
             unlanded_d = sum(d["trials"] - d["reached_target"] for d in des)
             if unlanded != unlanded_d:
                 (wins if unlanded > unlanded_d else loses).append(
                     f"landing (trials not reaching the target: {name} {unlanded}, designed "
-                    f"{unlanded_d})")
+                    f"{unlanded_d}; of {trials} each, both realizations pooled)")
             pairs = [relative_cost(data, name, tuning, tv) for tv in (False, True)]
             rc = float(np.mean([p[0] for p in pairs]))
             # The two realizations share initial states: the conservative (se1 + se2) / 2.
             se = float(np.mean([p[1] for p in pairs]))
-            (ties if abs(rc) < max(COST_TIE, 2.0 * se) else wins if rc > 0 else loses).append(
-                f"cost ({name} {rc:+.2%} +- {se:.2%})")
+            band = max(COST_TIE, 2.0 * se)
+            # Three digits: a difference just beyond the band must not print as inside it.
+            (ties if abs(rc) < band else wins if rc > 0 else loses).append(
+                f"cost ({name} {rc:+.3%} +- {se:.3%}, tie band +-{band:.3%})")
             t_o = [r["mean_time_to_target"] for r in rows]
             t_d = [d["mean_time_to_target"] for d in des]
             if None not in t_o + t_d:

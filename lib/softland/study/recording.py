@@ -14,16 +14,19 @@ and ``step``, the sample index k)::
     phase/{rule}/{tuning}/trials                  (y, y') of every trial (static strips)
     phase/{rule}/{tuning}/outside_{C,X}           samples outside C, X (static, if any)
     phase/{rule}/{tuning}/selected                state of the selected trial over time
+    phase/axes                                    axes with ticks in m and m/s (static)
     inputs/{a,e}/{u,q}                            requested u, implemented q of that trial
-    margins/{rule}/{tuning}/{X,C}                 margins of every state to X, to C: one
-                                                  instance per trial (see margin_order)
+    margins/{rule}/{tuning}/{X,C}                 the smallest margin to X, to C over the
+                                                  pair's trials still running (worst trial)
+    margins/selected/{X,C}                        the margins of the selected trial
     margins/zero                                  the zero line: below it, the state left
     key                                           colour key of the dashboard (markdown)
 
 The blueprint stored with the recording (a separate blueprint store with the same
 application id in the same file, see :func:`read_blueprint`) lays these out as the
-dashboard: the phase plane per rule as in Fig. 2, Fig. 3 for the selected trial, and the
-margins of all trials on one plot.
+dashboard: the phase plane per rule as in Fig. 2, with axes, Fig. 3 for the selected
+trial, and per (rule, tuning) the worst margin over its trials on one plot (eight lines
+and the selected trial's, not one line per trial).
 """
 
 from __future__ import annotations
@@ -72,9 +75,19 @@ def _times(n: int, dt: float) -> list[rr.TimeColumn]:
             rr.TimeColumn(TIMELINE, duration=steps * dt)]
 
 
-def margin_order(trajectories: list[Trajectory]) -> list[int]:
-    """Trial indices, longest trial first: the instance order of a margins entity."""
-    return sorted(range(len(trajectories)), key=lambda i: -len(trajectories[i].x))
+def worst_margin(trajectories: list[Trajectory], s: str) -> np.ndarray:
+    """At each step k, the smallest margin to ``s`` ("X" or "C") over the trials still
+    running at k (a trial ends at the target): the pair's worst trial, step by step."""
+    n = max(len(t.x) for t in trajectories)
+    out = np.full(n, np.inf)
+    for t in trajectories:
+        m = getattr(t, f"margin_{s}")
+        out[: len(m)] = np.minimum(out[: len(m)], m)
+    return out
+
+
+#: Tick spacing on the phase-plane axes (m, m/s).
+PHASE_TICKS = (10.0, 2.0)
 
 
 def _landed_span(runs: dict[tuple[str, str], list[Trajectory]]) -> float:
@@ -99,10 +112,11 @@ def _key(runs: dict[tuple[str, str], list[Trajectory]], selected: tuple[str, str
         "| colour | rule | tuning | trials | left X | left C |\n|---|---|---|---|---|---|\n"
         f"{rows}\n\n"
         "Phase plane: X grey, C green; samples outside C yellow, outside X magenta; the "
-        "white dot is the state of the Fig. 3 trial at the time cursor. The velocity axis is drawn "
-        f"{VELOCITY_SCALE:g}x (display only). Margins: to X thick, to C thin; below the "
-        f"zero line the state is outside. Fig. 3: {rule}, {tuning}, trial {trial}; "
-        "time in seconds.")
+        "white dot is the state of the Fig. 3 trial at the time cursor. The velocity axis "
+        f"is drawn {VELOCITY_SCALE:g}x (display only). Margins: per pair, the smallest over "
+        "its trials still running (the worst trial at each time), to X thick, to C thin; "
+        "white: the Fig. 3 trial's; below the zero line a state is outside. "
+        f"Fig. 3: {rule}, {tuning}, trial {trial}; time in seconds.")
 
 
 def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
@@ -128,7 +142,8 @@ def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
     rules = list(dict.fromkeys(rule for rule, _ in runs))
     phase = [rrb.Spatial2DView(
         name=f"phase plane (y, y'): {rule} rule", origin="/",
-        contents=["/phase/sets/**", f"/phase/{rule}/**"], visual_bounds=bounds)
+        contents=["/phase/sets/**", "/phase/axes/**", f"/phase/{rule}/**"],
+        visual_bounds=bounds)
         for rule in rules]
     rule, tuning, trial = selected
     inputs = [rrb.TimeSeriesView(
@@ -140,13 +155,14 @@ def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
     # the plot zoomed onto the zero line (scroll out for the rest).
     lowest = min(min(t.margin_X.min(), t.margin_C.min()) for v in runs.values() for t in v)
     margins = rrb.TimeSeriesView(
-        name="margins to X (thick) and C (thin), all trials, zoomed on 0", origin="/margins",
+        name="smallest margin to X (thick) and C (thin) over each pair's trials [m, m/s, "
+             "unit rows]; white: the Fig. 3 trial; zoomed on 0", origin="/margins",
         axis_y=rrb.ScalarAxis(range=(min(MARGIN_ZOOM[0], 1.5 * lowest), MARGIN_ZOOM[1])),
         # A trial that never lands runs to max_steps; open on the landed trials' span.
         axis_x=rrb.TimeAxis(view_range=rr.TimeRange(
             start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
             end=rrb.TimeRangeBoundary.absolute(seconds=_landed_span(runs)))),
-        # One legend row per trial would cover the plot; the key view gives the colours.
+        # Eleven lines: the key view names the colours; a legend would cover the zero line.
         plot_legend=rrb.PlotLegend(visible=False))
     key = rrb.TextDocumentView(name="key", origin="/key")
     return rrb.Blueprint(
@@ -158,6 +174,29 @@ def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
         auto_views=False, auto_layout=False)
+
+
+def _log_axes(rec: rr.RecordingStream) -> None:
+    """Axes of the phase planes in (m, m/s): y' = 0 and y = 0 within PHASE_BOUNDS, ticks
+    every PHASE_TICKS with their values as labels, and the axis names."""
+    (x0, x1), (v0, v1) = PHASE_BOUNDS
+    grey = (150, 150, 150)
+    rec.log("phase/axes/lines", rr.LineStrips2D(
+        [[[x0, 0.0], [x1, 0.0]], [[0.0, v0], [0.0, v1]]], colors=[grey],
+        radii=rr.Radius.ui_points(0.75)), static=True)
+    dy, dv = PHASE_TICKS
+    ys = np.arange(np.ceil(x0 / dy) * dy, x1, dy)
+    vs = np.arange(np.ceil(v0 / dv) * dv, v1, dv)
+    vs = vs[vs != 0.0]
+    rec.log("phase/axes/ticks", rr.Points2D(
+        np.r_[np.c_[ys, np.zeros_like(ys)], np.c_[np.zeros_like(vs), vs]], colors=[grey],
+        radii=rr.Radius.ui_points(2.0),
+        labels=[f"{y:g} m" for y in ys] + [f"{v:g} m/s" for v in vs], show_labels=True),
+        static=True)
+    rec.log("phase/axes/names", rr.Points2D(
+        [[0.5 * (x0 + x1), -0.8], [-9.0, v1 - 0.5]], colors=[grey],
+        radii=rr.Radius.ui_points(0.1),
+        labels=["position y [m]", "velocity y' [m/s]"], show_labels=True), static=True)
 
 
 def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
@@ -204,6 +243,7 @@ def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
         rec.log(f"phase/sets/{name}", rr.LineStrips2D(
             [polygon(P.vertices)], colors=[SET_COLORS[name]],
             radii=rr.Radius.ui_points(1.5), labels=[name], show_labels=True), static=True)
+    _log_axes(rec)
     selected_entity = f"phase/{rule_s}/{tuning_s}/selected"
     rec.log(selected_entity, rr.Points2D.from_fields(
         colors=[(255, 255, 255)], radii=rr.Radius.ui_points(4.0)), static=True)
@@ -231,22 +271,23 @@ def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
                      columns=rr.Scalars.columns(scalars=[0.0, 0.0]))
     for (rule, tuning), trajectories in runs.items():
         color, label = COLORS[(rule, tuning)], _pair_label(rule, tuning)
-        # One entity per (pair, set), one instance per trial: 8 entities, not 800 (the
-        # web viewer ingests entity by entity, slowly). Longest trial first: at step k the
-        # running trials are the first n_k instances, so instance j is one trial
-        # throughout and its line ends where the trial ends; see margin_order.
-        order = margin_order(trajectories)
-        lengths = np.array([sum(len(trajectories[i].x) > k for i in order)
-                            for k in range(len(trajectories[order[0]].x))])
+        # The worst trial at each step: readable where 800 overlapping lines were not; a
+        # crossing of the zero line is a crossing by some trial (which one: the key).
         for s in ("X", "C"):
+            worst = worst_margin(trajectories, s)
             entity = f"margins/{rule}/{tuning}/{s}"
-            rec.log(entity, rr.SeriesLines(
-                colors=[color] * len(order), widths=[MARGIN_WIDTHS[s]] * len(order),
-                names=[f"{label}, trial {i}: margin to {s}" for i in order]), static=True)
-            flat = np.concatenate([[getattr(trajectories[i], f"margin_{s}")[k]
-                                    for i in order[:n]] for k, n in enumerate(lengths)])
-            rec.send_columns(entity, indexes=_times(len(lengths), traj.dt),
-                             columns=rr.Scalars.columns(scalars=flat).partition(lengths))
+            rec.log(entity, rr.SeriesLines(colors=[color], widths=[MARGIN_WIDTHS[s]],
+                                           names=[f"{label}: smallest margin to {s}"]),
+                    static=True)
+            rec.send_columns(entity, indexes=_times(len(worst), traj.dt),
+                             columns=rr.Scalars.columns(scalars=worst))
+    for s in ("X", "C"):
+        values = getattr(traj, f"margin_{s}")
+        entity = f"margins/selected/{s}"
+        rec.log(entity, rr.SeriesLines(colors=[(255, 255, 255)], widths=[MARGIN_WIDTHS[s]],
+                                       names=[f"Fig. 3 trial: margin to {s}"]), static=True)
+        rec.send_columns(entity, indexes=_times(len(values), traj.dt),
+                         columns=rr.Scalars.columns(scalars=values))
     rec.flush()
     rec.disconnect()
 
