@@ -110,32 +110,40 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # ## 3. The claim, from the numbers the report uses
 #
 # The re-simulated trial must be the one the pipeline stored in the case's
-# `trajectories.npz` (same seed, same design, same code). The verdict is the report's
-# rule (`softland.study.claims.sign_flips_often`) on the rates over all trials in
-# `montecarlo.json`, with the ledger's thresholds for 'often' and 'partly'. The first half
-# of the claim, '$q_a$ roughly tracks $u_a$', gets no verdict: the paper gives 'roughly'
-# no measure, so the mean errors above are shown and not judged. Note that here the
-# pneumatic error need not be the smaller one: the MPC requests $u_a$ beyond conv(Q)
-# (the table above shows such steps), where every rounding error is large. For the
-# baseline, the ledger's trial is of the slow tuning, whose trials show no sign flips;
-# flips, where the atlas finds them, come with the fast tuning (`fig3_rule`, used for the
-# paper-like case).
+# `trajectories.npz` (same seed, same design, same code): the same q at every step and
+# states and requests within `cases.RESIMULATION_TOL`, or the same up to one step whose
+# request, within that of the stored one, sat on a boundary of the rule's cells and was
+# rounded the other way (the Monte Carlo's MPC warm-starts from the trial before it; a
+# fresh one does not). Fig. 3 draws the stored trial, the one the counts are of. The
+# verdict is the report's rule (`softland.study.claims.sign_flips_often`) on the rates
+# over all trials in `montecarlo.json`, with the ledger's thresholds for 'often' and
+# 'partly'. The first half of the claim, '$q_a$ roughly tracks $u_a$', gets no verdict:
+# the paper gives 'roughly' no measure, so the mean errors above are shown and not judged.
+# Note that here the pneumatic error need not be the smaller one: the MPC requests $u_a$
+# beyond conv(Q) (the table above shows such steps), where every rounding error is large.
+# For the baseline, the ledger's trial is of the slow tuning, whose trials show no sign
+# flips; flips, where the atlas finds them, come with the fast tuning (`fig3_rule`, used
+# for the atlas's cases).
 
 # %%
 stored = stored_runs[(rule, tuning)][trial]
-assert all(np.array_equal(stored[name], getattr(traj, name)) for name in ("x", "u", "q")), \
-    "the re-simulated trial differs from the stored one"
+match = cases.compare_trials(stored, traj)
+assert match["agree"], f"the re-simulated trial differs from the stored one: {match}"
 files = load(paths.DATA)
 claim = claims.sign_flips_often(files["design"], claims.runs(files["montecarlo"],
                                                             chosen.runs_key))
-print("re-simulated trial = stored trial (x, u, q bit for bit)")
+print("re-simulated trial = stored trial (q equal, x and u within "
+      f"{cases.RESIMULATION_TOL:g})" if match["parted_at"] is None else
+      f"re-simulated trial = stored trial up to step {match['parted_at']}, where a request "
+      f"within {match['u_gap']:.1e} of the stored one was rounded the other way (the Monte "
+      "Carlo's MPC warm-starts from the trial before); Fig. 3 shows the stored trial")
 print(claim.summary())
 
 # %% [markdown]
 # ## Fig. 3
 
 # %%
-fig = figure3(traj, case.dt, rule, tuning, trial)
+fig = figure3(stored, case.dt, rule, tuning, trial)  # the Monte Carlo's trial, as counted
 fig.savefig(paths.figure("fig3"), dpi=150)
 fig.savefig(paths.figure("fig3", "pdf"))
 plt.show()

@@ -6,6 +6,7 @@ atlas run; the pipeline's wiring is checked with its expensive stages replaced b
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from types import SimpleNamespace
@@ -92,7 +93,8 @@ def test_paper_like_from_the_atlas(tree, monkeypatch):
     monkeypatch.setenv(cases.ENV_VAR, "paper_like")
     chosen = cases.selected()
     assert chosen.name == "paper_like" and chosen.atlas_id == "sobol_000"
-    assert chosen.study == atlas.configure(NEAR) and chosen.study.dt == 0.25
+    assert chosen.study == dataclasses.replace(atlas.configure(NEAR), trials=atlas.TRIALS)
+    assert chosen.study.dt == 0.25
     assert chosen.qualifies is True and chosen.values == NEAR
     assert chosen.paths.DATA == tree / "data" / "paper_like"
     assert chosen.paths.FIGURES == tree / "paper_like"
@@ -113,7 +115,8 @@ def test_paper_like_is_the_case_the_atlas_evaluated(tree):
     chosen = cases.selected("paper_like")
     expected = atlas.configure({k: v for k, v in values.items() if k != "_rci_xq_max"})
     assert chosen.study.rci_xq_max == 1.0 and expected.rci_xq_max == 1.5
-    assert chosen.study == CaseStudy(**{**expected.parameters(), "rci_xq_max": 1.0})
+    assert chosen.study == CaseStudy(**{**expected.parameters(), "rci_xq_max": 1.0,
+                                        "trials": atlas.TRIALS})
     assert chosen.study.gamma_max == 0.2 and chosen.study.horizon == 12
     assert chosen.study.max_steps == 1200  # the atlas's 300 s at dt = 0.25 s
     assert chosen.atlas_id == "|x_q| <= 1.0"
@@ -282,7 +285,8 @@ def test_fig3_rules_reason_is_true_of_the_committed_monte_carlo(case):
 def _fake_trajectory(flip: float, x0: float) -> SimpleNamespace:
     t = trial(flip, steps=10)
     x = np.column_stack([np.linspace(x0, 0.0, 10), np.linspace(2.0, 0.0, 10), np.zeros(10)])
-    return SimpleNamespace(**t, x=x, margin_X=np.ones(10), margin_C=np.ones(10))
+    return SimpleNamespace(**t, x=x, margin_X=np.ones(10), margin_C=np.ones(10),
+                           reached_target=True)
 
 
 @pytest.fixture
@@ -321,7 +325,8 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     pipeline.main(["--case", "paper_like"])
     data = tree / "data" / "paper_like"
     assert [p for p, _ in fake_stages["design"]] == [data / "design.json"]
-    assert fake_stages["montecarlo"] == [atlas.configure(NEAR)]
+    assert fake_stages["montecarlo"] == [dataclasses.replace(atlas.configure(NEAR),
+                                                             trials=atlas.TRIALS)]
     assert fake_stages["recording"] == []  # the recording is the baseline's only
     assert (data / "montecarlo.json").exists() and (data / "trajectories.npz").exists()
     assert (tree / "paper_like").is_dir()  # where the notebooks save the figures
@@ -330,7 +335,7 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     # designed/fast flips 0.4, 0.1, 0.2, 0.3: lower median 0.2 -> trial 2.
     assert case["fig3_trial"] == ["designed", "fast", 2]
     assert case["atlas_id"] == "sobol_000" and case["values"] == NEAR
-    assert case["trials"] == CaseStudy().trials
+    assert case["trials"] == atlas.TRIALS  # the atlas row's seeded trials
     stored = pipeline.load_trajectories(data / "trajectories.npz")
     assert len(stored[("designed", "fast")]) == 4
     assert "case paper_like (atlas row sobol_000)" in capsys.readouterr().out
@@ -391,3 +396,25 @@ def test_figure_notebooks_use_the_selected_case(name):
 def test_fig3_notebook_uses_the_cases_rule():
     text = (ROOT / "notebooks" / "fig3_inputs.py").read_text()
     assert "chosen.fig3_trial(stored_runs)" in text and "case.fig3_trial" not in text
+
+
+def test_compare_trials_accepts_solver_precision_and_a_boundary_parting_only():
+    x = np.arange(12.0).reshape(4, 3)
+    u = np.array([[0.5, 0.2], [0.1, -0.3], [0.7, 0.0]])
+    q = np.array([[1.0, 0.0], [0.0, -0.5], [1.0, 0.0]])
+    stored = {"x": x, "u": u, "q": q}
+    assert cases.compare_trials(stored, dict(stored))["agree"]
+    near = {"x": x + 1e-9, "u": u - 1e-9, "q": q}
+    assert cases.compare_trials(stored, near)["parted_at"] is None
+    assert cases.compare_trials(stored, near)["agree"]
+    # Step 1 rounded the other way from a request 1e-9 away: agree, parted at 1.
+    parted = {"x": np.r_[x[:2], x[2:] + 5.0], "u": u + 1e-9, "q": q.copy()}
+    parted["q"][1, 1] = 0.0
+    out = cases.compare_trials(stored, parted)
+    assert out["agree"] and out["parted_at"] == 1
+    # A request far from the stored one at the parting step: a real difference.
+    far = {**parted, "u": u + np.array([[0.0, 0.0], [0.0, 1e-3], [0.0, 0.0]])}
+    assert not cases.compare_trials(stored, far)["agree"]
+    # States apart before any q differs: a real difference too.
+    assert not cases.compare_trials(stored, {**stored, "x": x + 1e-3})["agree"]
+    assert not cases.compare_trials(stored, {"x": x[:3], "u": u[:2], "q": q[:2]})["agree"]

@@ -33,6 +33,7 @@ the paper-like case, but writes the executed notebooks over the baseline's HTML 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -175,7 +176,10 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
 
     # Exactly as atlas.evaluate builds it (configure applies the named rows' _rci_xq_max).
     missed = entry.get("missed") if name == "paper_like" else entry.get("misses")
-    case = Case(name, atlas.configure(entry["values"]), paths.for_case(name),
+    # The atlas's trial count: the same seeded trials as its row, so that at the same code
+    # version the case's Monte Carlo repeats the row's counts.
+    study = dataclasses.replace(atlas.configure(entry["values"]), trials=atlas.TRIALS)
+    case = Case(name, study, paths.for_case(name),
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),
                 qualifies=entry.get("qualifies", True), missed=tuple(missed or ()),
@@ -222,6 +226,40 @@ def trial_field(trial, name: str) -> np.ndarray:
     """An array of a trial: a :class:`softland.simulation.Trajectory` or a dict of arrays
     (``load_trajectories``); the figures and the trial rules read trials through it."""
     return trial[name] if isinstance(trial, dict) else getattr(trial, name)
+
+
+#: How far a re-simulated trial may sit from the Monte Carlo's: states and requests to
+#: the QP's optimality at solver precision (the Monte Carlo's MPC warm-starts from the
+#: trial before, a fresh one does not; both are exact to ~1e-9).
+RESIMULATION_TOL = 1e-6
+
+
+def compare_trials(stored, resimulated, tol: float = RESIMULATION_TOL) -> dict[str, object]:
+    """Where a re-simulated trial agrees with the stored one (arrays ``x``, ``u``, ``q``).
+
+    ``agree`` is True when every implemented q is the same and every state and request is
+    within ``tol``, or when they part at one step (``parted_at``) whose requests are
+    within ``tol`` of each other with the same states before it: a request within solver
+    precision of a boundary of the rounding rule's cells, rounded the other way, after
+    which two valid trials go their own ways. Otherwise False (a real difference).
+    """
+    x, u, q = (np.asarray(trial_field(stored, k)) for k in ("x", "u", "q"))
+    x2, u2, q2 = (np.asarray(trial_field(resimulated, k)) for k in ("x", "u", "q"))
+    n = min(len(q), len(q2))
+    differs = np.flatnonzero(np.any(q[:n] != q2[:n], axis=1))
+    if len(differs):
+        k = int(differs[0])  # x[k] is the state u[k] was computed at
+        x_gap = float(np.max(np.abs(x[: k + 1] - x2[: k + 1])))
+        u_gap = float(np.max(np.abs(u[: k + 1] - u2[: k + 1])))
+        agree = x_gap <= tol and u_gap <= tol
+    else:
+        k = None
+        same_length = len(q) == len(q2) and len(x) == len(x2)
+        x_gap = float(np.max(np.abs(x - x2))) if same_length else np.inf
+        u_gap = float(np.max(np.abs(u - u2))) if same_length else np.inf
+        agree = same_length and x_gap <= tol and u_gap <= tol
+    return {"agree": bool(agree), "parted_at": k, "x_gap": x_gap, "u_gap": u_gap,
+            "steps": (len(q), len(q2))}
 
 
 def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:

@@ -50,6 +50,36 @@ def save_trajectories(path: Path, runs: dict[tuple[str, str], list[Trajectory]])
     np.savez_compressed(path, **arrays)
 
 
+#: The samples at the end of a trial that :func:`unlanded` describes (20 s at dt = 0.5 s).
+TAIL_STEPS = 40
+
+
+def unlanded(runs: dict[tuple[str, str], list[Trajectory]], case) -> list[dict[str, object]]:
+    """Every trial that did not reach the target set, and where it ended: over its last
+    :data:`TAIL_STEPS` samples the range of y (m) and of y' (m/s), the distance to the
+    target set (0: inside) and how often q_e changed sign, with the landing tolerance.
+
+    A trial that ends inside T's position range with |y'| swinging around the tolerance is
+    a limit cycle of the rounding, not a departure (the report says which).
+    """
+    out = []
+    for (rule, tuning), trajs in runs.items():
+        for i, t in enumerate(trajs):
+            if t.reached_target:
+                continue
+            tail, q = t.x[-TAIL_STEPS:], t.q[-TAIL_STEPS:, 0]
+            y, v = tail[:, 0], tail[:, 1]
+            out.append({
+                "controller": rule, "tuning": tuning, "trial": i, "steps": len(t.u),
+                "seconds": float(len(t.u) * case.dt), "tail_steps": len(tail),
+                "y": [float(y.min()), float(y.max())], "y_dot": [float(v.min()), float(v.max())],
+                "outside_T_positions": float(max(0.0, case.x_min - y.min(), y.max() - case.x_max)),
+                "q_e_sign_changes": int(np.sum(np.diff(np.sign(q)) != 0)),
+                "target_velocity_tol": case.target_velocity_tol,
+                "target": [case.x_min, case.x_max]})
+    return out
+
+
 def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], list]:
     """(rule, tuning) -> list of dicts of arrays, as written by :func:`save_trajectories`."""
     out: dict[tuple[str, str], dict[int, dict]] = {}
@@ -82,6 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     # The figures show the realization the atlas scored the case with.
     shown = varying if chosen.time_varying else fixed
     save_trajectories(files.TRAJECTORIES, shown)
+    (files.DATA / "unlanded.json").write_text(json.dumps(unlanded(shown, case), indent=1) + "\n")
     fig3 = chosen.fig3_trial(shown)
     if chosen.name == "baseline":
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),

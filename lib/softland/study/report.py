@@ -18,6 +18,7 @@ from pathlib import Path
 
 from softland.study import claims, paths
 from softland.study.atlas import readings_map
+from softland.study.paths import CASES as CASE_NAMES
 from softland.study.readings import READING_KINDS
 
 DATA = paths.DATA
@@ -41,7 +42,7 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines")
+FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -52,11 +53,14 @@ def load(data: Path = DATA) -> dict[str, dict | None]:
     from softland.study import atlas
 
     out["atlas_progress"] = list(atlas.stored(Path(data) / "atlas_rows"))
-    # The paper-like case, if the pipeline drew it (which atlas row, and its Monte Carlo).
-    case = Path(data) / "paper_like"
-    out["paper_like_case"] = {name: json.loads((case / f"{name}.json").read_text())
-                              for name in ("case", "montecarlo")
-                              if (case / f"{name}.json").exists()} or None
+    # The atlas's cases, if the pipeline drew them (which atlas row, and its Monte Carlo).
+    out["cases"] = {}
+    for name in CASE_NAMES[1:]:
+        case = Path(data) / name
+        out["cases"][name] = {key: json.loads((case / f"{key}.json").read_text())
+                              for key in ("case", "montecarlo")
+                              if (case / f"{key}.json").exists()} or None
+    out["paper_like_case"] = out["cases"]["paper_like"]
     return out
 
 
@@ -191,7 +195,7 @@ def _mc_table(runs: list[dict]) -> str:
                    for r in runs])
 
 
-def _closed_loop(mc: dict) -> str:
+def _closed_loop(mc: dict, unlanded: list[dict] | None = None) -> str:
     s = mc["settings"]
     return "\n".join([
         f"{s['trials']} seeded trials per rule and tuning (seed {mc['seed']}), starting "
@@ -210,7 +214,31 @@ def _closed_loop(mc: dict) -> str:
         "With the parameters redrawn at every step (the time-varying xi of (6)):",
         "",
         _mc_table(mc["runs_time_varying"]),
+        *_unlanded(unlanded),
     ])
+
+
+def _unlanded(unlanded: list[dict] | None) -> list[str]:
+    """Where each trial that never landed ended (``unlanded.json``): a limit cycle inside
+    the target's positions, or away from it."""
+    if not unlanded:
+        return []
+    out = []
+    for u in unlanded:
+        where = ("inside the target's positions" if u["outside_T_positions"] == 0.0 else
+                 f"{u['outside_T_positions']:.2f} m outside the target's positions")
+        cycle = (u["outside_T_positions"] == 0.0 and u["y_dot"][0] < 0.0 < u["y_dot"][1])
+        out.append(
+            f"The {u['controller']} {u['tuning']} trial {u['trial']} never lands (of the "
+            "fixed-parameter trials above): it runs its "
+            f"{u['seconds']:.0f} s, and over its last {u['tail_steps']} samples y stays in "
+            f"[{u['y'][0]:+.3f}, {u['y'][1]:+.3f}] m, {where}, while y' swings over "
+            f"[{u['y_dot'][0]:+.3f}, {u['y_dot'][1]:+.3f}] m/s, never within the landing "
+            f"tolerance of +-{u['target_velocity_tol']:g} m/s at a sample, and q_e changes sign "
+            f"{u['q_e_sign_changes']} times"
+            + (": a limit cycle of the rounding around the target, not a departure from it; "
+               "its missing landing is what the landed counts compare." if cycle else "."))
+    return ["", *out]
 
 
 def _fig3(d: dict, mc: dict) -> str:
@@ -628,6 +656,90 @@ def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:
             f"{held}; {verdict}.")
 
 
+#: How the report names each figure case (:mod:`softland.study.atlas.figure_cases`).
+FIGURE_CASE_TITLES = {"fig2_as_printed": "(a) Fig. 2 as printed",
+                      "fig3_as_printed": "(b) Fig. 3 as printed",
+                      "every_claim": "(c) Every claim, under the most permissive reading"}
+
+
+def _drawn(entry: dict, drawn: dict | None) -> bool:
+    """Whether the pipeline's case files are of this pick (its row and its values: an id
+    of another run's Sobol design names other values)."""
+    case = (drawn or {}).get("case") or {}
+    return (entry.get("id") is not None and case.get("atlas_id") == entry["id"]
+            and case.get("values") == entry.get("values"))
+
+
+def _score(entry: dict) -> str:
+    score = entry.get("score") or {}
+    if "edge_crossings" in score:
+        return (f"W = I crosses X's edge visibly in {score['edge_crossings']} of its trials "
+                "(both tunings, runaways not counted)")
+    if "sign_flip_fraction" in score:
+        return f"W*'s q_e has the opposite sign in {score['sign_flip_fraction']:.1%} of the steps"
+    if "rows" in score:
+        r = entry["reading"]
+        return (f"{score['rows']} configurations reproduce every claim under 'the "
+                f"constraints' = {r['constraints']}, 'often' >= {r['often']:.0%}, 'a "
+                f"different sign' = {r['sign']}")
+    return ""
+
+
+def _figure_cases(atlas: dict | None, drawn: dict | None) -> str:
+    # A pick's row computed by another code version than the atlas's current one: its
+    # counts and the case's Monte Carlo (this code) may differ, and the report says so.
+    """Each selection rule's pick, with its Fig. 2 and Fig. 3 beside the baseline's and one
+    line: what it shows and what it misses (under the ledger's readings)."""
+    if not atlas or "cases" not in atlas:
+        return "The atlas has not picked the cases yet (`python -m softland.study atlas`)."
+    out = ["Three selection rules, written in the readings before any of these cases was "
+           "drawn, pick one atlas row each (`atlas.figure_cases`; ties go to the row nearest "
+           "the baseline). Each is drawn by the same notebooks as the baseline "
+           "(`SOFTLAND_CASE=<case>`), with the realization the atlas scored it with, and its "
+           "verdicts are the atlas row's under the ledger's readings.", ""]
+    drawn = drawn or {}
+    for name, title in FIGURE_CASE_TITLES.items():
+        e = atlas["cases"].get(name) or {}
+        out.append(f"**{title}.** Rule: {e.get('criterion', '')}.")
+        if e.get("id") is None:
+            out[-1] += f" No case: {e.get('why')}."
+            out.append("")
+            continue
+        shows = ", ".join(CLAIM_NAMES.get(c, c) for c in e["shows"]) or "none"
+        misses = ", ".join(CLAIM_NAMES.get(c, c) for c in e["misses"]) or "none"
+        tv = e["values"].get("time_varying")
+        out[-1] += (f" Pick: `{e['id']}` (normalized distance {e['distance']:.2f} from the "
+                    f"baseline; parameters {'redrawn every step' if tv else 'fixed per trial'}"
+                    f"): {_score(e)}. Under the ledger's readings it shows {shows}; it misses "
+                    f"{misses}.")
+        current = (atlas.get("versions") or {}).get("current")
+        if e.get("version") != current:
+            out[-1] += (f" (Its atlas row is of code version {e.get('version')}, not the "
+                        f"current {current}: the case's own Monte Carlo below, run by this "
+                        "code, may count otherwise.)")
+        case = drawn.get(name)
+        if not _drawn(e, case):
+            out += ["", "Its figures are not drawn yet (`nox -s figures` draws them).", ""]
+            continue
+        mc = case.get("montecarlo") or {}
+        key = "runs_time_varying" if case["case"].get("time_varying") else "runs"
+        trial = case["case"].get("fig3_trial")
+        out += ["", _table(["", "baseline", f"{title[:3]} `{e['id']}`"],
+                           [[f"Fig. {k}", f"![](../figures/fig{k}.png)",
+                             f"![](../figures/{name}/fig{k}.png)"] for k in (2, 3)]), ""]
+        if mc.get(key):
+            out += [f"Its Monte Carlo ({mc['settings']['trials']} trials per rule and tuning; "
+                    f"Fig. 3 shows {trial} by the ledger's `fig3_rule`):", "",
+                    _table(["rule", "tuning", "violated X", "visibly", "ran away", "left C",
+                            "q_e flips"],
+                           [[r["controller"], r["tuning"], _frac(r, "violated_X"),
+                             _frac(r, "violated_X_visible"),
+                             "n/a" if r.get("ran_away") is None else _frac(r, "ran_away"),
+                             _frac(r, "left_C"), f"{r['sign_flip_fraction']:.1%}"]
+                            for r in mc[key]]), ""]
+    return "\n".join(out).rstrip() + "\n"
+
+
 def _pct(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.1%}"
 
@@ -761,8 +873,11 @@ def _baselines(bl: dict | None) -> str:
            "that is not covered may still stay in C; no invariant set was computed for it.",
            "", "Verdict rules: a cost difference is a tie within two standard errors or "
            f"{COST_TIE:.1%}, a time to target within {TIME_TIE:.0%}, a step time within a "
-           f"factor {SPEED_TIE:g}. Where the paper's rule wins and where it loses "
-           "(each line read from the table by `baselines.verdicts`):", ""]
+           f"factor {SPEED_TIE:g}. Each verdict pools the two realizations the table shows "
+           "apart (parameters per trial and per step: twice the trials, the mean relative "
+           "cost), so its counts are the sums of two rows of the table. Where the paper's "
+           "rule wins and where it loses (each line read from the table by "
+           "`baselines.verdicts`):", ""]
     out += [f"- {v}" for v in verdicts(bl)]
     return "\n".join(out)
 
@@ -803,7 +918,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in FILES)
+    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in FILES[:6])
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
@@ -815,7 +930,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
                                [c.row() for c in found]),
         "design": _design(d),
         "invariant_set": _invariant_set(d),
-        "closed_loop": _closed_loop(mc),
+        "closed_loop": _closed_loop(mc, files.get("unlanded")),
         "fig3": _fig3(d, mc),
         "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
@@ -823,6 +938,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "atlas_summary": _atlas_summary(atlas),
         "readings_map": _readings_map(atlas, mc),
         "exclusion": _exclusion(atlas),
+        "figure_cases": _figure_cases(atlas, files.get("cases")),
         "baselines": _baselines(bl),
         "ledger_table": _ledger(d),
         "tolerance_table": _tolerances(d),

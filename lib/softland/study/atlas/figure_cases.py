@@ -65,9 +65,11 @@ def _entry(rule: str, row: AtlasRow | None, score, eligible: int, unrecorded: in
     out: dict[str, object] = {"rule": rule, "criterion": RULES[rule], "id": None,
                               "values": None, "distance": None, "score": score,
                               "eligible": eligible, "unrecorded": unrecorded, "why": why,
-                              "reading": reading, "shows": [], "misses": []}
+                              "reading": reading, "shows": [], "misses": [],
+                              "version": None}
     if row is not None:
         out.update(id=row.id, values=dict(row.values), distance=distance(dict(row.values)),
+                   version=row.version,
                    shows=[c for c in PAPER_CLAIMS if row.claims.get(c) == claims.REPRODUCED],
                    misses=[c for c in PAPER_CLAIMS if row.claims.get(c) != claims.REPRODUCED])
     return out
