@@ -11,18 +11,16 @@ from softland.study.atlas import BASELINE
 from softland.study.atlas import figure_cases as fc
 from softland.study.atlas import readings_map as rm
 from softland.study.atlas.analysis import distance
+from softland.study.trials import RunSummary
 
 REPRODUCED = "reproduced"
 
 
-def _run(controller, tuning, trials=10, violated_X=0, visible=0, left_C=0, flips=0.0,
-         ran_away=0):
-    return {"controller": controller, "tuning": tuning, "trials": trials,
-            "violated_X": violated_X, "violated_X_visible": visible, "left_C": left_C,
-            "reached_target": trials, "max_violation": 0.0, "sign_flip_fraction": flips,
-            "fallback_steps": 0, "corrected_steps": 0, "steps": 100,
-            "mean_time_to_target": 5.0, "sign_differs_fraction": flips,
-            "ran_away": ran_away}
+
+
+def _run(controller, tuning, violated_X=0, visible=0, left_C=0, flips=0.0, ran_away=0):
+    return RunSummary(controller, tuning, 10, violated_X, visible, left_C, 10, 0.0, flips,
+                      0, 0, 100, 5.0, flips, ran_away).to_json()
 
 
 def _row(id_, dt=0.5, designed_X=0, naive_visible=0, ran_away=0, flips=0.0, naive_C=10):
