@@ -418,3 +418,14 @@ def test_compare_trials_accepts_solver_precision_and_a_boundary_parting_only():
     # States apart before any q differs: a real difference too.
     assert not cases.compare_trials(stored, {**stored, "x": x + 1e-3})["agree"]
     assert not cases.compare_trials(stored, {"x": x[:3], "u": u[:2], "q": q[:2]})["agree"]
+
+
+def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree):
+    write_atlas(tree, paper_like_entry())
+    case = cases.selected("paper_like")
+    start = np.array([[-40.0, 5.0, 0.0], [-20.0, 10.0, 0.0], [0.0, 0.0, 0.0]])
+    runaway = np.array([[-40.0, 5.0, 0.0], [-8000.0, 30.0, 0.0]])
+    runs = {("designed", "fast"): [{"x": start}], ("naive", "fast"): [{"x": runaway}]}
+    (x0, x1), (v0, v1) = case.fig2_limits(runs)
+    assert x0 == pytest.approx(1.1 * min(case.study.start_positions[0], -40.0))
+    assert v1 == pytest.approx(11.0)  # 10 % above the designed rule's fastest sample

@@ -107,13 +107,22 @@ class Case:
     def fig2_limits(self, trajectories: dict) -> tuple[tuple[float, float], tuple[float, float]]:
         """(xlim, ylim) of Fig. 2: the baseline's fixed axes; for another case from 10 %
         beyond the farthest start to the target, and up to 10 % above the fastest sample
-        (at least the baseline's 9 m/s)."""
+        of the designed rule's trials (at least the baseline's 9 m/s), and past the target
+        as far as a trial overshoots it (at most half the start distance). A trial that runs
+        away after leaving C (thousands of metres) leaves the view: its exit is in the
+        panel's counts, and the landings stay readable."""
         if self.name == "baseline":
             return BASELINE_FIG2_LIMITS
         x = [np.asarray(trial_field(t, "x")) for trials in trajectories.values() for t in trials]
-        far = min([self.study.start_positions[0], *(float(a[:, 0].min()) for a in x)])
-        fast = max([0.0, *(float(a[:, 1].max()) for a in x)])
-        return (1.1 * far, 4.0), (-1.2, max(BASELINE_FIG2_LIMITS[1][1], 1.1 * fast))
+        far = min([self.study.start_positions[0], *(float(a[0, 0]) for a in x)])
+        designed = [np.asarray(trial_field(t, "x")) for (rule, _), trials in trajectories.items()
+                    if rule == "designed" for t in trials]
+        fast = max([0.0, *(float(a[:, 1].max()) for a in designed)])
+        # Past the target: as far as any trial overshoots it (where W = I crosses X's
+        # edge), up to half the start distance.
+        over = max([0.0, *(float(a[:, 0].max()) for a in x)])
+        right = max(BASELINE_FIG2_LIMITS[0][1], min(1.1 * over, -0.5 * far))
+        return (1.1 * far, right), (-1.2, max(BASELINE_FIG2_LIMITS[1][1], 1.1 * fast))
 
     def to_json(self) -> dict[str, object]:
         """Where the case came from (written to ``paths.CASE`` by the pipeline)."""

@@ -728,8 +728,11 @@ def _figure_cases(atlas: dict | None, drawn: dict | None) -> str:
                            [[f"Fig. {k}", f"![](../figures/fig{k}.png)",
                              f"![](../figures/{name}/fig{k}.png)"] for k in (2, 3)]), ""]
         if mc.get(key):
-            out += [f"Its Monte Carlo ({mc['settings']['trials']} trials per rule and tuning; "
-                    f"Fig. 3 shows {trial} by the ledger's `fig3_rule`):", "",
+            shown = (f"trial {trial[2]} of the {trial[0]} rule, {trial[1]} tuning" if trial
+                     else "no trial")
+            out += [f"Its Monte Carlo ({mc['settings']['trials']} trials per rule and tuning, "
+                    f"the atlas's seeds; Fig. 3 shows {shown}, by the ledger's `fig3_rule`):",
+                    "",
                     _table(["rule", "tuning", "violated X", "visibly", "ran away", "left C",
                             "q_e flips"],
                            [[r["controller"], r["tuning"], _frac(r, "violated_X"),
