@@ -1,6 +1,6 @@
 """CI: the figures session reproduced the committed numbers (all but the timings).
 
-Compares figures/data/{design,montecarlo,baselines}.json and the paper-like case's
+Compares figures/data/{design,montecarlo,baselines}.json and every atlas case's
 design.json and montecarlo.json as regenerated on this machine with
 the committed versions (git HEAD); keys that hold wall times are skipped, floats are
 compared to REL. Every difference is listed. The run fails if a difference touches a
@@ -18,9 +18,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+#: The baseline's files, then each atlas case's (softland.study.paths.CASES).
 FILES = ["figures/data/design.json", "figures/data/montecarlo.json",
-         "figures/data/baselines.json", "figures/data/paper_like/design.json",
-         "figures/data/paper_like/montecarlo.json"]
+         "figures/data/baselines.json",
+         *(f"figures/data/{case}/{name}.json"
+           for case in ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
+           for name in ("design", "montecarlo"))]
 REL, ABS = 1e-6, 1e-9
 CLAIMS = ("W_star", "alpha", "max_wWw", "algorithm1_chosen_k", "contained", "min_slack_sign",
           "violated_X", "left_C", "reached_target", "fallback_steps", "corrected_steps",
