@@ -84,7 +84,8 @@ case, paths = chosen.study, chosen.paths
 tol = DEFAULT  # every numerical threshold, with its reason
 print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
-TRIAL_STEPS = 6  # steps of the one trial written out below
+TRIAL_STEPS = 30  # steps of the one trial simulated below (15 s at the baseline's dt)
+SHOWN_STEPS = 8  # of which these are written out, from the first unsaturated request
 print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {case.horizon}, "
       f"starts in y0 in {case.start_positions} m; tunings (diagonal state weight on "
       "[y, y', x_q], diagonal input weight on [u_e, u_a]):",
@@ -188,7 +189,10 @@ print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices"
 # its true parameters are drawn as the Monte Carlo draws them. At every step the MPC
 # solves (11) on the nominal model and returns $u_0$; the rule (7) rounds it to
 # $q \in \mathcal{Q}$; the true plant moves. The margins are the signed distances to
-# $\mathcal{X}$ and $\mathcal{C}$ (negative: outside).
+# $\mathcal{X}$ and $\mathcal{C}$ (negative: outside). The first steps of a landing
+# request more than any command gives (u outside conv(Q): every rule rounds them to the
+# same corner), so the table starts at the first request inside conv(Q), where the rule
+# decides; the rows before it are counted, not printed.
 
 # %%
 A_nom, B_nom = nominal_model(case)
@@ -199,13 +203,19 @@ A_true, B_true = discrete_model(case, *p)
 print("true (m, b, k_a, k_e) =", np.round(p, 3).tolist())
 print(" k | x = (y, y', x_q)           | u0              | q            | w               "
       "| margin X | margin C")
-steps = [x]
+steps, shown_from = [x], None
+conv_q = Polytope.from_vertices(case.Q)
 for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's calls only
     u0 = mpc.step(x).u0
     q = alg1.rule(u0[None])[0]
-    print(f"{k:2d} | ({x[0]:+8.3f}, {x[1]:+6.3f}, {x[2]:+6.3f}) | ({u0[0]:+.3f}, {u0[1]:+.3f}) "
-          f"| ({q[0]:+.0f}, {q[1]:+.1f}) | ({u0[0] - q[0]:+.3f}, {u0[1] - q[1]:+.3f}) | "
-          f"{margin(case.X, x)[0]:8.3f} | {margin(rci.C, x)[0]:8.3f}")
+    if shown_from is None and conv_q.contains(u0[None])[0]:
+        shown_from = k
+        if k:
+            print(f"   (steps 0-{k - 1}: u outside conv(Q), rounded to a corner of Q)")
+    if shown_from is not None and k < shown_from + SHOWN_STEPS:
+        print(f"{k:2d} | ({x[0]:+8.3f}, {x[1]:+6.3f}, {x[2]:+6.3f}) | ({u0[0]:+.3f}, "
+              f"{u0[1]:+.3f}) | ({q[0]:+.0f}, {q[1]:+.1f}) | ({u0[0] - q[0]:+.3f}, "
+              f"{u0[1] - q[1]:+.3f}) | {margin(case.X, x)[0]:8.3f} | {margin(rci.C, x)[0]:8.3f}")
     x = A_true @ x + B_true @ q
     steps.append(x)
 
@@ -253,7 +263,8 @@ assert {k: exact.to_json()[k] for k in ("invariant", "listed_complete", "vertice
     k: d["exact_certificate"][k] for k in ("invariant", "listed_complete", "vertices")}
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
 first = cached(run, design, case)[("designed", "slow")][0]  # fixed parameters, as above
-assert np.allclose(np.array(steps), first.x[:TRIAL_STEPS + 1], rtol=0, atol=1e-9), \
+n = min(len(steps), len(first.x))  # the Monte Carlo's trial stops at the target
+assert np.allclose(np.array(steps)[:n], first.x[:n], rtol=0, atol=1e-9), \
     "the step-by-step trial is not the Monte Carlo's trial 0"
 counted = ("trials", "violated_X", "left_C", "reached_target", "fallback_steps",
            "corrected_steps", "sign_flip_fraction")
