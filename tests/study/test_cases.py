@@ -428,4 +428,5 @@ def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree)
     runs = {("designed", "fast"): [{"x": start}], ("naive", "fast"): [{"x": runaway}]}
     (x0, x1), (v0, v1) = case.fig2_limits(runs)
     assert x0 == pytest.approx(1.1 * min(case.study.start_positions[0], -40.0))
+    assert x1 == 4.0 and v0 == -1.2  # no trial overshoots the target here
     assert v1 == pytest.approx(11.0)  # 10 % above the designed rule's fastest sample
