@@ -93,3 +93,38 @@ def test_the_committed_atlas_records_each_rules_pick():
 @pytest.mark.parametrize("name", list(fc.RULES))
 def test_every_rule_is_a_case_with_its_own_files(name):
     assert name in paths.FIGURE_CASES
+
+
+def test_a_drawn_case_repeats_its_atlas_rows_counts_at_the_same_code_version():
+    """A case runs its atlas row's 50 seeded trials with the row's realization: where the
+    row is of this code version, the case's Monte Carlo counts agree with the row's
+    within the atlas's agreement tolerances (two independent runs of the same trials:
+    the atlas task and the figures pipeline)."""
+    from softland.study.atlas import AGREEMENT, version
+
+    atlas = json.loads(paths.ATLAS.read_text())
+    rows = {r["id"]: r for r in atlas["rows"]}
+    checked = 0
+    for name in paths.CASES[1:]:
+        entry = atlas["paper_like"] if name == "paper_like" else atlas["cases"].get(name)
+        folder = paths.DATA / name
+        if not entry or entry.get("id") is None or not (folder / "case.json").exists():
+            continue
+        case = json.loads((folder / "case.json").read_text())
+        row = rows[entry["id"]]
+        if case["atlas_id"] != entry["id"] or row["version"] != version():
+            continue  # a drawing of another pick, or a row of another code version
+        mc = json.loads((folder / "montecarlo.json").read_text())
+        runs = {(r["controller"], r["tuning"]): r
+                for r in mc["runs_time_varying" if case["time_varying"] else "runs"]}
+        for r in row["runs"]:
+            mine = runs[(r["controller"], r["tuning"])]
+            assert mine["trials"] == r["trials"]
+            for count in ("violated_X", "left_C", "reached_target"):
+                assert abs(mine[count] - r[count]) <= AGREEMENT.count, (name, count)
+            assert abs(mine["sign_flip_fraction"] - r["sign_flip_fraction"]) <= \
+                AGREEMENT.flip_fraction
+        checked += 1
+    if not checked:
+        pytest.skip("no drawn case's atlas row is of this code version yet (a refresh "
+                    "recomputes them)")
