@@ -45,3 +45,18 @@ def test_inside_solvers_restores_the_solvers_after_an_error():
             raise RuntimeError("inside")
     assert polyhedra.ConvexHull is scipy.spatial.ConvexHull
     assert cp.Problem.solve.__qualname__ == "Problem.solve"
+
+
+def test_the_slowest_atlas_rows_are_designed_rows_of_the_current_version_first():
+    from softland.study.atlas import version
+    from softland.study.benchmark import slowest_atlas_rows
+
+    def row(i, s, v=None, design="ok"):
+        return {"id": f"r{i}", "design": design, "design_s": s, "version": v or version()}
+
+    rows = [row(1, 50.0), row(2, 300.0, "old"), row(3, 120.0), row(4, 900.0, design="failed"),
+            row(5, 120.0), row(6, None)]
+    assert [r["id"] for r in slowest_atlas_rows(rows, 2)] == ["r3", "r5"]
+    assert [r["id"] for r in slowest_atlas_rows(rows, 5)] == ["r3", "r5", "r1"]
+    old = [row(1, 5.0, "a"), row(2, 9.0, "b")]
+    assert [r["id"] for r in slowest_atlas_rows(old, 5)] == ["r2", "r1"]  # none current

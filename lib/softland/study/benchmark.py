@@ -264,9 +264,44 @@ def time_steps(design, case: CaseStudy) -> dict[str, object]:
     return out
 
 
+def slowest_atlas_rows(rows, count: int = 5) -> list[dict]:
+    """The ``count`` designed atlas rows whose offline design took longest (their stored
+    ``design_s``), of the current code version if any row is (else of any version):
+    the configurations the bench times again, alone on the machine."""
+    from softland.study.atlas import version
+
+    designed = [r for r in rows if r.get("design") == "ok" and r.get("design_s")]
+    current = [r for r in designed if r.get("version") == version()]
+    pool = current or designed
+    return sorted(pool, key=lambda r: (-r["design_s"], r["id"]))[:count]
+
+
+def time_slowest_designs(count: int = 5, rows_dir: Path = paths.ATLAS_ROWS) -> list[dict]:
+    """The offline design of the slowest atlas configurations (:func:`slowest_atlas_rows`),
+    timed again here, one at a time, beside what the atlas's worker recorded."""
+    from softland.study.atlas import configure
+
+    rows = [json.loads(p.read_text()) for p in sorted(Path(rows_dir).glob("*.json"))]
+    out = []
+    for row in slowest_atlas_rows(rows, count):
+        t0 = time.perf_counter()
+        design = compute_design(configure(row["values"]))
+        a2 = design.raw["algorithm2"]
+        out.append({"id": row["id"], "dt": row["values"]["dt"], "version": row["version"],
+                    "atlas_design_s": row["design_s"], "design_s": time.perf_counter() - t0,
+                    "algorithm2_iterations": a2["iterations"], "coarse": a2.get("coarse"),
+                    "facets": a2["facets"]})
+        print(f"slowest atlas design {row['id']} (dt = {row['values']['dt']:.3f} s): "
+              f"{out[-1]['design_s']:.1f} s here, {row['design_s']:.1f} s in the atlas")
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=paths.BENCH)
+    parser.add_argument("--slowest", type=int, default=5,
+                        help="time the offline design of this many slowest atlas "
+                             "configurations again (0: none)")
     parser.add_argument("--baselines-only", action="store_true",
                         help="only the baselines' step times (into bench.json and "
                              "baselines.json), on the committed design")
@@ -306,6 +341,7 @@ def main(argv: list[str] | None = None) -> None:
                        "steps": sum(t.steps for v in runs.values() for t in v),
                        "seconds": mc_s},
         "baselines": baseline_times,
+        "slowest_atlas_designs": time_slowest_designs(args.slowest) if args.slowest else [],
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
