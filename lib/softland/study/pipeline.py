@@ -31,7 +31,7 @@ import numpy as np
 
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
-from softland.study import paths
+from softland.study import paths, violations
 from softland.study.cases import CaseNotAvailableError, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
@@ -113,6 +113,8 @@ def main(argv: list[str] | None = None) -> None:
     shown = varying if chosen.time_varying else fixed
     save_trajectories(files.TRAJECTORIES, shown)
     (files.DATA / "unlanded.json").write_text(json.dumps(unlanded(shown, case), indent=1) + "\n")
+    (files.DATA / "violations.json").write_text(json.dumps(
+        violations.summary(shown, case.X, case.visible_violation), indent=1) + "\n")
     fig3 = chosen.fig3_trial(shown)
     if chosen.name == "baseline":
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),

@@ -58,7 +58,7 @@ def load(data: Path = DATA) -> dict[str, dict | None]:
     for name in CASE_NAMES[1:]:
         case = Path(data) / name
         out["cases"][name] = {key: json.loads((case / f"{key}.json").read_text())
-                              for key in ("case", "montecarlo")
+                              for key in ("case", "montecarlo", "violations")
                               if (case / f"{key}.json").exists()} or None
     out["paper_like_case"] = out["cases"]["paper_like"]
     return out
@@ -730,15 +730,29 @@ def _figure_cases(atlas: dict | None, drawn: dict | None) -> str:
         if mc.get(key):
             shown = (f"trial {trial[2]} of the {trial[0]} rule, {trial[1]} tuning" if trial
                      else "no trial")
+            far = {(v["controller"], v["tuning"]): v for v in case.get("violations") or []}
+
+            def outside(r, far=far):
+                v = far.get((r["controller"], r["tuning"]))
+                if v is None or not v["edge_crossings"]:
+                    return "-"
+                return " / ".join("no shift" if d is None else f"{d:.3g} {unit}" for d, unit in
+                                  ((v["worst_position_m"], "m"),
+                                   (v["worst_velocity_m_per_s"], "m/s")))
+
             out += [f"Its Monte Carlo ({mc['settings']['trials']} trials per rule and tuning, "
-                    f"the atlas's seeds; Fig. 3 shows {shown}, by the ledger's `fig3_rule`):",
+                    f"the atlas's seeds; Fig. 3 shows {shown}, by the ledger's `fig3_rule`). "
+                    "*Farthest outside X*: over the edge crossings (runaways counted apart), "
+                    "the largest shift of the position (at its velocity) and of the "
+                    "velocity (at its position) that brings a state outside X back in "
+                    "(`softland.study.violations`; X's rows mix m and m/s):",
                     "",
                     _table(["rule", "tuning", "violated X", "visibly", "ran away", "left C",
-                            "q_e flips"],
+                            "farthest outside X", "q_e flips"],
                            [[r["controller"], r["tuning"], _frac(r, "violated_X"),
                              _frac(r, "violated_X_visible"),
                              "n/a" if r.get("ran_away") is None else _frac(r, "ran_away"),
-                             _frac(r, "left_C"), f"{r['sign_flip_fraction']:.1%}"]
+                             _frac(r, "left_C"), outside(r), f"{r['sign_flip_fraction']:.1%}"]
                             for r in mc[key]]), ""]
     return "\n".join(out).rstrip() + "\n"
 

@@ -1,0 +1,51 @@
+"""Distances outside X in m and in m/s apart (softland.study.violations)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from softland.study.case_study import CaseStudy
+from softland.study.violations import components, shift_to, summary
+
+CASE = CaseStudy()  # X: gamma_min (x_min - y) <= y' <= gamma_max (x_max - y)
+
+
+def test_a_state_above_the_cone_by_hand():
+    """(y, y') = (-10, 8): the upper edge allows y' <= 0.6 (2 + 10) = 7.2 at y = -10
+    (0.8 m/s too fast), and y' = 8 is allowed from y <= 2 - 8 / 0.6 (1.333 m back)."""
+    x = np.array([-10.0, 8.0, 0.0])
+    assert shift_to(CASE.X, x, 1) == pytest.approx(0.8, abs=1e-12)
+    assert shift_to(CASE.X, x, 0) == pytest.approx(8.0 / 0.6 - 2.0 - 10.0, abs=1e-12)
+    assert components(CASE.X, x[None]) == pytest.approx((4.0 / 3.0, 0.8), abs=1e-12)
+
+
+def test_inside_is_zero_and_an_unrepairable_coordinate_is_infinite():
+    inside = np.array([-10.0, 3.0, 0.0])
+    assert shift_to(CASE.X, inside, 0) == 0.0 and shift_to(CASE.X, inside, 1) == 0.0
+    # Beyond the point where the edges cross (y = 10/3 m): no velocity meets both; at
+    # y' = 0 positions in [x_min, x_max] do.
+    beyond = np.array([4.0, 0.0, 0.0])
+    assert shift_to(CASE.X, beyond, 1) == np.inf
+    assert shift_to(CASE.X, beyond, 0) == pytest.approx(2.0, abs=1e-12)
+    # x_q enters no row of X: moving it never helps, and a violated row says so.
+    assert shift_to(CASE.X, np.array([-10.0, 8.0, 0.0]), 2) == np.inf
+
+
+def test_the_summary_counts_runaways_apart_and_keeps_the_units_apart():
+    X, v = CASE.X, CASE.visible_violation
+
+    def trial(xs):
+        xs = np.array(xs, dtype=float)
+        return SimpleNamespace(x=xs, margin_X=np.min((X.b - xs @ X.A.T), axis=1))
+
+    edge = trial([[-10.0, 3.0, 0.0], [-10.0, 7.3, 0.0], [-5.0, 2.0, 0.0]])  # back inside
+    away = trial([[-10.0, 3.0, 0.0], [-10.0, 9.0, 0.0]])  # ends 1.8 m/s too fast
+    calm = trial([[-10.0, 3.0, 0.0]])
+    (row,) = summary({("naive", "fast"): [edge, away, calm]}, X, v)
+    assert (row["outside_X"], row["ran_away"], row["edge_crossings"]) == (2, 1, 1)
+    # The edge crossing's distances (the runaway's 1.8 m/s is counted, not measured).
+    assert row["worst_velocity_m_per_s"] == pytest.approx(0.1, abs=1e-12)
+    assert row["worst_position_m"] == pytest.approx(7.3 / 0.6 - 2.0 - 10.0, abs=1e-12)
