@@ -29,11 +29,11 @@
 # > $q_e$ for the electric actuator often has a different sign [from] the requested input
 # > $u_e$ depending on the requested input $u_a$ to the pneumatic actuator.
 #
-# The paper does not say which trial it shows. For the baseline the ledger's `fig3_trial`
-# names ours (rule, tuning, trial index); for the paper-like case the ledger's `fig3_rule`
-# chooses it from the stored trials (`median_flip_fast`: the designed rule's fast-tuning
-# trial with the median sign-flip fraction, the lower median for an even count, then the
-# lowest index; `softland.study.cases.median_flip_trial`). This notebook re-simulates that
+# The paper does not say which trial it shows. For every case, the baseline's too, the
+# ledger's `fig3_rule` chooses it from the stored trials (`median_flip_fast`: the designed
+# rule's fast-tuning trial with the median sign-flip fraction, the lower median for an even
+# count, then the lowest index; `softland.study.cases.median_flip_trial`): a typical trial,
+# not the one that looks most like the paper's. This notebook re-simulates that
 # trial from its seed, exactly as the Monte Carlo does, and checks it against the trial
 # the pipeline stored.
 #

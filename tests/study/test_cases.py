@@ -73,8 +73,9 @@ def test_baseline_is_the_default_and_keeps_todays_files(tree):
     assert chosen.paths.TRAJECTORIES == paths.DATA / "trajectories.npz"
     assert chosen.paths.figure("fig1") == paths.FIGURES / "fig1.png"
     assert chosen.paths.figure("fig2", "pdf") == paths.FIGURES / "fig2.pdf"
-    # Fig. 3: the ledger's fixed trial, whatever the trajectories.
-    assert chosen.fig3_trial({}) == CaseStudy().fig3_trial
+    # Fig. 3: the ledger's fig3_rule, as for every case.
+    runs = {("designed", "fast"): [trial(f, steps=10) for f in (0.4, 0.1, 0.2)]}
+    assert chosen.fig3_trial(runs) == ("designed", "fast", 2)
     assert chosen.fig2_limits({}) == ((-55.0, 4.0), (-1.2, 9.0))
 
 
@@ -352,9 +353,11 @@ def test_pipeline_baseline_is_unchanged(tree, fake_stages):
     pipeline.main([])
     assert [p for p, _ in fake_stages["design"]] == [tree / "data" / "design.json"]
     assert fake_stages["montecarlo"] == [CaseStudy()]
-    assert fake_stages["recording"] == [(tree / "closed_loop.rrd", CaseStudy().fig3_trial)]
+    # designed/fast flips 0.4, 0.1, 0.2, 0.3: the lower median 0.2 is trial 2.
+    assert fake_stages["recording"] == [(tree / "closed_loop.rrd", ("designed", "fast", 2))]
     assert (tree / "data" / "montecarlo.json").exists()
-    assert not (tree / "data" / "case.json").exists()
+    case = json.loads((tree / "data" / "case.json").read_text())
+    assert case["case"] == "baseline" and case["fig3_trial"] == ["designed", "fast", 2]
     assert not (tree / "data" / "paper_like").exists()
 
 

@@ -137,8 +137,9 @@ class CaseStudy:
 
     fig3_trial: tuple[str, str, int] = _report(
         ("designed", "slow", 0), "(rule, tuning, trial)", "Fig. 3",
-        "the paper names no trial or tuning; the first seeded trial is not chosen by how it "
-        "looks, and the report gives the sign-flip rate over all trials")
+        "no longer drawn: Fig. 3 shows the trial fig3_rule picks for every case, the "
+        "baseline's too (the readings' selection rules); kept so that the design's "
+        "inputs and the stored rows stay as they were")
     often_fraction: float = _report(
         0.25, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
         "the paper's 'often' for the sign flips of q_e has no number; a quarter of the steps "
@@ -155,11 +156,11 @@ class CaseStudy:
         "reader sees: the atlas records violations beyond it as well as any at all")
     fig3_rule: str = _report(
         "median_flip_fast", "(rule)", "Fig. 3",
-        "which trial a paper-like case's Fig. 3 shows: the designed-rule trial of the fast "
-        "tuning whose sign-flip rate is the median over its trials (lower median on ties, "
-        "then the lowest index). Not the slow tuning: it requests u_a outside conv(Q) too "
-        "(|u_a| > 1), but none of its designed-rule trials in the baseline Monte Carlo flips "
-        "q_e, so its median trial would show no flip. The baseline keeps fig3_trial")
+        "which trial a case's Fig. 3 shows (the baseline's too): the designed-rule trial "
+        "of the fast tuning whose sign-flip rate is the median over its trials (lower "
+        "median on ties, then the lowest index). Not the slow tuning: it requests u_a "
+        "outside conv(Q) too (|u_a| > 1), but none of its designed-rule trials in the "
+        "baseline Monte Carlo flips q_e, so its median trial would show no flip")
 
     def __post_init__(self) -> None:
         choices = {"relaxed_input": ("last_passing", "conv_q", "first_failing"),

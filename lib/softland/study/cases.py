@@ -3,7 +3,8 @@
 Every case has its own data and figures:
 
 - ``baseline``: the ledger's values (``CaseStudy()``), data in ``figures/data/``, figures
-  ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the ledger's ``fig3_trial``;
+  ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the trial the ledger's ``fig3_rule``
+  picks, as for every case;
 - ``paper_like``: the claim atlas's paper-like configuration (the criterion is written in
   ``readings.READINGS``; :func:`softland.study.atlas.paper_like` applies it), read from
   ``figures/data/atlas.json`` key ``paper_like`` and mapped to a :class:`CaseStudy` by
@@ -93,15 +94,11 @@ class Case:
         return "runs_time_varying" if self.time_varying else "runs"
 
     def fig3_trial(self, trajectories: dict) -> tuple[str, str, int]:
-        """(rule, tuning, trial index) of Fig. 3.
-
-        The baseline keeps the ledger's ``fig3_trial`` (``trajectories`` unused); another
-        case applies the ledger's ``fig3_rule`` to ``trajectories`` ((rule, tuning) ->
-        list of trials, as :func:`softland.study.montecarlo.run` returns or
-        :func:`softland.study.pipeline.load_trajectories` reads them back).
-        """
-        if self.name == "baseline":
-            return tuple(self.study.fig3_trial)
+        """(rule, tuning, trial index) of Fig. 3: the ledger's ``fig3_rule`` applied to
+        ``trajectories`` ((rule, tuning) -> list of trials, as
+        :func:`softland.study.montecarlo.run` returns or
+        :func:`softland.study.pipeline.load_trajectories` reads them back), for every case,
+        the baseline's too (the readings' selection rule, written before it was drawn)."""
         return fig3_by_rule(self.study.fig3_rule, trajectories)
 
     def fig2_limits(self, trajectories: dict) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -89,8 +89,8 @@ class CasePaths:
 
     @property
     def CASE(self) -> Path:
-        """Where the case came from (atlas row id, values, Fig. 3's trial); not for the
-        baseline, whose values are the ledger's."""
+        """Where the case came from (atlas row id and values; none for the baseline, whose
+        values are the ledger's) and Fig. 3's trial."""
         return self.DATA / "case.json"
 
     def figure(self, name: str, suffix: str = "png") -> Path:

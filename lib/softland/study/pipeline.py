@@ -32,7 +32,7 @@ import numpy as np
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
 from softland.study import paths, violations
-from softland.study.cases import CaseNotAvailableError, selected
+from softland.study.cases import CaseNotAvailableError, flip_fractions, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
@@ -119,9 +119,12 @@ def main(argv: list[str] | None = None) -> None:
     if chosen.name == "baseline":
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
                         selected=fig3)
-    else:
-        files.CASE.write_text(json.dumps({**chosen.to_json(), "fig3_trial": list(fig3)},
-                                         indent=1) + "\n")
+    rule, tuning, trial = fig3
+    flips = flip_fractions(shown[(rule, tuning)])
+    files.CASE.write_text(json.dumps({**chosen.to_json(), "fig3_trial": list(fig3),
+                                      "fig3_flip_fraction": flips[trial],
+                                      "fig3_trials_with_flips": sum(f > 0 for f in flips)},
+                                     indent=1) + "\n")
     print(f"case {chosen.name}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id
                                    else "") + f": data in {files.DATA}; Fig. 3 shows {fig3}")
     for row in data["runs_time_varying" if chosen.time_varying else "runs"]:

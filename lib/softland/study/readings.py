@@ -162,8 +162,10 @@ READINGS: tuple[dict[str, str], ...] = (
     {
         "kind": "gap",
         "passage": "Fig. 3: 'the input trajectories versus time for one simulation trial'",
-        "reading": "the trial of the ledger value fig3_trial",
-        "reason": "the paper names no trial or tuning (the ledger gives the reason for ours)",
+        "reading": "the trial the ledger's fig3_rule picks, for the baseline as for every "
+                   "case (the selection rules of the paper's figures)",
+        "reason": "the paper names no trial or tuning (the ledger gives the reason for "
+                  "ours); one rule for every case, written before the cases were drawn"
     },
     {
         "kind": "ambiguity",

@@ -42,7 +42,7 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded")
+FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -241,13 +241,19 @@ def _unlanded(unlanded: list[dict] | None) -> list[str]:
     return ["", *out]
 
 
-def _fig3(d: dict, mc: dict) -> str:
+def _fig3(d: dict, mc: dict, case: dict | None = None) -> str:
     des = {t: _run(mc["runs"], "designed", t) for t in ("fast", "slow")}
-    rule, tuning, trial = d["parameters"]["fig3_trial"]
+    case = case or {}
+    rule, tuning, trial = case.get("fig3_trial") or d["parameters"]["fig3_trial"]
+    typical = ("" if "fig3_flip_fraction" not in case else
+               f" Its q_e has the opposite sign to u_e in {case['fig3_flip_fraction']:.1%} of "
+               f"its steps; {case['fig3_trials_with_flips']} of the {case['trials']} "
+               f"{rule}-rule {tuning}-tuning trials have any such step.")
     return (
-        f"Our Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning (the "
-        "ledger's fig3_trial: the paper does not say which trial or tuning it shows). Over "
-        "all designed trials, q_e had the "
+        f"Our Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning: the "
+        "trial the ledger's fig3_rule picks (the designed-rule trial of the fast tuning "
+        "with the median sign-flip fraction), as for every case; the paper does not say "
+        f"which trial or tuning it shows.{typical} Over all designed trials, q_e had the "
         f"opposite sign of a nonzero request u_e in {des['fast']['sign_flip_fraction']:.1%} "
         f"of the steps with the fast tuning and {des['slow']['sign_flip_fraction']:.1%} with "
         "the slow one.")
@@ -948,7 +954,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "design": _design(d),
         "invariant_set": _invariant_set(d),
         "closed_loop": _closed_loop(mc, files.get("unlanded")),
-        "fig3": _fig3(d, mc),
+        "fig3": _fig3(d, mc, files.get("case")),
         "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),

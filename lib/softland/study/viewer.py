@@ -301,13 +301,15 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
     """
     from softland.invariance import phase_plane
     from softland.study.case_study import CaseStudy
+    from softland.study.cases import selected
     from softland.study.design import load_design
     from softland.study.montecarlo import run
     from softland.study.recording import write_recording
 
     case, design = CaseStudy(), load_design(paths.DESIGN)
-    write_recording(path, run(design, case), *phase_plane(design.X_rci, design.C),
-                    selected=case.fig3_trial)
+    runs = run(design, case)
+    write_recording(path, runs, *phase_plane(design.X_rci, design.C),
+                    selected=selected("baseline").fig3_trial(runs))
     return path
 
 
