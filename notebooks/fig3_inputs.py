@@ -121,9 +121,8 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # the paper gives 'roughly' no measure, so the mean errors above are shown and not judged.
 # Note that here the pneumatic error need not be the smaller one: the MPC requests $u_a$
 # beyond conv(Q) (the table above shows such steps), where every rounding error is large.
-# For the baseline, the ledger's trial is of the slow tuning, whose trials show no sign
-# flips; flips, where the atlas finds them, come with the fast tuning (`fig3_rule`, used
-# for the atlas's cases).
+# The slow tuning's trials show no sign flips at the baseline; flips, where they occur,
+# come with the fast tuning, which is why `fig3_rule` draws from it.
 
 # %%
 stored = stored_runs[(rule, tuning)][trial]

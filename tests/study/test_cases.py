@@ -433,3 +433,18 @@ def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree)
     assert x0 == pytest.approx(1.1 * min(case.study.start_positions[0], -40.0))
     assert x1 == 4.0 and v0 == -1.2  # no trial overshoots the target here
     assert v1 == pytest.approx(11.0)  # 10 % above the designed rule's fastest sample
+
+
+def test_compare_trials_of_trials_without_a_step():
+    x = np.zeros((1, 3))
+    none = {"x": x, "u": np.zeros((0, 2)), "q": np.zeros((0, 2))}
+    assert cases.compare_trials(none, dict(none))["agree"]
+    assert not cases.compare_trials(none, {**none, "x": x + 1.0})["agree"]
+
+
+def test_unlanded_counts_sign_changes_between_nonzero_commands():
+    q = np.zeros((50, 2))
+    q[-6:, 0] = [1, 0, -1, 0, -1, 1]  # two changes of sign, four of value
+    t = SimpleNamespace(reached_target=False, x=np.zeros((51, 3)), u=np.zeros((50, 2)), q=q)
+    (u,) = pipeline.unlanded({("naive", "fast"): [t]}, CaseStudy())
+    assert u["q_e_sign_changes"] == 2 and u["outside_T_positions"] == 0.0

@@ -49,3 +49,11 @@ def test_the_summary_counts_runaways_apart_and_keeps_the_units_apart():
     # The edge crossing's distances (the runaway's 1.8 m/s is counted, not measured).
     assert row["worst_velocity_m_per_s"] == pytest.approx(0.1, abs=1e-12)
     assert row["worst_position_m"] == pytest.approx(7.3 / 0.6 - 2.0 - 10.0, abs=1e-12)
+
+
+def test_each_unit_is_the_worst_over_the_states_it_can_repair():
+    """(4, 0) is repaired by a position shift only (2 m), (-10, 8) by both (1.333 m,
+    0.8 m/s): the velocity's worst is 0.8 m/s, not infinite because of the first state."""
+    states = np.array([[4.0, 0.0, 0.0], [-10.0, 8.0, 0.0]])
+    assert components(CASE.X, states) == pytest.approx((2.0, 0.8), abs=1e-12)
+    assert components(CASE.X, states[:1]) == (pytest.approx(2.0, abs=1e-12), np.inf)

@@ -251,6 +251,10 @@ def compare_trials(stored, resimulated, tol: float = RESIMULATION_TOL) -> dict[s
     """
     x, u, q = (np.asarray(trial_field(stored, k)) for k in ("x", "u", "q"))
     x2, u2, q2 = (np.asarray(trial_field(resimulated, k)) for k in ("x", "u", "q"))
+    if not (len(q) and len(q2)):  # a trial that starts in the target has no step
+        same = len(q) == len(q2) and np.allclose(x, x2, rtol=0, atol=tol)
+        return {"agree": bool(same), "parted_at": None, "x_gap": 0.0, "u_gap": 0.0,
+                "steps": (len(q), len(q2))}
     n = min(len(q), len(q2))
     differs = np.flatnonzero(np.any(q[:n] != q2[:n], axis=1))
     if len(differs):

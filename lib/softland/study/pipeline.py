@@ -74,7 +74,8 @@ def unlanded(runs: dict[tuple[str, str], list[Trajectory]], case) -> list[dict[s
                 "seconds": float(len(t.u) * case.dt), "tail_steps": len(tail),
                 "y": [float(y.min()), float(y.max())], "y_dot": [float(v.min()), float(v.max())],
                 "outside_T_positions": float(max(0.0, case.x_min - y.min(), y.max() - case.x_max)),
-                "q_e_sign_changes": int(np.sum(np.diff(np.sign(q)) != 0)),
+                # Between nonzero commands: 1 -> 0 -> -1 is one change of sign, not two.
+                "q_e_sign_changes": int(np.sum(np.diff(np.sign(q[q != 0])) != 0)),
                 "target_velocity_tol": case.target_velocity_tol,
                 "target": [case.x_min, case.x_max]})
     return out

@@ -225,17 +225,22 @@ def _unlanded(unlanded: list[dict] | None) -> list[str]:
         return []
     out = []
     for u in unlanded:
-        where = ("inside the target's positions" if u["outside_T_positions"] == 0.0 else
+        inside = u["outside_T_positions"] == 0.0
+        where = ("inside the target's positions" if inside else
                  f"{u['outside_T_positions']:.2f} m outside the target's positions")
-        cycle = (u["outside_T_positions"] == 0.0 and u["y_dot"][0] < 0.0 < u["y_dot"][1])
+        swings = u["y_dot"][0] < 0.0 < u["y_dot"][1]
+        cycle = inside and swings
+        # Inside T's positions a sample within the velocity tolerance would have landed.
+        never = (f", never within the landing tolerance of +-{u['target_velocity_tol']:g} "
+                 "m/s at a sample" if inside else "")
         out.append(
             f"The {u['controller']} {u['tuning']} trial {u['trial']} never lands (of the "
             "fixed-parameter trials above): it runs its "
             f"{u['seconds']:.0f} s, and over its last {u['tail_steps']} samples y stays in "
-            f"[{u['y'][0]:+.3f}, {u['y'][1]:+.3f}] m, {where}, while y' swings over "
-            f"[{u['y_dot'][0]:+.3f}, {u['y_dot'][1]:+.3f}] m/s, never within the landing "
-            f"tolerance of +-{u['target_velocity_tol']:g} m/s at a sample, and q_e changes sign "
-            f"{u['q_e_sign_changes']} times"
+            f"[{u['y'][0]:+.3f}, {u['y'][1]:+.3f}] m, {where}, while y' "
+            + ("swings over" if swings else "stays in")
+            + f" [{u['y_dot'][0]:+.3f}, {u['y_dot'][1]:+.3f}] m/s{never}, and q_e changes "
+            f"sign {u['q_e_sign_changes']} times"
             + (": a limit cycle of the rounding around the target, not a departure from it; "
                "its missing landing is what the landed counts compare." if cycle else "."))
     return ["", *out]
@@ -244,7 +249,10 @@ def _unlanded(unlanded: list[dict] | None) -> list[str]:
 def _fig3(d: dict, mc: dict, case: dict | None = None) -> str:
     des = {t: _run(mc["runs"], "designed", t) for t in ("fast", "slow")}
     case = case or {}
-    rule, tuning, trial = case.get("fig3_trial") or d["parameters"]["fig3_trial"]
+    if "fig3_trial" not in case:
+        raise FileNotFoundError("figures/data/case.json (Fig. 3's trial) is missing: run the "
+                                "pipeline (`python -m softland.study.pipeline`)")
+    rule, tuning, trial = case["fig3_trial"]
     typical = ("" if "fig3_flip_fraction" not in case else
                f" Its q_e has the opposite sign to u_e in {case['fig3_flip_fraction']:.1%} of "
                f"its steps; {case['fig3_trials_with_flips']} of the {case['trials']} "

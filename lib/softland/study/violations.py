@@ -35,21 +35,24 @@ def shift_to(X: Polytope, x: np.ndarray, axis: int) -> float:
 
 def components(X: Polytope, states: np.ndarray) -> tuple[float, float]:
     """The worst position shift (m) and velocity shift (m/s) over ``states`` outside X,
-    each over the states it can repair (0 if none is outside; inf if some state can be
-    repaired by neither)."""
+    each the largest over the states that coordinate alone can repair (0 if none is
+    outside; inf if it repairs none of them)."""
     outside = [x for x in np.atleast_2d(states) if np.any(X.A @ x > X.b)]
     if not outside:
         return 0.0, 0.0
-    pos = [shift_to(X, x, 0) for x in outside]
-    vel = [shift_to(X, x, 1) for x in outside]
-    return float(max(pos)), float(max(vel))
+    out = []
+    for axis in (0, 1):
+        finite = [d for d in (shift_to(X, x, axis) for x in outside) if np.isfinite(d)]
+        out.append(float(max(finite)) if finite else np.inf)
+    return out[0], out[1]
 
 
 def summary(runs, X: Polytope, visible: float) -> list[dict[str, object]]:
     """Per (controller, tuning): the trials outside X, those that end beyond it by more
     than ``visible`` (runaways) apart from the others (edge crossings), and the edge
     crossings' worst distance outside X in m (position shift) and in m/s (velocity
-    shift; None: some state can be repaired by no shift of that coordinate alone)."""
+    shift), each over the states that coordinate alone can repair (None: it repairs
+    none)."""
     out = []
     for (rule, tuning), trajs in runs.items():
         crossed = [t for t in trajs if np.any(np.asarray(t.margin_X) < 0.0)]
@@ -66,5 +69,6 @@ def summary(runs, X: Polytope, visible: float) -> list[dict[str, object]]:
 
 
 def _finite(value: float) -> float | None:
-    """JSON has no infinity: None where no shift of that coordinate alone re-enters X."""
+    """JSON has no infinity: None where no shift of that coordinate alone re-enters X
+    from any of the states."""
     return None if np.isinf(value) else value
