@@ -591,9 +591,13 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
                                 for r in row["runs"]])]
     elif drawn:
         mc = paper_like_case.get("montecarlo")
+        tv = paper_like_case["case"].get("time_varying")
+        rule, tuning, trial = paper_like_case["case"].get("fig3_trial")
         out += ["", "Its Fig. 1-3 beside the baseline's (the same notebooks with "
-                "`SOFTLAND_CASE=paper_like`; data in `figures/data/paper_like/`, Fig. 3's "
-                f"trial by the ledger's rule: {paper_like_case['case'].get('fig3_trial')}):",
+                "`SOFTLAND_CASE=paper_like`; data in `figures/data/paper_like/`; parameters "
+                f"{'redrawn every step' if tv else 'fixed per trial'}, as the atlas scored "
+                f"it; Fig. 3 shows trial {trial} of the {rule} rule, {tuning} tuning, by the "
+                "ledger's fig3_rule):",
                 "", _table(["", "baseline", f"paper-like (`{pl['id']}`)"],
                            [[f"Fig. {k}", f"![](../figures/fig{k}.png)",
                              f"![](../figures/paper_like/fig{k}.png)"] for k in (1, 2, 3)])]
@@ -601,7 +605,7 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
             out += ["", _table(["rule", "tuning", "violated X", "left C", "W*: flips"],
                                [[r["controller"], r["tuning"], _frac(r, "violated_X"),
                                  _frac(r, "left_C"), f"{r['sign_flip_fraction']:.1%}"]
-                                for r in mc["runs"]])]
+                                for r in mc["runs_time_varying" if tv else "runs"]])]
     elif pl.get("id") is not None:
         out.append(" Its figures are not drawn yet (`nox -s figures` draws them).")
     # A claim that holds in few configurations: where exactly, with the factor levels and
