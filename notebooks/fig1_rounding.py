@@ -54,13 +54,15 @@ from softland import DEFAULT, Polytope, RoundingRule, design_weight
 from softland.plotting import draw_alpha_curve
 from softland.rounding import validate_input_set
 from softland.study import cases, claims
-from softland.study.cache import cached
+from softland.study.cache import cached, memoized
 from softland.study.design import relaxed_input_set
 from softland.study.figures import figure1
 from softland.study.report import load
 from softland.study.vehicle import corner_models, discrete_model, polytopic_cover, sample_parameters
 
 chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
+# The expensive steps computed once per distinct input, then loaded (softland.study.cache):
+polytopic_cover, design_weight = memoized(polytopic_cover), memoized(design_weight)
 # Every value of the case study, with unit and reason (the ledger), and the case's files
 # (paths.DATA, paths.figure(...)) under the names of softland.study.paths.
 case, paths = chosen.study, chosen.paths
@@ -109,7 +111,7 @@ print(np.c_[case.X.A, case.X.b].round(4))
 
 # %%
 validate_input_set(case.Q, tol)
-cover = cached(polytopic_cover, case, tol)
+cover = polytopic_cover(case, tol)
 samples = sample_parameters(case, np.random.default_rng(case.seed), 200)
 corners = corner_models(case)
 inside_corners = [cover.contains_model(A, B, tol) for A, B in zip(corners.A, corners.B)]
@@ -129,7 +131,7 @@ print(f"corner models inside the cover: {sum(inside_corners)}/{len(inside_corner
 
 # %%
 U0 = Polytope.from_vertices(case.Q, tol)
-d0 = cached(design_weight, cover, case.X, U0, tol)
+d0 = design_weight(cover, case.X, U0, tol)
 print(f"alpha* = {d0.alpha:.4f}, log det W0*^-1 = {d0.logdet_Y:.4f}, {d0.solves} SDP solves, "
       f"smallest relative LMI eigenvalue at the solution {d0.certificate.margin:.2e} "
       f"(accepted down to -tol.lmi_margin = {-tol.lmi_margin:g}: solver round-off)")

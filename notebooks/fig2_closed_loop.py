@@ -62,7 +62,7 @@ from softland import (
 from softland.invariance import phase_plane
 from softland.plotting import draw_histogram, draw_history
 from softland.study import cases, claims
-from softland.study.cache import cached
+from softland.study.cache import cached, memoized
 from softland.study.closed_loop import initial_states
 from softland.study.design import design_for, relaxed_input_set
 from softland.study.figures import fig2_counts, figure2
@@ -78,6 +78,10 @@ from softland.study.vehicle import (
 )
 
 chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
+# The expensive steps computed once per distinct input, then loaded (softland.study.cache):
+# the Fig. 1 notebook's calls are loaded here, not redone.
+polytopic_cover, algorithm2, exact_certificate, admissible_set, run = map(
+    memoized, (polytopic_cover, algorithm2, exact_certificate, admissible_set, run))
 # The ledger (every value with unit, equation and reason) and the case's files
 # (paths.DATA, paths.DESIGN, paths.figure(...)) under the names of softland.study.paths.
 case, paths = chosen.study, chosen.paths
@@ -95,7 +99,7 @@ print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {
 # ## 1. Inputs from Fig. 1: the cover (6), U, W* and the error set (9)
 
 # %%
-cover = cached(polytopic_cover, case, tol)
+cover = polytopic_cover(case, tol)
 alg1 = relaxed_input_set(case, cover, tol, cached)  # U_k as the ledger's relaxed_input says
 print(f"{len(cover)} vertex systems; U with {len(alg1.U.vertices)} vertices; error set W with "
       f"{len(alg1.error_set.vertices)} vertices")
@@ -130,8 +134,8 @@ print(f"kept {len(reduced.systems)} of {len(cover)} systems; D = "
 # settings (`rci.coarse`, the margin below says which).
 
 # %%
-rci = cached(algorithm2, reduced, case.X_rci, alg1.U, alg1.error_set, tol,
-             max_iterations=case.rci_iterations, dt=case.dt)
+rci = algorithm2(reduced, case.X_rci, alg1.U, alg1.error_set, tol,
+                 max_iterations=case.rci_iterations, dt=case.dt)
 cert = rci.certificate
 print(" k | facets | vertices | gap      | s")
 print("\n".join(f"{it['k']:2d} | {it['facets']:6d} | {it['vertices']:8d} | {it['gap']:.2e} | "
@@ -165,7 +169,7 @@ plt.show()
 
 # %%
 checked = Polytope(rci.C.A, rci.C.b, cert.points)  # the vertices the certificate checked
-exact = cached(exact_certificate, checked, reduced, alg1.U, alg1.error_set, cert.inputs,
+exact = exact_certificate(checked, reduced, alg1.U, alg1.error_set, cert.inputs,
                case.X_rci)
 print({k: v for k, v in exact.to_json().items() if k in (
     "invariant", "reason", "min_slack", "vertices", "listed_complete", "missing_vertices",
@@ -179,7 +183,7 @@ print({k: v for k, v in exact.to_json().items() if k in (
 # \mathcal{U}$ (irredundant). The MPC constrains $(x_0, u_0)$ to it (11d).
 
 # %%
-C_xu = cached(admissible_set, rci.C, reduced, alg1.U, alg1.error_set, tol)
+C_xu = admissible_set(rci.C, reduced, alg1.U, alg1.error_set, tol)
 print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices")
 
 # %% [markdown]
@@ -236,7 +240,7 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 design = design_for(case, tol, paths.DESIGN)
 # The realization the atlas scored the case with: parameters fixed per trial, or redrawn
 # every step (`chosen.time_varying`; the baseline's Fig. 2 has them fixed).
-runs = cached(run, design, case, time_varying=chosen.time_varying)
+runs = run(design, case, time_varying=chosen.time_varying)
 rows = [r.to_json() for r in summarize(runs, case.visible_violation)]
 print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
 print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
@@ -262,7 +266,7 @@ assert len(rci.iterations) == d["algorithm2"]["iterations"]
 assert {k: exact.to_json()[k] for k in ("invariant", "listed_complete", "vertices")} == {
     k: d["exact_certificate"][k] for k in ("invariant", "listed_complete", "vertices")}
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
-first = cached(run, design, case)[("designed", "slow")][0]  # fixed parameters, as above
+first = run(design, case)[("designed", "slow")][0]  # fixed parameters, as above
 n = min(len(steps), len(first.x))  # the Monte Carlo's trial stops at the target
 assert np.allclose(np.array(steps)[:n], first.x[:n], rtol=0, atol=1e-9), \
     "the step-by-step trial is not the Monte Carlo's trial 0"

@@ -64,13 +64,38 @@ def test_no_algorithm_code(nb):
     assert len(loops) == (1 if nb.name == STEP_LOOP[0] else 0)
 
 
+def _memoized_names(tree) -> dict[str, int]:
+    """Names a notebook rebinds through softland.study.cache.memoized, with the line:
+    ``f = memoized(f)``, ``f, g = memoized(f), memoized(g)`` or ``f, g = map(memoized, (f, g))``."""
+    out = {}
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Assign) or len(node.targets) != 1:
+            continue
+        target, value = node.targets[0], node.value
+        names = [t.id for t in getattr(target, "elts", [target]) if isinstance(t, ast.Name)]
+        values = getattr(value, "elts", [value])
+        if (isinstance(value, ast.Call) and getattr(value.func, "id", None) == "map"
+                and getattr(value.args[0], "id", None) == "memoized"):
+            values = [ast.Call(func=ast.Name("memoized"), args=[v], keywords=[])
+                      for v in value.args[1].elts]
+        for name, v in zip(names, values, strict=False):
+            if (isinstance(v, ast.Call) and getattr(v.func, "id", None) == "memoized"
+                    and getattr(v.args[0], "id", None) == name):
+                out[name] = node.lineno
+    return out
+
+
 @pytest.mark.parametrize("nb", FIGURES, ids=lambda p: p.name)
 def test_expensive_calls_go_through_the_cache(nb):
+    """An expensive step is called through cached(), or by its own name once the setup
+    has rebound it with memoized() (the teaching cells then read as the method)."""
     tree = ast.parse(nb.read_text())
+    memo = _memoized_names(tree)
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-            assert node.func.id not in EXPENSIVE, \
-                f"{nb.name}:{node.lineno}: {node.func.id}(...) directly; use cached()"
+            name = node.func.id
+            assert name not in EXPENSIVE or memo.get(name, node.lineno) < node.lineno, \
+                f"{nb.name}:{node.lineno}: {name}(...) directly; memoize it or use cached()"
 
 
 @pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.name)

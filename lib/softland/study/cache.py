@@ -66,6 +66,24 @@ def is_cached(fn, *args, location: Path | None = None, **kwargs) -> bool:
     return _store(location).check_call_in_cache(key(fn, *args, **kwargs), fn, args, kwargs)
 
 
+def memoized(fn):
+    """``fn`` through :func:`cached`: the same function and signature, computed once per
+    distinct input and then loaded. For notebooks: the setup wraps the expensive steps
+    once, and the cells that teach the method call them by their own names.
+
+    Examples
+    --------
+    >>> import math
+    >>> memoized(math.hypot).__name__
+    'hypot'
+    """
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        return cached(fn, *args, **kwargs)
+
+    return call
+
+
 def cached(fn, *args, location: Path | None = None, **kwargs):
     """``fn(*args, **kwargs)``, computed once per distinct input and then loaded.
 
