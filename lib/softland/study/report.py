@@ -704,10 +704,10 @@ def _score(entry: dict) -> str:
 
 
 def _figure_cases(atlas: dict | None, drawn: dict | None) -> str:
-    # A pick's row computed by another code version than the atlas's current one: its
-    # counts and the case's Monte Carlo (this code) may differ, and the report says so.
     """Each selection rule's pick, with its Fig. 2 and Fig. 3 beside the baseline's and one
-    line: what it shows and what it misses (under the ledger's readings)."""
+    line: what it shows and what it misses (under the ledger's readings). A pick whose row
+    is of another code version than the atlas's current one is flagged: its counts and the
+    case's own Monte Carlo (this code) may differ."""
     if not atlas or "cases" not in atlas:
         return "The atlas has not picked the cases yet (`python -m softland.study atlas`)."
     out = ["Three selection rules, written in the readings before any of these cases was "

@@ -56,9 +56,10 @@ def summary(runs, X: Polytope, visible: float) -> list[dict[str, object]]:
     out = []
     for (rule, tuning), trajs in runs.items():
         crossed = [t for t in trajs if np.any(np.asarray(t.margin_X) < 0.0)]
-        runaway = [t for t in crossed if ran_away(t.margin_X, visible)]
+        away = [ran_away(t.margin_X, visible) for t in crossed]
+        runaway = [t for t, a in zip(crossed, away) if a]
         # A runaway's distance grows with the trial's length: its count says enough.
-        worst = [components(X, t.x) for t in crossed if not ran_away(t.margin_X, visible)]
+        worst = [components(X, t.x) for t, a in zip(crossed, away) if not a]
         out.append({"controller": rule, "tuning": tuning, "trials": len(trajs),
                     "outside_X": len(crossed), "ran_away": len(runaway),
                     "edge_crossings": len(crossed) - len(runaway),
