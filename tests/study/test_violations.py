@@ -57,3 +57,9 @@ def test_each_unit_is_the_worst_over_the_states_it_can_repair():
     states = np.array([[4.0, 0.0, 0.0], [-10.0, 8.0, 0.0]])
     assert components(CASE.X, states) == pytest.approx((2.0, 0.8), abs=1e-12)
     assert components(CASE.X, states[:1]) == (pytest.approx(2.0, abs=1e-12), np.inf)
+
+
+def test_a_non_finite_or_mis_shaped_state_is_an_error_naming_it():
+    for bad in (np.array([np.nan, 1.0, 0.0]), np.array([np.inf, 1.0, 0.0]), np.zeros(2)):
+        with pytest.raises(ValueError, match="x must be a finite state"):
+            shift_to(CASE.X, bad, 0)

@@ -19,6 +19,8 @@ from softland.study.trials import ran_away
 def shift_to(X: Polytope, x: np.ndarray, axis: int) -> float:
     """The smallest |t| with x + t e_axis in X (0 inside X, inf if no t works)."""
     x = np.asarray(x, dtype=float)
+    if x.shape != (X.dim,) or not np.all(np.isfinite(x)):
+        raise ValueError(f"x must be a finite state of length {X.dim}; got {x!r}")
     a, slack = X.A[:, axis], X.b - X.A @ x  # row i needs t a_i <= slack_i
     lo, hi = -np.inf, np.inf
     for ai, si in zip(a, slack):
