@@ -953,7 +953,8 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in FILES[:6])
+    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in (
+        "design", "montecarlo", "bench", "sessions", "atlas", "baselines"))
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
