@@ -453,9 +453,10 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
 
     Stops when every vertex of Omega_k satisfies the rows of Omega_{k+1} to within
     ``tol.rci_stop`` (Omega_{k+1} ⊆ Omega_k holds by construction). If the certificate
-    fails, the iteration is repeated once with a doubled margin (logged); a set that
-    still does not certify raises :class:`InvarianceError`, as does an empty set or
-    reaching ``max_iterations`` without a fixed point.
+    fails, the iteration is repeated once with a doubled margin, then with the coarse
+    settings below (both logged); a set that still does not certify raises
+    :class:`InvarianceError`, as does an empty set or reaching ``max_iterations``
+    without a fixed point.
 
     Qhull's cost follows the size of Omega (at small sample periods its facets grow
     by ~20 per iteration over 100+ iterations). When Omega_k passes
@@ -503,9 +504,10 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
                                    rci_merge=f * tol.rci_merge, rci_stop=f * tol.rci_stop),
                tol.rci_max_facets_coarse, True)]
     for level, (run, max_facets, coarse) in enumerate(levels):
+        last = level + 1 == len(levels)
         margin = run.rci_margin
         try:
-            for _attempt in range(2):
+            for attempt in range(2):
                 Omega, iterations = _iterate(model, X_rci, U, W, run, margin,
                                              int(max_iterations), max_facets, dt)
                 # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside
@@ -524,12 +526,13 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
                 if cert.holds:
                     return RCISet(Omega, X_rci, cert, iterations, margin,
                                   time.perf_counter() - t0, run.rci_merge, run.rci_stop, coarse)
-                log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack %.2e) "
-                            "with margin %.1e; recomputing with margin %.1e", cert.min_slack,
-                            cert.X_slack, margin, 2 * margin)
-                margin *= 2.0
+                if attempt == 0:
+                    log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack "
+                                "%.2e) with margin %.1e; recomputing with margin %.1e",
+                                cert.min_slack, cert.X_slack, margin, 2 * margin)
+                    margin *= 2.0
         except _OutgrownError as out:
-            if level + 1 < len(levels):
+            if not last:
                 log.warning("Algorithm 2: Omega has %d facets > %d at iteration %d (gap %.2e); "
                             "restarting with margin, merge and stop x%g", out.facets,
                             max_facets, out.k, out.gap, f)
@@ -539,10 +542,12 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
                 f"(> {max_facets}) at iteration {out.k} with margin, merge and stop x{f:g}, "
                 f"still {out.gap:.3g} from a fixed point; each iteration's Qhull "
                 f"enumeration grows with the facets") from None
-        raise InvarianceError(f"Algorithm 2 produced a set that fails its certificate "
-                              f"(min slack {cert.min_slack:.2e}) even with margin "
-                              f"{margin / 2:.1e}")
-    raise AssertionError("unreachable")
+        if not last:
+            log.warning("Algorithm 2: C fails its certificate (min slack %.2e) even with "
+                        "margin %.1e; trying margin, merge and stop x%g", cert.min_slack,
+                        margin, f)
+    raise InvarianceError(f"Algorithm 2 produced a set that fails its certificate "
+                          f"(min slack {cert.min_slack:.2e}) even with margin {margin:.1e}")
 
 
 def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,

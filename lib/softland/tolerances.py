@@ -8,6 +8,7 @@ argument (default :data:`DEFAULT`) instead of bare literals.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 
 
@@ -212,6 +213,26 @@ class Tolerances:
         1e-12,
         "Relative size below which a second derivative of the ZOH in the cover is "
         "rounding noise of an exactly a-independent entry (seen: 5.6e-17 / 0.25).")
+
+    #: The one threshold that may be 0: no facet merging in Algorithm 2's hulls.
+    MAY_BE_ZERO = ("rci_merge",)
+
+    def __post_init__(self) -> None:
+        # A threshold <= 0 or NaN would not fail where it is read: it would make a test
+        # never (or always) pass, or a log of it fail deep inside Algorithm 2.
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "alpha_bounds":
+                lo, hi = value
+                if not 0.0 < lo < hi < 1.0:
+                    raise ValueError(f"alpha_bounds must satisfy 0 < lo < hi < 1; got {value!r}")
+                continue
+            floor_ok = value >= 0 if f.name in self.MAY_BE_ZERO else value > 0
+            if isinstance(value, bool) or not (math.isfinite(value) and floor_ok):
+                need = ">= 0" if f.name in self.MAY_BE_ZERO else "> 0"
+                raise ValueError(f"tolerance {f.name} must be finite and {need}; got {value!r}")
+            if isinstance(f.default, int) and int(value) != value:
+                raise ValueError(f"tolerance {f.name} must be an integer; got {value!r}")
 
 
 DEFAULT = Tolerances()

@@ -120,6 +120,18 @@ def test_fallback_keeps_the_request_in_U_to_qp_check_and_its_direction(monkeypat
     assert calls and all(t == DEFAULT.qp_primal for t in calls)
 
 
+def test_scaling_into_U_stays_finite_beside_a_row_closer_to_0_than_qp_check():
+    """A row of U with 0 < b <= qp_check leaves no room to spare: the request is scaled to
+    0 (inside U), not by a negative factor (which reversed its direction)."""
+    U = Polytope(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]),
+                 np.array([1.0, 1.0, QP_CHECK / 2, 1.0]))
+    for u in (np.array([0.5, 0.5]), np.array([2.0, 0.0]), np.array([0.0, -3.0])):
+        out = recovery._into_U(U, u, DEFAULT)
+        assert np.all(np.isfinite(out)) and np.all(U.A @ out <= U.b)
+        assert out @ u >= 0.0 and np.linalg.norm(out) <= np.linalg.norm(u)  # along u, to 0
+        assert abs(out[0] * u[1] - out[1] * u[0]) <= 1e-15  # parallel to u
+
+
 def test_scalar_kkt_check_accepts_the_optimum_only():
     """WorkingSetSolver.kkt: DAQP's optimum and multipliers of the full scalar QP pass at
     1e-9; the same z moved by 1e-6 fails (stationarity is then off by ~1e-6)."""

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
+from softland import invariance
 from softland.invariance import (
     InvarianceError,
     ReducedModel,
@@ -285,3 +286,41 @@ def test_the_case_study_caps_algorithm2_by_a_horizon_in_seconds():
         CaseStudy(rci_horizon=0.1)
     with pytest.raises(ValueError, match="rci_horizon"):
         CaseStudy(rci_horizon=float("nan"))
+
+
+def test_a_fine_set_that_fails_its_certificate_is_recomputed_with_the_coarse_settings(
+        monkeypatch):
+    """Certificate failures: the doubled margin first, then the coarse settings; the
+    certificate of the set returned is the real one (only the fine sets' are made to fail)."""
+    model, X, U, W = _double_integrator()
+    real, calls = invariance.certify, []
+
+    def failing_fine(C, model, U, W, X, tol):
+        cert = real(C, model, U, W, X, tol)
+        calls.append(tol.rci_stop)
+        if tol.rci_stop == DEFAULT.rci_stop:
+            return dataclasses.replace(cert, slack=cert.slack - 1.0)
+        return cert
+
+    monkeypatch.setattr(invariance, "certify", failing_fine)
+    res = algorithm2(model, X, U, W, DEFAULT)
+    f = DEFAULT.rci_coarse
+    assert calls == [DEFAULT.rci_stop, DEFAULT.rci_stop, f * DEFAULT.rci_stop]
+    assert res.coarse and res.certificate.holds
+    assert res.margin == pytest.approx(f * DEFAULT.rci_margin, rel=1e-12)
+
+    calls.clear()
+    monkeypatch.setattr(invariance, "certify", lambda *a: dataclasses.replace(
+        real(*a), slack=real(*a).slack - 1.0))
+    with pytest.raises(InvarianceError, match="fails its certificate"):
+        algorithm2(model, X, U, W, DEFAULT)
+
+
+def test_a_threshold_that_is_not_positive_and_finite_is_refused_by_name():
+    for name, bad in (("rci_stop", 0.0), ("rci_stop", float("nan")), ("rci_margin", -1e-3),
+                      ("qp_rounds", 2.5), ("rci_max_facets", 0)):
+        with pytest.raises(ValueError, match=name):
+            dataclasses.replace(DEFAULT, **{name: bad})
+    with pytest.raises(ValueError, match="alpha_bounds"):
+        dataclasses.replace(DEFAULT, alpha_bounds=(0.6, 0.4))
+    assert dataclasses.replace(DEFAULT, rci_merge=0.0).rci_merge == 0.0  # no merging

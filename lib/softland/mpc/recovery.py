@@ -154,6 +154,6 @@ def _into_U(U, u, tol) -> np.ndarray:
     log.warning("fallback: the soft QP's input and its projection are outside U; the "
                 "input is scaled into U instead")
     reach = U.A @ u
-    room = U.b - tol.qp_check
+    room = np.maximum(U.b - tol.qp_check, 0.0)  # a row with b <= qp_check: scale to 0
     scale = min([1.0, *(room[reach > room] / reach[reach > room])])
     return scale * u
