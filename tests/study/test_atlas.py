@@ -95,7 +95,8 @@ def _run(rule, tuning, trials=10, **counts):
     zero = RunSummary(rule, tuning, trials, violated_X=0, violated_X_visible=0, left_C=0,
                       reached_target=trials, max_violation=0.0, sign_flip_fraction=0.0,
                       fallback_steps=0, corrected_steps=0, steps=10 * trials,
-                      mean_time_to_target=5.0)
+                      mean_time_to_target=5.0, sign_differs_fraction=0.0, ran_away=0,
+                      worst_position_m=0.0, worst_velocity_m_per_s=0.0)
     return {**zero.to_json(), **counts}
 
 
@@ -376,24 +377,40 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
 
 def test_the_report_lists_the_configurations_of_a_rare_claim():
     """A claim reproduced in 1 of 2 configurations: its row is listed with every factor's
-    level and the naive rule's worst violation (from its runs)."""
+    level and the naive rule's trials outside X (from its runs): runaways apart from edge
+    crossings, whose worst distances are in m and m/s apart; a row of a version that did
+    not record them shows its mixed-unit violation and says so."""
     from softland.study import report
 
     rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
             _row("sobol_001", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
-    for r, worst in zip(rows, (0.0, 12.5)):
-        r["runs"] = [_run(rule, t, 2, max_violation=worst if rule == "naive" else 0.0,
-                          sign_flip_fraction=0.25 if t == "fast" else 0.0)
-                     for rule in ("designed", "naive") for t in ("fast", "slow")]
+    naive = {"fast": dict(violated_X=2, ran_away=1, worst_position_m=0.12,
+                          worst_velocity_m_per_s=0.05, max_violation=12.5),
+             "slow": dict(violated_X=1, worst_position_m=0.3, worst_velocity_m_per_s=None,
+                          max_violation=0.2)}
+    rows[0]["runs"] = [_run(rule, t, 2) for rule in ("designed", "naive")
+                       for t in ("fast", "slow")]
+    rows[1]["runs"] = [_run(rule, t, 2, **(naive[t] if rule == "naive" else {}),
+                            sign_flip_fraction=0.25 if t == "fast" else 0.0)
+                       for rule in ("designed", "naive") for t in ("fast", "slow")]
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
-    text = report._atlas(atlas.atlas_json(rows, engine, 1))
+
+    def cells_of(rows):
+        text = report._atlas(atlas.atlas_json(rows, engine, 1))
+        assert "W = I violates X (at all) holds at 1 Sobol points:" in text
+        assert "q_e flips often holds in" not in text  # reproduced nowhere: no list
+        line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))
+        return [c.strip() for c in line.strip("|").split("|")]
+
+    cells = cells_of(rows)
     factors = [d.name for d in atlas.DIMENSIONS if d.scale == "factor"]
-    assert "W = I violates X (at all) holds at 1 Sobol points:" in text
-    line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))
-    cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:1 + len(factors)] == [str(rows[1]["values"][f]) for f in factors]
-    assert cells[-2:] == ["12.5", "25.0% / 0.0%"]
-    assert "q_e flips often holds in" not in text  # reproduced nowhere: no list
+    # Slow's crossing cannot be repaired by the velocity alone: no m/s over both tunings.
+    assert cells[-2:] == ["1 ran away; 2 crossed the edge by at most 0.3 m / - m/s",
+                          "25.0% / 0.0%"]
+    for r in rows[1]["runs"]:  # a row written before the distances were recorded
+        del r["worst_position_m"], r["worst_velocity_m_per_s"]
+    assert cells_of(rows)[-2] == "12.5 (row of an older version: m and m/s mixed)"
 
 
 def test_the_longest_configurations_run_first(tmp_path):
@@ -680,10 +697,15 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
     runs = run(load_design(paths.DESIGN), case)
     for r in row["runs"]:
         ours = RunSummary.of(r["controller"], r["tuning"], runs[(r["controller"], r["tuning"])],
-                             case.visible_violation).to_json()
-        assert {k: ours[k] for k in r if k not in ("sign_flip_fraction", "max_violation")} == \
-            {k: v for k, v in r.items() if k not in ("sign_flip_fraction", "max_violation")}
+                             case.visible_violation, case.X).to_json()
+        floats = ("sign_flip_fraction", "max_violation", "worst_position_m",
+                  "worst_velocity_m_per_s")
+        assert {k: ours[k] for k in r if k not in floats} == \
+            {k: v for k, v in r.items() if k not in floats}
         assert ours["sign_flip_fraction"] == pytest.approx(r["sign_flip_fraction"], abs=1e-12)
+        for k in floats[2:]:
+            if k in r:
+                assert ours[k] == (None if r[k] is None else pytest.approx(r[k], abs=1e-9))
         assert ours["max_violation"] == pytest.approx(r["max_violation"], abs=1e-9)
 
 

@@ -269,7 +269,7 @@ def test_fig3_rules_reason_is_true_of_the_committed_monte_carlo(case):
     stored = {(r["controller"], r["tuning"]): r
               for r in json.loads(paths.MONTECARLO.read_text())["runs"]}
     slow = montecarlo.run(design, case, rules=("designed",))[("designed", "slow")]
-    again = RunSummary.of("designed", "slow", slow, case.visible_violation)
+    again = RunSummary.of("designed", "slow", slow, case.visible_violation, case.X)
     assert again.steps == stored[("designed", "slow")]["steps"]
     assert again.sign_flip_fraction == stored[("designed", "slow")]["sign_flip_fraction"]
     u_a = np.concatenate([t.u for t in slow])[:, 1]  # u = [u_e, u_a]

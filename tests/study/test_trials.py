@@ -15,6 +15,7 @@ from softland.study.atlas.row import AtlasRow
 from softland.study.case_study import CaseStudy
 from softland.study.design import load_design
 from softland.study.trials import RunSummary, by_key, run_paired, sign_flips, summarize
+from softland.study.violations import shift_to
 from softland.tolerances import DEFAULT
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -87,7 +88,7 @@ def test_a_summary_counts_what_its_trajectories_show(design, case):
     visible-violation threshold that splits the naive rule's violations (or not)."""
     runs = montecarlo.run(design, case, trials=4)
     for visible in (0.0, case.visible_violation):
-        for s in summarize(runs, visible):
+        for s in summarize(runs, visible, case.X):
             trajs = runs[s.key]
             margins = [np.min(t.margin_X) for t in trajs]
             assert s.trials == 4
@@ -118,6 +119,16 @@ def test_a_summary_counts_what_its_trajectories_show(design, case):
             # A runaway ends outside X by more than the threshold: it violated X visibly.
             assert s.ran_away == sum(t.margin_X[-1] < -visible for t in trajs)
             assert s.ran_away <= s.violated_X_visible
+            # Distances in m and m/s: shift_to of every outside state of the edge
+            # crossings (not the runaways), one state at a time, taken by hand.
+            for axis, worst in ((0, s.worst_position_m), (1, s.worst_velocity_m_per_s)):
+                shifts = [shift_to(case.X, x, axis) for t in trajs
+                          if np.min(t.margin_X) < 0 and not t.margin_X[-1] < -visible
+                          for x in t.x if np.any(case.X.A @ x > case.X.b)]
+                repairable = [d for d in shifts if np.isfinite(d)]
+                expected = (max(repairable) if repairable else None) if shifts else 0.0
+                assert worst == (expected if expected is None
+                                 else pytest.approx(expected, abs=1e-12))
 
 
 def test_sign_flips_leave_out_requests_without_a_sign():

@@ -138,7 +138,7 @@ def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[di
         us = 1e6 * np.concatenate([t.solve_s for t in trajs])
         rel = costs[(name, tname)] / costs[("designed", tname)] - 1.0
         rows.append({
-            **RunSummary.of(name, tname, trajs, case.visible_violation).to_json(),
+            **RunSummary.of(name, tname, trajs, case.visible_violation, case.X).to_json(),
             "time_varying": time_varying,
             "cost_mean": float(np.mean(costs[(name, tname)])),
             "cost_vs_designed": float(np.mean(rel)),

@@ -100,8 +100,9 @@ def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
                      "realization": "fixed per trial (runs); redrawn every step "
                                     "(runs_time_varying)"},
         "rules": rule_error_sets(design),
-        "runs": [r.to_json() for r in summarize(fixed, case.visible_violation)],
-        "runs_time_varying": [r.to_json() for r in summarize(varying, case.visible_violation)],
+        "runs": [r.to_json() for r in summarize(fixed, case.visible_violation, case.X)],
+        "runs_time_varying": [r.to_json() for r in summarize(varying, case.visible_violation,
+                                                                  case.X)],
         "seconds": {"fixed": t1 - t0, "time_varying": t2 - t1},
     }
     return data, fixed, varying

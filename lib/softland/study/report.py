@@ -446,10 +446,31 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
 RARE = 10
 
 
-def _worst_naive_violation(row: dict) -> float:
-    """The naive rule's largest violation of X over a row's runs (NaN without runs)."""
-    return max((x["max_violation"] for x in row["runs"] if x["controller"] == "naive"),
-               default=math.nan)
+def _naive_outside_X(row: dict) -> str:
+    """W = I's trials outside X in a row's runs (both tunings): runaways apart from edge
+    crossings, and the crossings' worst distance in m and in m/s apart; a row of a version
+    that did not record them gives its largest row violation, in mixed units, saying so."""
+    runs = [x for x in row["runs"] if x["controller"] == "naive"]
+    if not runs:
+        return "-"
+    if any("worst_position_m" not in x or x.get("ran_away") is None for x in runs):
+        worst = max(x["max_violation"] for x in runs)
+        return f"{worst:.3g} (row of an older version: m and m/s mixed)"
+    away = sum(x["ran_away"] for x in runs)
+    edge = sum(x["violated_X"] for x in runs) - away
+    parts = [f"{away} ran away"] if away else []
+    if edge:
+
+        def worst(key: str, unit: str) -> str:
+            values = [x[key] for x in runs if x["violated_X"] > x["ran_away"]]
+            if any(v is None for v in values):
+                return f"- {unit}"  # that coordinate alone re-enters X from none
+            return f"{max(values):.2g} {unit}"
+
+        parts.append(f"{edge} crossed the edge by at most "
+                     f"{worst('worst_position_m', 'm')} / "
+                     f"{worst('worst_velocity_m_per_s', 'm/s')}")
+    return "; ".join(parts) or "none"
 
 
 def _atlas_versions(atlas: dict) -> str:
@@ -615,10 +636,11 @@ def _atlas(atlas: dict | None, progress: list[int] | None = None,
         held = [r for r in ok if is_sobol(r) and r["claims"].get(c) == claims.REPRODUCED]
         if 0 < len(held) <= RARE:
             out += ["", f"{names.get(c, c)} holds at {len(held)} Sobol points:", "",
-                    _table(["configuration", *factors, "W = I: worst violation of X",
+                    _table(["configuration", *factors,
+                            "W = I outside X (both tunings; worst position / velocity)",
                             "W*: flip fraction (fast / slow)"],
                            [[f"`{r['id']}`", *(r["values"].get(f) for f in factors),
-                             f"{_worst_naive_violation(r):.3g}",
+                             _naive_outside_X(r),
                              " / ".join(f"{x['sign_flip_fraction']:.1%}" for x in r["runs"]
                                         if x["controller"] == "designed")] for r in held])]
             shared = [f"{f} = {held[0]['values'].get(f)}" for f in factors

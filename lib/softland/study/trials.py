@@ -36,6 +36,7 @@ from softland.rounding import RoundingRule
 from softland.simulation import Trajectory
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.violations import edge_crossings, finite, ran_away
 from softland.tolerances import DEFAULT, Tolerances
 
 #: The paper's two rounding rules: (7) with the designed W*, and W = I (Fig. 2(a), (b)).
@@ -132,18 +133,6 @@ def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,
     return float(np.mean(differs))
 
 
-def ran_away(margin_X: np.ndarray, visible: float) -> bool:
-    """True if a trial's last state is beyond X by more than ``visible``: it left C and
-    did not come back within the visibility threshold before the trial ended (a runaway,
-    not a crossing of X's edge that comes back). Only the last state is read.
-
-    >>> ran_away(np.array([1.0, -0.5, -2.0]), 0.1), ran_away(np.array([1.0, -0.5, 0.2]), 0.1)
-    (True, False)
-    """
-    margin_X = np.asarray(margin_X)
-    return bool(margin_X.size and margin_X[-1] < -visible)
-
-
 @dataclass(frozen=True)
 class RunSummary:
     """The trials of one (controller, tuning) as the counts every reader uses.
@@ -156,12 +145,16 @@ class RunSummary:
     ``sign_differs_fraction`` :func:`sign_flips` with ``zero_differs`` (q_e = 0 counted
     as a different sign);
     ``ran_away`` counts the trials that end beyond X by more than ``visible_violation``
-    (:func:`ran_away`), apart from those that only crossed X's edge.
+    (:func:`ran_away`), apart from those that only crossed X's edge;
+    ``worst_position_m`` and ``worst_velocity_m_per_s`` are those edge crossings' worst
+    distance outside X in metres and in metres per second apart
+    (:func:`softland.study.violations.edge_crossings`; None where that coordinate alone
+    re-enters X from none of their states).
 
     ``unrecorded`` names the fields a stored summary did not record (an atlas row written
     before the atlas counted fallback steps, corrected steps, steps, the time to target,
-    the q_e = 0 sign reading and the runaways): they are None, and :meth:`to_json` leaves
-    them out, so a stored row reads back unchanged.
+    the q_e = 0 sign reading, the runaways and the distances in m and m/s): they are
+    None, and :meth:`to_json` leaves them out, so a stored row reads back unchanged.
     """
 
     controller: str
@@ -179,17 +172,20 @@ class RunSummary:
     mean_time_to_target: float | None
     sign_differs_fraction: float | None = None
     ran_away: int | None = None
+    worst_position_m: float | None = None
+    worst_velocity_m_per_s: float | None = None
     unrecorded: tuple[str, ...] = ()
 
     #: The fields an older stored summary may lack (see ``unrecorded``).
     LATER = ("fallback_steps", "corrected_steps", "steps", "mean_time_to_target",
-             "sign_differs_fraction", "ran_away")
+             "sign_differs_fraction", "ran_away", "worst_position_m", "worst_velocity_m_per_s")
 
     @classmethod
     def of(cls, controller: str, tuning: str, trajs: Sequence[Trajectory],
-           visible: float) -> RunSummary:
+           visible: float, X: Polytope) -> RunSummary:
         """Count a (controller, tuning)'s trajectories; ``visible`` is the case study's
-        ``visible_violation``."""
+        ``visible_violation`` and X its state constraints (4)."""
+        position, velocity = edge_crossings(trajs, X, visible)
         reached = [t for t in trajs if t.reached_target]
         steps = [t.u for t in trajs]
         return cls(
@@ -208,7 +204,8 @@ class RunSummary:
             sign_differs_fraction=sign_flips(np.concatenate(steps),
                                              np.concatenate([t.q for t in trajs]),
                                              zero_differs=True),
-            ran_away=sum(ran_away(t.margin_X, visible) for t in trajs))
+            ran_away=sum(ran_away(t.margin_X, visible) for t in trajs),
+            worst_position_m=finite(position), worst_velocity_m_per_s=finite(velocity))
 
     @property
     def key(self) -> tuple[str, str]:
@@ -246,10 +243,11 @@ _COUNTS = ("trials", "violated_X", "violated_X_visible", "left_C", "reached_targ
            "ran_away")
 
 
-def summarize(runs: Mapping[tuple[str, str], Sequence[Trajectory]], visible: float
-              ) -> list[RunSummary]:
+def summarize(runs: Mapping[tuple[str, str], Sequence[Trajectory]], visible: float,
+              X: Polytope) -> list[RunSummary]:
     """:meth:`RunSummary.of` of every (controller, tuning) of :func:`run_paired`'s result."""
-    return [RunSummary.of(name, tuning, trajs, visible) for (name, tuning), trajs in runs.items()]
+    return [RunSummary.of(name, tuning, trajs, visible, X)
+            for (name, tuning), trajs in runs.items()]
 
 
 def by_key(summaries: Iterable[RunSummary | Mapping]) -> dict[tuple[str, str], RunSummary]:

@@ -13,7 +13,18 @@ from __future__ import annotations
 import numpy as np
 
 from softland.polyhedra import Polytope
-from softland.study.trials import ran_away
+
+
+def ran_away(margin_X: np.ndarray, visible: float) -> bool:
+    """True if a trial's last state is beyond X by more than ``visible``: it left C and
+    did not come back within the visibility threshold before the trial ended (a runaway,
+    not a crossing of X's edge that comes back). Only the last state is read.
+
+    >>> ran_away(np.array([1.0, -0.5, -2.0]), 0.1), ran_away(np.array([1.0, -0.5, 0.2]), 0.1)
+    (True, False)
+    """
+    margin_X = np.asarray(margin_X)
+    return bool(margin_X.size and margin_X[-1] < -visible)
 
 
 def shift_to(X: Polytope, x: np.ndarray, axis: int) -> float:
@@ -49,29 +60,36 @@ def components(X: Polytope, states: np.ndarray) -> tuple[float, float]:
     return out[0], out[1]
 
 
+def edge_crossings(trajs, X: Polytope, visible: float) -> tuple[float, float]:
+    """The worst position shift (m) and velocity shift (m/s) outside X over the trials
+    that crossed X's edge and did not run away (:func:`ran_away`): :func:`components` of
+    all their states (0 if none crossed; inf if that coordinate alone repairs none of
+    them). A runaway's distance grows with the trial's length, so it is counted apart,
+    not measured."""
+    crossing = [np.atleast_2d(t.x) for t in trajs
+                if np.any(np.asarray(t.margin_X) < 0.0) and not ran_away(t.margin_X, visible)]
+    return components(X, np.vstack(crossing)) if crossing else (0.0, 0.0)
+
+
 def summary(runs, X: Polytope, visible: float) -> list[dict[str, object]]:
     """Per (controller, tuning): the trials outside X, those that end beyond it by more
     than ``visible`` (runaways) apart from the others (edge crossings), and the edge
     crossings' worst distance outside X in m (position shift) and in m/s (velocity
-    shift), each over the states that coordinate alone can repair (None: it repairs
-    none)."""
+    shift) by :func:`edge_crossings` (None: that coordinate alone repairs none)."""
     out = []
     for (rule, tuning), trajs in runs.items():
         crossed = [t for t in trajs if np.any(np.asarray(t.margin_X) < 0.0)]
-        away = [ran_away(t.margin_X, visible) for t in crossed]
-        runaway = [t for t, a in zip(crossed, away) if a]
-        # A runaway's distance grows with the trial's length: its count says enough.
-        worst = [components(X, t.x) for t, a in zip(crossed, away) if not a]
+        runaway = sum(ran_away(t.margin_X, visible) for t in crossed)
+        position, velocity = edge_crossings(trajs, X, visible)
         out.append({"controller": rule, "tuning": tuning, "trials": len(trajs),
-                    "outside_X": len(crossed), "ran_away": len(runaway),
-                    "edge_crossings": len(crossed) - len(runaway),
-                    "worst_position_m": _finite(max((w[0] for w in worst), default=0.0)),
-                    "worst_velocity_m_per_s": _finite(max((w[1] for w in worst),
-                                                          default=0.0))})
+                    "outside_X": len(crossed), "ran_away": runaway,
+                    "edge_crossings": len(crossed) - runaway,
+                    "worst_position_m": finite(position),
+                    "worst_velocity_m_per_s": finite(velocity)})
     return out
 
 
-def _finite(value: float) -> float | None:
+def finite(value: float) -> float | None:
     """JSON has no infinity: None where no shift of that coordinate alone re-enters X
     from any of the states."""
     return None if np.isinf(value) else value

@@ -55,15 +55,22 @@ class AtlasRow:
         Algorithm 2's certificate: its least slack, the vertices it checked and how they
         were enumerated (None: Qhull's list, a row written before the exact enumeration).
     algorithm2_margin : float or None
-        The margin C was computed with: ``rci_margin``, or ``rci_coarse`` times it when
-        Omega outgrew ``rci_max_facets`` (:func:`softland.invariance.algorithm2`); None for a
-        row written before it was recorded.
+        The margin C was computed with: ``rci_margin``; twice that after a failed
+        certificate; ``rci_coarse`` times it (or twice that) when Omega outgrew
+        ``rci_max_facets`` or the fine set failed its certificate
+        (:func:`softland.invariance.algorithm2`); None for a row written before it was
+        recorded.
     algorithm1_k, algorithm1_stop, max_wWw
         Algorithm 1's chosen k, why it stopped, and Corollary 2's max w'W*w.
     C_vertices : int or None
         Qhull's vertex count of C (not compared across versions: degenerate vertices).
     design_s, seconds : float or None
-        The design's time and the whole task's [s].
+        The design's time and the whole task's [s] (wall clock: they grow with whatever
+        shares the worker's cores).
+    design_cpu_s : float or None
+        The design's CPU time in the worker's process [s] (``time.process_time``: the
+        solvers run single-threaded, so this is the time it takes alone, to round-off of
+        the worker's own bookkeeping); None for a row written before it was recorded.
     runs : tuple of RunSummary
         The paired Monte Carlo, per (rule, tuning); empty if it did not run.
     claims : mapping
@@ -89,6 +96,7 @@ class AtlasRow:
     max_wWw: float | None = None
     C_vertices: int | None = None
     design_s: float | None = None
+    design_cpu_s: float | None = None
     runs: tuple[RunSummary, ...] = ()
     claims: Mapping[str, str] = field(default_factory=dict)
     seconds: float | None = None
@@ -118,9 +126,15 @@ class AtlasRow:
                 return r
         raise KeyError(f"row {self.id!r} has no run {(controller, tuning)}")
 
+    #: Fields a row of an older version lacks: left out of :meth:`to_json` while None, so
+    #: such a row reads back unchanged.
+    LATER = ("design_cpu_s",)
+
     def to_json(self) -> dict[str, object]:
-        """The row as stored: every field, the runs as their JSON objects."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The row as stored: every field (a :data:`LATER` one only if recorded), the runs
+        as their JSON objects."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+               if f.name not in self.LATER or getattr(self, f.name) is not None}
         out["runs"] = [r.to_json() for r in self.runs]
         out["values"], out["claims"] = dict(self.values), dict(self.claims)
         return out

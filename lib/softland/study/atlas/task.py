@@ -124,7 +124,9 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
     found: dict[str, object] = {"design": FAILED}
     try:
         case = configure(values)
+        cpu0 = time.process_time()
         design = compute_design(case, DEFAULT)
+        design_cpu_s = time.process_time() - cpu0
         raw = design.raw
         cert = raw["algorithm2"]["certificate"]
         # "C certified" rests on every vertex of an exact enumeration of C's rows, not on
@@ -136,11 +138,11 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
                      algorithm1_k=raw["algorithm1_chosen_k"],
                      algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
                      C_vertices=raw["algorithm2"]["vertices"],
-                     design_s=raw["seconds"]["total_s"])
+                     design_s=raw["seconds"]["total_s"], design_cpu_s=design_cpu_s)
         mc_case = dataclasses.replace(case, trials=trials)
         trajs = run(design, mc_case, trials, time_varying=bool(values.get(
             "time_varying", False)))
-        runs = summarize(trajs, case.visible_violation)
+        runs = summarize(trajs, case.visible_violation, case.X)
         found.update(runs=tuple(runs), claims=_verdicts(raw, by_key(runs)))
     except Exception as err:  # every failure is recorded, none is fatal
         found.update(error=type(err).__name__,  # what the analysis reads: the type
