@@ -135,11 +135,6 @@ class CaseStudy:
         "does not cover): the soft-constrained QP ('fallback'); the atlas also holds the "
         "last requested input ('hold'), what a controller without a fallback does")
 
-    fig3_trial: tuple[str, str, int] = _report(
-        ("designed", "slow", 0), "(rule, tuning, trial)", "Fig. 3",
-        "no longer drawn: Fig. 3 shows the trial fig3_rule picks for every case, the "
-        "baseline's too (the readings' selection rules); kept so that the design's "
-        "inputs and the stored rows stay as they were")
     often_fraction: float = _report(
         0.25, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
         "the paper's 'often' for the sign flips of q_e has no number; a quarter of the steps "
