@@ -230,7 +230,10 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 # `np.random.default_rng([seed, i])`). It runs on the design the pipeline stored in the
 # case's `design.json` (`design_for` loads it when its input hash matches), so the
 # counts can be compared with the case's `montecarlo.json`; the design must equal the
-# live one above. Columns: trials that violated X or left C at some step; `fallback`
+# live one above. Columns: trials that violated X or left C at some step, of the former
+# those that ran away (beyond X by more than the ledger's `visible_violation` at their
+# end) and the other crossings' worst distance outside X in metres (position moved) and
+# in m/s (velocity moved) apart (`violations.edge_crossings`); `fallback`
 # steps, where (11) was infeasible (outside C) and the soft QP of `QuantizedMPC.fallback`
 # gave the input; `corrected` steps, where no solver's answer passed the checks at a
 # feasible state and an admissible input was used instead; `landed`, trials that
@@ -241,12 +244,18 @@ design = design_for(case, tol, paths.DESIGN)
 # The realization the atlas scored the case with: parameters fixed per trial, or redrawn
 # every step (`chosen.time_varying`; the baseline's Fig. 2 has them fixed).
 runs = run(design, case, time_varying=chosen.time_varying)
-rows = [r.to_json() for r in summarize(runs, case.visible_violation)]
-print("rule      tuning | violated X | left C | fallback | corrected | landed  | mean time [s]")
-print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<5d} | "
+rows = [r.to_json() for r in summarize(runs, case.visible_violation, case.X)]
+print("rule      tuning | violated X (ran away; edge: worst m, m/s) | left C | fallback | "
+      "corrected | landed  | mean time [s]")
+# A distance "-": no shift of that coordinate alone re-enters X from the crossings' states.
+dist = [{k: "-" if r[k] is None else f"{r[k]:.2f}"
+         for k in ("worst_position_m", "worst_velocity_m_per_s")} for r in rows]
+print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r['trials']:<4d}"
+                f"({r['ran_away']:3d}; {d['worst_position_m']:>6} m, "
+                f"{d['worst_velocity_m_per_s']:>5} m/s) | "
                 f"{r['left_C']:3d}/{r['trials']:<3d}| {r['fallback_steps']:8d} | "
                 f"{r['corrected_steps']:9d} | {r['reached_target']:3d}/{r['trials']:<3d} | "
-                f"{r['mean_time_to_target'] or float('nan'):.1f}" for r in rows))
+                f"{r['mean_time_to_target'] or float('nan'):.1f}" for r, d in zip(rows, dist)))
 
 # %% [markdown]
 # ## 7. The claims, from the numbers the report uses

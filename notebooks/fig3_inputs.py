@@ -61,7 +61,7 @@ chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.C
 case, paths = chosen.study, chosen.paths  # the ledger; the case's files
 tol = DEFAULT
 stored_runs = load_trajectories(paths.TRAJECTORIES)  # every trial the pipeline stored
-rule, tuning, trial = chosen.fig3_trial(stored_runs)  # fig3_trial, or the fig3_rule's pick
+rule, tuning, trial = chosen.fig3_trial(stored_runs)  # the ledger's fig3_rule, on these trials
 print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 print(f"Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning "

@@ -110,6 +110,38 @@ def test_the_exclusion_counts_are_the_rows_counted_directly():
     assert analysis.naive_crossings_and_flips(rows[4]) is None
 
 
+def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apart():
+    """exclusion's naive_violates_X_every_rows: per row, the runaways counted apart and
+    the other crossings' worst distance in m and m/s (the worse tuning's), None for a
+    coordinate that re-enters X from none of them; the report says it per row; a row of
+    a version without the distances says so instead of a number."""
+    from softland.study import report
+    from softland.study.atlas import analysis
+
+    row = _row(naive_X=10, flips=0.05)
+    for r, away, pos, vel in zip(row["runs"][2:], (7, 10), (0.4, 0.9), (0.02, None)):
+        r.update(ran_away=away, worst_position_m=pos, worst_velocity_m_per_s=vel)
+    for r in row["runs"][:2]:
+        r.update(worst_position_m=0.0, worst_velocity_m_per_s=0.0)
+    row["values"] = {"after_exit": "hold"}
+    old = json.loads(json.dumps(row))
+    for r in old["runs"]:
+        del r["worst_position_m"], r["worst_velocity_m_per_s"]
+    old["id"] = "sobol_old"
+    e = analysis.exclusion([row, old], often=0.25)
+    d, o = e["naive_violates_X_every_rows"]
+    # The slow tuning's 10 trials all ran away: its velocity None does not count.
+    assert d == {"id": "sobol_x", "after_exit": "hold", "violated_X": 20,
+                 "runaways_recorded": True, "distances_recorded": True, "ran_away": 17,
+                 "worst_position_m": 0.4, "worst_velocity_m_per_s": 0.02}
+    assert not o["distances_recorded"] and o["worst_position_m"] is None
+    text = report._exclusion({"exclusion": e})
+    assert ("`sobol_x` (after leaving C: hold), 20 trials outside X, 17 of them ran away, "
+            "3 crossed the edge by at most 0.4 m or 0.02 m/s") in text
+    assert "`sobol_old` (after leaving C: hold), 20 trials outside X, 17 of them ran away, " \
+           "3 crossed the edge (distances not recorded at its version)" in text
+
+
 def test_the_scale_out_plan_is_the_longest_first_schedule():
     """makespan against hand-worked schedules; more workers never take longer, and the
     floor is the longest task."""

@@ -801,6 +801,22 @@ def _pct(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.1%}"
 
 
+def _outside_X(d: dict) -> str:
+    """One row of ``exclusion``'s ``naive_violates_X_every_rows`` in words."""
+    head = f"`{d['id']}` (after leaving C: {d['after_exit']}), {d['violated_X']} trials outside X"
+    if not d["runaways_recorded"]:
+        return head + " (its version did not record runaways)"
+    edge = d["violated_X"] - d["ran_away"]
+    text = head + f", {d['ran_away']} of them ran away"
+    if not edge:
+        return text
+    if not d["distances_recorded"]:
+        return text + f", {edge} crossed the edge (distances not recorded at its version)"
+    pos, vel = ("-" if d[k] is None else f"{d[k]:.2g}"
+                for k in ("worst_position_m", "worst_velocity_m_per_s"))
+    return text + f", {edge} crossed the edge by at most {pos} m or {vel} m/s"
+
+
 def _exclusion(atlas: dict | None) -> str:
     """Why the claims exclude each other: the paragraph over ``atlas.json``'s
     ``exclusion`` (:func:`softland.study.atlas.exclusion`) and its figure; every
@@ -823,6 +839,12 @@ def _exclusion(atlas: dict | None) -> str:
            f"{e['flips_10']}. {e['both_some_and_10']} have both some violation by W = I and "
            f"flips of at least 10 %; {together}. Over the points the two fractions "
            f"{relation}."]
+    every = e.get("naive_violates_X_every_rows") or []
+    if every:
+        out += ["", f"Where W = I violates X in every trial ({len(every)} point"
+                f"{'s' * (len(every) != 1)}), how it leaves X (a runaway ends beyond X by "
+                f"more than the ledger's visibility threshold; the others crossed X's edge, "
+                f"measured in m and m/s apart): " + "; ".join(map(_outside_X, every)) + "."]
 
     def compare(a: dict, b: dict, key: str) -> str:
         if a[key] is None or b[key] is None:

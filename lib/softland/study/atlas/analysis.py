@@ -335,7 +335,35 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
                             if len(x) > 2 and x.std() > 0 and y.std() > 0 else float("nan")),
             "by_U": {"k <= 1": means(known & small_U), "k >= 2": means(known & ~small_U)},
             "by_k_e_over_k_a": {f"quartile {q + 1}": means(quart == q) for q in range(4)},
-            "k_e_over_k_a_quartile_edges": edges.tolist()}
+            "k_e_over_k_a_quartile_edges": edges.tolist(),
+            "naive_violates_X_every_rows": [naive_outside_X(r) for r, p in pairs if p[0] == 1]}
+
+
+def naive_outside_X(row: AtlasRow | dict) -> dict[str, object]:
+    """W = I's trials outside X in a row (both tunings): how many, how many of them ran
+    away, and the edge crossings' worst distance in m and in m/s, with the row's
+    after-exit policy. A distance is None where that coordinate alone re-enters X from
+    none of the crossings' states; ``distances_recorded`` (``runaways_recorded``) is
+    false for a row of a version that did not record them (they are None then too)."""
+    row = AtlasRow.of(row)
+    runs = by_key(row.runs)
+    naive = [runs[("naive", t)] for t in TUNINGS]
+    away = all("ran_away" not in r.unrecorded for r in naive)
+    dist = away and all("worst_position_m" not in r.unrecorded for r in naive)
+    crossing = [r for r in naive if dist and r.violated_X > r.ran_away]
+
+    def worst(key: str) -> float | None:
+        values = [getattr(r, key) for r in crossing]
+        if not dist or any(v is None for v in values):
+            return None
+        return max(values, default=0.0)
+
+    return {"id": row.id, "after_exit": {**BASELINE, **row.values}["after_exit"],
+            "violated_X": sum(r.violated_X for r in naive),
+            "runaways_recorded": away, "distances_recorded": dist,
+            "ran_away": sum(r.ran_away for r in naive) if away else None,
+            "worst_position_m": worst("worst_position_m"),
+            "worst_velocity_m_per_s": worst("worst_velocity_m_per_s")}
 
 
 def makespan(seconds: list[float], workers: int) -> float:
