@@ -60,3 +60,36 @@ def test_the_slowest_atlas_rows_are_designed_rows_of_the_current_version_first()
     assert [r["id"] for r in slowest_atlas_rows(rows, 5)] == ["r3", "r5", "r1"]
     old = [row(1, 5.0, "a"), row(2, 9.0, "b")]
     assert [r["id"] for r in slowest_atlas_rows(old, 5)] == ["r2", "r1"]  # none current
+
+
+def test_the_reference_timing_interleaves_fresh_runs_and_cleans_up(monkeypatch):
+    """time_against: A (this checkout's lib) and B (a worktree of the reference) in turn,
+    A B A B; the speed-up is the median of the per-pair ratios B/A; the worktree is gone
+    after; a revision that does not exist or no pair is refused by name. The design
+    itself is stubbed: this checks the bookkeeping, not a time."""
+    import subprocess
+
+    from softland.study import benchmark, paths
+
+    order = []
+
+    def fake(lib):
+        here = lib == paths.ROOT / "lib"
+        assert here or (lib.parent / "lib" / "softland").is_dir()  # a real checkout
+        order.append("A" if here else "B")
+        total = 2.0 if here else 6.0 + len(order)  # B slower, and drifting
+        return {"algorithm1_s": 1.0, "total_s": total, "wall_s": total, "alpha": 0.5, "k": 3}
+
+    monkeypatch.setattr(benchmark, "_design_once", fake)
+    res = benchmark.time_against("HEAD", pairs=3)
+    assert order == ["A", "B"] * 3
+    assert res["speedup_per_pair"] == [4.0, 5.0, 6.0] and res["speedup"] == 5.0
+    assert res["new"]["total_s"] == 2.0 and res["at_reference"]["total_s"] == 10.0
+    assert res["alpha_and_k_agree"]
+    trees = subprocess.run(["git", "-C", str(paths.ROOT), "worktree", "list"],
+                           capture_output=True, text=True, check=True).stdout
+    assert "reference" not in trees
+    with pytest.raises(ValueError, match="reference 'no-such-rev'"):
+        benchmark.time_against("no-such-rev")
+    with pytest.raises(ValueError, match="pairs"):
+        benchmark.time_against("HEAD", pairs=0)

@@ -16,6 +16,10 @@
 - ``machine_floor``: the cost of one small ``np.dot`` and one tiny ``daqp.solve`` in the
   same run (:func:`machine_floor`), to read the step times against;
 - ``montecarlo``: the 4 x 100 trials of the Monte Carlo;
+- ``reference`` (with ``--reference REF``): the offline design of this checkout and of
+  the git revision REF side by side, each in a fresh process, interleaved A B A B
+  (:func:`time_against`): per-stage medians of both and the median of the per-pair
+  ratios, the one speed comparison that stands on a machine whose speed drifts;
 - ``baselines``: one step (solve plus rounding) of each controller of
   :mod:`softland.study.baselines` per tuning on the same closed-loop states: median, 90th
   percentile and worst; written also into ``baselines.json``'s ``solve_us_*`` fields.
@@ -28,7 +32,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -296,17 +304,99 @@ def time_slowest_designs(count: int = 5, rows_dir: Path = paths.ATLAS_ROWS) -> l
     return out
 
 
+#: One offline design from scratch in a fresh process; prints its stage times as JSON.
+_DESIGN_ONCE = (
+    "import json, time\n"
+    "from softland.study.design import compute_design\n"
+    "t = time.perf_counter(); d = compute_design(); wall = time.perf_counter() - t\n"
+    "s = {k: v for k, v in d.raw['seconds'].items() if isinstance(v, float)}\n"
+    "print(json.dumps({**s, 'wall_s': wall, 'alpha': d.raw['alpha'],\n"
+    "                  'k': d.raw['algorithm1_chosen_k']}))\n")
+
+
+def _design_once(lib: Path) -> dict[str, float]:
+    """:data:`_DESIGN_ONCE` with ``lib`` first on the path (single-threaded BLAS)."""
+    env = {**os.environ, "PYTHONPATH": str(lib), "OPENBLAS_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _DESIGN_ONCE], env=env, check=True,
+                         capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def time_against(reference: str, pairs: int = 3, root: Path = paths.ROOT) -> dict:
+    """The offline design of this checkout (A) against git revision ``reference`` (B).
+
+    B is checked out in a temporary ``git worktree`` (removed after); A and B each run
+    :data:`_DESIGN_ONCE` in a fresh process, in turn, ``pairs`` times (A B A B ...), so
+    that both see the same machine. Returns the per-stage medians of both, each pair's
+    ratio B/A of the total (a speed-up above 1), their median, and whether alpha* and
+    Algorithm 1's k agree in every run.
+    """
+    if pairs < 1:
+        raise ValueError(f"pairs must be at least 1, got {pairs}")
+    commit = subprocess.run(["git", "-C", str(root), "rev-parse", "--verify",
+                             f"{reference}^{{commit}}"], capture_output=True, text=True)
+    if commit.returncode != 0:
+        raise ValueError(f"reference {reference!r} is not a git revision of {root}")
+    runs: dict[str, list[dict]] = {"new": [], "reference": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "reference"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(tree),
+                        commit.stdout.strip()], check=True, capture_output=True)
+        try:
+            for i in range(pairs):
+                runs["new"].append(_design_once(root / "lib"))
+                runs["reference"].append(_design_once(tree / "lib"))
+                print(f"reference pair {i + 1}/{pairs}: {runs['new'][-1]['total_s']:.1f} s "
+                      f"here, {runs['reference'][-1]['total_s']:.1f} s at {reference}")
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force",
+                            str(tree)], check=False, capture_output=True)
+    stages = [k for k in runs["new"][0] if k.endswith("_s") and k in runs["reference"][0]]
+    ratios = [b["total_s"] / a["total_s"] for a, b in zip(runs["new"], runs["reference"])]
+    same = {(r["alpha"], r["k"]) for r in runs["new"] + runs["reference"]}
+    return {"reference": reference, "commit": commit.stdout.strip(), "pairs": pairs,
+            "new": {k: float(np.median([r[k] for r in runs["new"]])) for k in stages},
+            "at_reference": {k: float(np.median([r[k] for r in runs["reference"]]))
+                             for k in stages},
+            "speedup_per_pair": ratios, "speedup": float(np.median(ratios)),
+            "alpha_and_k_agree": len(same) == 1}
+
+
+def _print_reference(ref: dict) -> None:
+    print(f"{'stage (median of ' + str(ref['pairs']) + ' runs) [s]':<36}{'here':>10}"
+          f"{ref['reference'][:12]:>14}")
+    for k, v in ref["new"].items():
+        print(f"{'  ' + k:<36}{v:>10.2f}{ref['at_reference'][k]:>14.2f}")
+    print(f"speed-up over {ref['reference']} (median of per-pair ratios): "
+          f"{ref['speedup']:.2f}x; alpha* and k agree: {ref['alpha_and_k_agree']}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=paths.BENCH)
     parser.add_argument("--slowest", type=int, default=5,
                         help="time the offline design of this many slowest atlas "
                              "configurations again (0: none)")
+    parser.add_argument("--reference", metavar="REF",
+                        help="also time the offline design against git revision REF, "
+                             "interleaved in fresh processes (e.g. a tag or a commit)")
+    parser.add_argument("--pairs", type=int, default=3,
+                        help="A B pairs of the --reference timing")
+    parser.add_argument("--reference-only", action="store_true",
+                        help="only the --reference timing, merged into bench.json")
     parser.add_argument("--baselines-only", action="store_true",
                         help="only the baselines' step times (into bench.json and "
                              "baselines.json), on the committed design")
     args = parser.parse_args(argv)
     case = CaseStudy()
+    if args.reference_only:
+        if not args.reference:
+            parser.error("--reference-only needs --reference REF")
+        bench = json.loads(args.out.read_text()) if args.out.exists() else {}
+        ref = time_against(args.reference, args.pairs)
+        args.out.write_text(json.dumps({**bench, "reference": ref}, indent=1) + "\n")
+        _print_reference(ref)
+        return
     if args.baselines_only:
         from softland.study.design import load_design
 
@@ -343,6 +433,8 @@ def main(argv: list[str] | None = None) -> None:
         "baselines": baseline_times,
         "slowest_atlas_designs": time_slowest_designs(args.slowest) if args.slowest else [],
     }
+    if args.reference:
+        out["reference"] = time_against(args.reference, args.pairs)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     write_baseline_times(args.out)
@@ -374,6 +466,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"machine floor: np.dot (20 x 20) {floor['numpy_dot_us']:.2f} us, daqp.solve (2 x 2) "
           f"{floor['daqp_solve_us']:.1f} us")
     print(f"default backend: {default}")
+    if args.reference:
+        _print_reference(out["reference"])
 
 
 if __name__ == "__main__":
