@@ -68,9 +68,11 @@ class AtlasRow:
         The design's time and the whole task's [s] (wall clock: they grow with whatever
         shares the worker's cores).
     design_cpu_s : float or None
-        The design's CPU time in the worker's process [s] (``time.process_time``: the
-        solvers run single-threaded, so this is the time it takes alone, to round-off of
-        the worker's own bookkeeping); None for a row written before it was recorded.
+        The design's CPU time in the worker's process [s] (``time.process_time``; the
+        solvers run single-threaded). It leaves out the time the worker waited for a core,
+        but not the slowdown of sharing caches and memory: two workers on two cores
+        recorded 1.5x the time the same design takes alone (sobol_033: 202 s against
+        130 s). None for a row written before it was recorded.
     runs : tuple of RunSummary
         The paired Monte Carlo, per (rule, tuning); empty if it did not run.
     claims : mapping
