@@ -113,3 +113,20 @@ def test_the_solver_time_sentence_follows_the_bench():
         text = _timings(b, None)
         assert ("exceeds" in text) == (word == "exceeds")
         assert ("stays below" in text) == (word == "stays below")
+
+
+def test_the_timings_state_the_slowest_designs_and_the_reference_from_the_bench():
+    from softland.study import report
+
+    bench = {"slowest_atlas_designs": [
+        {"id": "sobol_1", "dt": 0.1, "design_s": 130.4, "atlas_design_s": 300.0},
+        {"id": "sobol_2", "dt": 0.2, "design_s": 90.0, "atlas_design_s": 200.0}],
+        "reference": {"reference": "v1", "commit": "0123456789abcdef", "pairs": 3,
+                      "speedup": 1.24, "new": {"total_s": 10.9},
+                      "at_reference": {"total_s": 13.5}, "alpha_and_k_agree": False}}
+    text = " ".join(report._slowest_and_reference(bench))
+    assert "`sobol_1` (dt = 0.100 s) 130 s (300 s)" in text
+    assert "1 of them take more than 120 s" in text
+    assert "1.24x as fast" in text and "13.5 s against 10.9 s" in text
+    assert "alpha* and k NOT equal" in text
+    assert report._slowest_and_reference({}) == []

@@ -362,6 +362,29 @@ def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> st
     return "\n".join(out)
 
 
+def _slowest_and_reference(bench: dict) -> list[str]:
+    """The bench's design of the slowest atlas configurations alone, and its side-by-side
+    timing against a reference revision, in words (nothing if it did not run them)."""
+    out = []
+    slow = bench.get("slowest_atlas_designs") or []
+    if slow:
+        out += ["", f"The offline design of the {len(slow)} slowest atlas configurations, "
+                "timed again alone on this machine (the atlas's own time, two workers "
+                "sharing two cores, in brackets): " + ", ".join(
+                    f"`{r['id']}` (dt = {r['dt']:.3f} s) {r['design_s']:.0f} s "
+                    f"({r['atlas_design_s']:.0f} s)" for r in slow)
+                + f"; {sum(r['design_s'] > 120 for r in slow)} of them take more than 120 s."]
+    ref = bench.get("reference")
+    if ref:
+        out += ["", f"Against revision `{ref['reference']}` (`{ref['commit'][:10]}`), timed "
+                f"side by side in {ref['pairs']} interleaved pairs of fresh processes, the "
+                f"offline design is {ref['speedup']:.2f}x as fast (median of the per-pair "
+                f"ratios; {ref['at_reference']['total_s']:.1f} s against "
+                f"{ref['new']['total_s']:.1f} s), alpha* and k "
+                + ("equal in every run." if ref["alpha_and_k_agree"] else "NOT equal.")]
+    return out
+
+
 def _timings(bench: dict | None, sessions: dict | None) -> str:
     out = []
     if bench:
@@ -437,6 +460,7 @@ def _timings(bench: dict | None, sessions: dict | None) -> str:
                     f"{t['offline_total_s']:g} s target of the offline design: a change to "
                     "softland's own Python cannot remove it, only fewer or smaller solver "
                     "calls can (Algorithm 1's SDPs, Algorithm 2's Pre in R^5)."]
+        out += _slowest_and_reference(bench)
     if sessions:
         out += ["", sessions_table(sessions)]
     return "\n".join(out)
