@@ -985,11 +985,16 @@ def _baselines(bl: dict | None) -> str:
     return "\n".join(out)
 
 
-def sessions_table(sessions: dict) -> str:
-    """Wall time of each nox session as last measured (``figures/data/sessions.json``)."""
+#: The README's two commands; the report's timings list every session.
+README_SESSIONS = ("figures", "tests")
+
+
+def sessions_table(sessions: dict, only=None) -> str:
+    """Wall time of each nox session (of ``only``, if given) as last measured
+    (``figures/data/sessions.json``)."""
     rows = [[f"`nox -s {name}`", f"{s['install_s'] / 60:.1f}", f"{s['run_s'] / 60:.1f}",
              s["date"], f"{s['machine']} ({s['cpus']} cores)"]
-            for name, s in sorted(sessions["sessions"].items())]
+            for name, s in sorted(sessions["sessions"].items()) if only is None or name in only]
     return _table(["session", "install [min]", "run [min]", "measured", "machine"], rows)
 
 
@@ -1065,7 +1070,7 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
         "claims": claims.summary(claims.all_claims(d, mc)) + "\n\n" + _atlas_summary(
             files.get("atlas"), "paper/report.md#the-claim-atlas") if d and mc
         else "(no results yet)",
-        "session timings": sessions_table(sessions) if sessions
+        "session timings": sessions_table(sessions, README_SESSIONS) if sessions
         else "(no session timings recorded yet)",
     }
     for name in README_BLOCKS:
