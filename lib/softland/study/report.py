@@ -471,30 +471,31 @@ RARE = 10
 
 
 def _naive_outside_X(row: dict) -> str:
-    """W = I's trials outside X in a row's runs (both tunings): runaways apart from edge
+    """W = I's trials outside X in a row's runs (both tunings), from
+    :func:`softland.study.atlas.analysis.naive_outside_X`: runaways apart from edge
     crossings, and the crossings' worst distance in m and in m/s apart; a row of a version
     that did not record them gives its largest row violation, in mixed units, saying so."""
-    runs = [x for x in row["runs"] if x["controller"] == "naive"]
-    if not runs:
+    from softland.study.atlas.analysis import naive_outside_X
+
+    if not any(x["controller"] == "naive" for x in row["runs"]):
         return "-"
-    if any("worst_position_m" not in x or x.get("ran_away") is None for x in runs):
-        worst = max(x["max_violation"] for x in runs)
+    d = naive_outside_X(row)
+    if not d["distances_recorded"]:
+        worst = max(x["max_violation"] for x in row["runs"] if x["controller"] == "naive")
         return f"{worst:.3g} (row of an older version: m and m/s mixed)"
-    away = sum(x["ran_away"] for x in runs)
-    edge = sum(x["violated_X"] for x in runs) - away
-    parts = [f"{away} ran away"] if away else []
+    edge = d["violated_X"] - d["ran_away"]
+    parts = [f"{d['ran_away']} ran away"] if d["ran_away"] else []
     if edge:
-
-        def worst(key: str, unit: str) -> str:
-            values = [x[key] for x in runs if x["violated_X"] > x["ran_away"]]
-            if any(v is None for v in values):
-                return f"- {unit}"  # that coordinate alone re-enters X from none
-            return f"{max(values):.2g} {unit}"
-
-        parts.append(f"{edge} crossed the edge by at most "
-                     f"{worst('worst_position_m', 'm')} / "
-                     f"{worst('worst_velocity_m_per_s', 'm/s')}")
+        pos, vel = _distances(d)
+        parts.append(f"{edge} crossed the edge by at most {pos} m / {vel} m/s")
     return "; ".join(parts) or "none"
+
+
+def _distances(d: dict) -> tuple[str, str]:
+    """The worst position (m) and velocity (m/s) of :func:`naive_outside_X`'s result, "-"
+    where that coordinate alone re-enters X from none of the crossings' states."""
+    return tuple("-" if d[k] is None else f"{d[k]:.2g}"
+                 for k in ("worst_position_m", "worst_velocity_m_per_s"))
 
 
 def _atlas_versions(atlas: dict) -> str:
@@ -836,8 +837,7 @@ def _outside_X(d: dict) -> str:
         return text
     if not d["distances_recorded"]:
         return text + f", {edge} crossed the edge (distances not recorded at its version)"
-    pos, vel = ("-" if d[k] is None else f"{d[k]:.2g}"
-                for k in ("worst_position_m", "worst_velocity_m_per_s"))
+    pos, vel = _distances(d)
     return text + f", {edge} crossed the edge by at most {pos} m or {vel} m/s"
 
 
