@@ -42,7 +42,7 @@ from softland import (
     InfeasibleStateError,
     Polytope,
     PolytopicSystem,
-    QuantizedMPC,
+    QuantizedController,
     Tuning,
     admissible_set,
     algorithm1,
@@ -159,19 +159,23 @@ plt.show()
 # ## 4. The admissible set (13) and the MPC (11)
 #
 # $\mathcal{C}_{x,u}$ holds the pairs $(x, u)$ whose successor stays in $\mathcal{C}$ for
-# every vertex system and every rounding error. `QuantizedMPC` is the QP (11) on a
-# nominal model (here the middle gain) with $(x_0, u_0) \in \mathcal{C}_{x,u}$; the cost
+# every vertex system and every rounding error. `QuantizedController` is the controller of
+# Sec. 3: the QP (11) on a nominal model (here the vertex systems' mean, the middle gain)
+# with $(x_0, u_0) \in \mathcal{C}_{x,u}$, then the rule (7), and a policy where (11) is
+# infeasible (the soft QP by default; only possible outside $\mathcal{C}$). The cost
 # weights and horizon are yours to tune: they do not affect the guarantee.
 
 # %%
 C_xu = admissible_set(rci.C, model, result.U, E, tol)
-mpc = QuantizedMPC(A, B, X, result.U, C_xu, Tuning("demo", Q=(1.0, 0.1), R=(0.01,), N=10))
-print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}; the MPC has {len(mpc.g)} constraint rows")
+controller = QuantizedController.build(systems, X, result.U, C_xu,
+                                       Tuning(Q=(1.0, 0.1), R=(0.01,), N=10), result.rule)
+print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}; the MPC has {len(controller.mpc.g)} "
+      "constraint rows")
 
 # %% [markdown]
 # ## 5. The closed loop on sampled plants
 #
-# `softland.simulation.simulate` runs MPC, rule (7) and a plant you give as
+# `softland.simulation.simulate` runs the controller and a plant you give as
 # `plant(k) -> (A, B)`. Each trial draws one gain in $[0.9, 1.1]$ (a plant in the hull of
 # the vertex systems) and a start on the boundary region of $\mathcal{C}$ (a vertex of
 # $\mathcal{C}$ pulled 5 % towards the origin).
@@ -180,7 +184,7 @@ print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}; the MPC has {len(mpc.g)} const
 rng = np.random.default_rng(SEED)
 gains = rng.uniform(0.9, 1.1, TRIALS)
 starts = 0.95 * rci.C.vertices[rng.integers(len(rci.C.vertices), size=TRIALS)]
-trials = [simulate(mpc, result.rule, x0, lambda k, g=g: (A, g * B), STEPS, X=X, C=rci.C,
+trials = [simulate(controller, x0, lambda k, g=g: (A, g * B), STEPS, X=X, C=rci.C,
                    dt=0.1) for x0, g in zip(starts, gains)]
 worst = min(t.margin_C.min() for t in trials)
 print(f"{TRIALS} trials of {STEPS} steps: smallest margin to C {worst:.4f}, to X "
@@ -212,25 +216,29 @@ plt.show()
 # %% [markdown]
 # ## 6. In your control loop
 #
-# `simulate` above wraps what a deployed controller does each sample: measure $x$, solve
-# (11), round with (7), apply $q$. Outside $\mathcal{C}$ (11) has no solution and `step`
-# raises `InfeasibleStateError` (never a silent answer): there the guarantee is gone, and
-# `fallback` gives the input of a soft version of (11) that steers back towards
-# $\mathcal{C}$. Each call also reports how the input was obtained and its solve time.
+# `simulate` above calls what a deployed controller calls each sample: `step(x)` measures
+# nothing itself; it solves (11) at the measured $x$, rounds with (7) and returns the $q$
+# to apply, with the relaxed $u$ it came from, how it was obtained and the solve time.
+# Outside $\mathcal{C}$ (11) has no solution and the guarantee is gone: the policy
+# chosen at construction answers, and says so in the status. `"soft"` (the default) gives
+# the input of a soft version of (11) that steers back towards $\mathcal{C}$, `"hold"`
+# repeats the last request, and `"raise"` hands `InfeasibleStateError` to you (never a
+# silent answer).
 
 # %%
 x = 0.5 * rci.C.vertices[0]  # a state inside C
-res = mpc.step(x)
-print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}, "
-      f"{1e6 * res.seconds:.0f} us), apply q = {result.rule(res.u0).tolist()}")
+s = controller.step(x)
+print(f"x = {x.round(3).tolist()}: u0 = {s.u.round(4).tolist()} ({s.status}, "
+      f"{1e6 * s.seconds:.0f} us), apply q = {s.q.tolist()}")
 x = np.array([1.5, 1.5])  # outside X, so outside C
+s = controller.step(x)
+print(f"x = {x.round(3).tolist()}: u0 = {s.u.round(4).tolist()} ({s.status}), apply "
+      f"q = {s.q.tolist()}")
+strict = QuantizedController(controller.mpc, result.rule, fallback="raise")
 try:
-    res = mpc.step(x)
+    strict.step(x)
 except InfeasibleStateError as err:
-    print(f"x = {x.round(3).tolist()}: {type(err).__name__}: {err}")
-    res = mpc.fallback(x)
-print(f"x = {x.round(3).tolist()}: u0 = {res.u0.round(4).tolist()} ({res.status}), apply "
-      f"q = {result.rule(res.u0).tolist()}")
+    print(f"with fallback='raise': {type(err).__name__}: {err}")
 
 # %% [markdown]
 # ## What to change for your plant

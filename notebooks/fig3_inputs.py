@@ -48,7 +48,7 @@ import numpy as np
 
 from softland import DEFAULT, QuantizedMPC, RoundingRule
 from softland.study import cases, claims
-from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.closed_loop import controller, initial_states, simulate_vehicle
 from softland.study.design import design_for
 from softland.study.figures import figure3
 from softland.study.montecarlo import rule_weight
@@ -80,7 +80,7 @@ design = design_for(case, tol, paths.DESIGN)
 mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu, tunings(case)[tuning])
 rr = RoundingRule(design.Q, rule_weight(design, rule))
 x0 = initial_states(case, design.C, np.random.default_rng(case.seed), case.trials)[trial]
-traj = simulate_vehicle(mpc, rr, case, case.X, design.C, x0,
+traj = simulate_vehicle(controller(case, mpc, rr), case, case.X, design.C, x0,
                         np.random.default_rng([case.seed, trial]), case.max_steps,
                         time_varying=chosen.time_varying)
 print(f"x0 = {np.round(x0, 3).tolist()}, true (m, b, k_a, k_e) at the first step = "

@@ -12,6 +12,8 @@ linear plant with a finite input set, one module per mathematical object:
 - :mod:`softland.exact`: the certificate rechecked in exact rational arithmetic;
 - :mod:`softland.mpc`: the MPC (11) as a condensed QP, its working-set solver (DAQP), the
   OSQP backend and the recovery (certificates, projection, fallback);
+- :mod:`softland.controller`: the controller of Sec. 3, the MPC (11) and the rule (7) in
+  series with a policy where (11) is infeasible;
 - :mod:`softland.simulation`: the closed loop (11) -> (7) -> (6) on a caller's plant;
 - :mod:`softland.plotting`: matplotlib helpers (the ``plot`` extra);
 - :mod:`softland.tolerances`: every numerical threshold, with its reason.
@@ -30,6 +32,7 @@ Examples
 
 __version__ = "0.2.0"  # also in CITATION.cff (tests/test_readme.py checks)
 
+from softland.controller import ControlStep, QuantizedController
 from softland.exact import ExactCertificate, exact_certificate
 from softland.invariance import (
     InvarianceCertificate,
@@ -62,6 +65,7 @@ from softland.vertex_enumeration import VertexEnumeration, enumerate_vertices
 
 __all__ = [
     "DEFAULT",
+    "ControlStep",
     "EllipsoidalDesign",
     "ExactCertificate",
     "GeometryError",
@@ -71,6 +75,7 @@ __all__ = [
     "InvarianceError",
     "Polytope",
     "PolytopicSystem",
+    "QuantizedController",
     "QuantizedMPC",
     "RCISet",
     "ReducedModel",

@@ -1,14 +1,13 @@
 """Closed-loop simulation of a quantized MPC on a true plant: (11), then (7), then (6).
 
-At every step the controller sees the state x, requests a relaxed input u (the first
-input of (11)), the rounding rule (7) implements q = q(u) in Q, and the true plant,
-chosen by the caller for this step, moves: x+ = A x + B q. The caller gives the plant
-(a function of the step index: fixed realizations return the same (A, B), time-varying
-ones a new draw) and the stop rule (for example "the target set is reached").
-
-If (11) is infeasible at a state (only possible outside its feasible set, e.g. after a
-rounding error the guarantee does not cover), the controller's ``fallback`` is used and
-the step is marked "fallback".
+At every step the controller (:class:`softland.controller.QuantizedController`) sees the
+state x, requests a relaxed input u (the first input of (11)) and implements q = q(u) in Q
+by the rounding rule (7); the true plant, chosen by the caller for this step, moves:
+x+ = A x + B q. The caller gives the plant (a function of the step index: fixed
+realizations return the same (A, B), time-varying ones a new draw) and the stop rule (for
+example "the target set is reached"). Where (11) is infeasible (only outside its feasible
+set, e.g. after a rounding error the guarantee does not cover), the controller's policy
+answers and the step carries its status ("fallback", "held").
 """
 
 from __future__ import annotations
@@ -18,9 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from softland.mpc import FALLBACK_STATUSES, InfeasibleStateError
+from softland.mpc import FALLBACK_STATUSES
 from softland.polyhedra import Polytope
-from softland.rounding import RoundingRule
 
 #: The true plant at step k: (A, B) of x+ = A x + B q.
 Plant = Callable[[int], tuple[np.ndarray, np.ndarray]]
@@ -92,19 +90,18 @@ def margin(P: Polytope | None, x: np.ndarray) -> np.ndarray:
     return np.min(P.b - x @ P.A.T, axis=1)
 
 
-def simulate(controller, rule: RoundingRule, x0, plant: Plant, steps: int, *,
+def simulate(controller, x0, plant: Plant, steps: int, *,
              stop: StopRule | None = None, X: Polytope | None = None,
              C: Polytope | None = None, dt: float = 1.0,
-             record: Callable[[int], np.ndarray] | None = None) -> Trajectory:
+             record: Callable[[int], np.ndarray] | None = None,
+             warm_start: bool = False) -> Trajectory:
     """One closed-loop trial from ``x0`` for at most ``steps`` steps.
 
     Parameters
     ----------
-    controller
-        An object with ``step(x) -> StepResult`` and ``fallback(x) -> StepResult``
-        (:class:`softland.mpc.QuantizedMPC`).
-    rule : RoundingRule
-        The rounding rule (7) that maps the request u0 to q in Q.
+    controller : QuantizedController
+        The MPC, the rule and the policy in series: ``step(x) -> ControlStep`` (q, u,
+        status, seconds) and ``reset(warm_start)``, called once before the trial.
     x0 : array_like, shape (n,)
         Initial state.
     plant : callable
@@ -120,19 +117,25 @@ def simulate(controller, rule: RoundingRule, x0, plant: Plant, steps: int, *,
         Sample period, for :attr:`Trajectory.time`.
     record : callable, optional
         ``record(k) -> array``: what to store about the plant of step k (``params``).
+    warm_start : bool
+        Keep the MPC's working set from the controller's last trial
+        (:meth:`QuantizedController.reset`): the trial then depends at solver precision on
+        what ran before it. False (default): every trial starts cold.
 
     Examples
     --------
-    A scalar integrator, a controller that always requests 0.7, rounding to {-1, 0, 1},
-    and a stop rule at x >= 2:
+    A scalar integrator, an MPC that always requests 0.7, rounding to {-1, 0, 1}, and a
+    stop rule at x >= 2:
 
+    >>> from softland.controller import QuantizedController
     >>> from softland.mpc import StepResult
+    >>> from softland.rounding import RoundingRule
     >>> class Const:
     ...     def step(self, x):
     ...         return StepResult(np.array([0.7]), "optimal", 0.0)
     >>> rule = RoundingRule(np.array([[-1.0], [0.0], [1.0]]), np.eye(1))
-    >>> tr = simulate(Const(), rule, [0.0], lambda k: (np.eye(1), np.eye(1)), 5,
-    ...               stop=lambda x: x[0] >= 2.0)
+    >>> tr = simulate(QuantizedController(Const(), rule), [0.0],
+    ...               lambda k: (np.eye(1), np.eye(1)), 5, stop=lambda x: x[0] >= 2.0)
     >>> tr.q.ravel().tolist(), tr.x.ravel().tolist(), tr.reached_target
     ([1.0, 1.0], [0.0, 1.0, 2.0], True)
     """
@@ -141,28 +144,25 @@ def simulate(controller, rule: RoundingRule, x0, plant: Plant, steps: int, *,
         raise ValueError(f"x0 must be a finite vector, got {x0!r}")
     if steps < 0:
         raise ValueError(f"steps must be >= 0, got {steps}")
+    controller.reset(warm_start=warm_start)
     xs, us, qs, status, solve_s, ps = [x], [], [], [], [], []
     reached = bool(stop(x)) if stop is not None else False
     for k in range(steps):
         if reached:
             break
-        try:
-            res = controller.step(x)
-        except InfeasibleStateError:
-            res = controller.fallback(x)
-        q = rule(res.u0)  # one input: RoundingRule's fast path
+        s = controller.step(x)
         A, B = plant(k)
         if record is not None:
             ps.append(np.atleast_1d(record(k)))
-        x = A @ x + B @ q
+        x = A @ x + B @ s.q
         xs.append(x)
-        us.append(res.u0)
-        qs.append(q)
-        status.append(res.status)
-        solve_s.append(res.seconds)
+        us.append(s.u)
+        qs.append(s.q)
+        status.append(s.status)
+        solve_s.append(s.seconds)
         reached = bool(stop(x)) if stop is not None else False
     xs = np.array(xs)
-    m = rule.m
+    m = controller.m
     u = np.array(us).reshape(-1, m)
     q = np.array(qs).reshape(-1, m)
     params = np.array(ps) if ps else np.zeros((len(u), 0))

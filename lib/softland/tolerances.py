@@ -171,6 +171,12 @@ class Tolerances:
     qp_check: float = _online(
         1e-9,
         "Violation of C_xu or U accepted in a returned u0 before it is corrected.")
+    falsify_exit: float = _online(
+        1e-7,
+        "How far outside X or C (the margin, a distance for unit rows) a state of a "
+        "worst-case search must lie to count as an exit (softland.falsify): a hundred times "
+        "qp_check, by which a returned (x0, u0) may violate C_xu, so that a witness is a "
+        "violation of the design and not of the QP's accuracy.")
     qp_kkt: float = _online(
         1e-8,
         "Residual of the KKT conditions (stationarity H z + f + G'lam = 0, lam >= 0, "

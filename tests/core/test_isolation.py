@@ -33,9 +33,9 @@ def _loaded_after(imports: list[str]) -> set[str]:
 
 def test_core_modules_are_the_expected_objects():
     # One module per mathematical object (issue 9); a new module must be placed on purpose.
-    assert set(CORE) == {"exact", "invariance", "miqp", "mpc", "plotting", "polyhedra",
-                         "relaxed_input", "rounding", "simulation", "synthesis", "systems",
-                         "tolerances", "vertex_enumeration"}
+    assert set(CORE) == {"controller", "exact", "falsify", "invariance", "miqp", "mpc",
+                         "plotting", "polyhedra", "relaxed_input", "rounding", "simulation",
+                         "synthesis", "systems", "tolerances", "vertex_enumeration"}
     assert set(MPC) == {"condensed", "controller", "osqp_backend", "recovery", "status",
                         "tuning", "working_set"}
 

@@ -33,7 +33,7 @@ C_xq = Polytope.from_halfspaces(
     np.vstack([np.hstack([np.eye(2), np.zeros((2, 2))]), -np.hstack([np.eye(2), np.zeros((2, 2))]),
                _succ, -_succ, np.hstack([np.zeros((4, 2)), U.A])]),
     [8.0, 2.5, 8.0, 2.5, 8.0, 2.5, 8.0, 2.5, *U.b])
-TUNING = Tuning("small", (1.0, 0.3), (0.05, 0.2), 4)
+TUNING = Tuning((1.0, 0.3), (0.05, 0.2), 4, name="small")
 
 
 def mpc() -> MixedIntegerMPC:

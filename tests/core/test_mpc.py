@@ -26,7 +26,7 @@ from softland.mpc import INF, InfeasibleStateError, QuantizedMPC, Tuning, recove
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.case_study import CaseStudy
-from softland.study.closed_loop import initial_states, simulate_vehicle
+from softland.study.closed_loop import controller, initial_states, simulate_vehicle
 from softland.study.design import load_design
 from softland.study.montecarlo import tunings
 from softland.study.vehicle import nominal_model
@@ -48,7 +48,7 @@ def scalar_mpc(**kw) -> QuantizedMPC:
     U = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
     X = Polytope.from_halfspaces([[1.0], [-1.0]], [10.0, 10.0])
     C_xu = Polytope.from_halfspaces([[1, 0], [-1, 0], [1, 1], [-1, -1]], [5, 5, 4, 4])
-    return QuantizedMPC([[a]], [[b]], X, U, C_xu, Tuning("scalar", (q,), (r,), 1), **kw)
+    return QuantizedMPC([[a]], [[b]], X, U, C_xu, Tuning((q,), (r,), 1, name="scalar"), **kw)
 
 
 def scalar_optimum(x: float) -> tuple[float | None, float]:
@@ -222,9 +222,9 @@ def test_implied_and_unmeetable_rows_are_decided_by_every_u_in_U(design, vehicle
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(N=0), "Tuning.N"), (dict(N=2.5), "Tuning.N"), (dict(N=True), "Tuning.N"),
-    (dict(Q=(-1.0,)), "Tuning.Q must be >= 0"), (dict(R=(0.0,)), "Tuning.R must be > 0"),
+    (dict(Q=(-1.0,)), "Tuning.Q must be positive semidefinite"), (dict(R=(0.0,)), "Tuning.R must be positive definite"),
     (dict(R=(np.nan,)), "Tuning.R must be finite"), (dict(Q=()), "Tuning.Q must be a non-empty"),
-    (dict(Q="ab"), "Tuning.Q must be a sequence"),
+    (dict(Q="ab"), "Tuning.Q must be numbers"),
 ])
 def test_tuning_is_validated(kwargs, match):
     args = dict(name="t", Q=(1.0,), R=(1.0,), N=3) | kwargs
@@ -236,13 +236,13 @@ def test_constructor_is_validated():
     ok = scalar_mpc()
     X, U = Polytope.from_halfspaces([[1.0], [-1.0]], [10.0, 10.0]), ok.U
     C_xu = Polytope.from_halfspaces([[1, 0], [-1, 0], [1, 1], [-1, -1]], [5, 5, 4, 4])
-    t = Tuning("scalar", (q,), (r,), 1)
+    t = Tuning((q,), (r,), 1, name="scalar")
     with pytest.raises(ValueError, match="A and B must be finite"):
         QuantizedMPC([[np.nan]], [[b]], X, U, C_xu, t)
     with pytest.raises(ValueError, match=r"A must be \(1, 1\)"):
         QuantizedMPC([[a, 0.0]], [[b]], X, U, C_xu, t)
-    with pytest.raises(ValueError, match="Q needs 1 entries and R 1"):
-        QuantizedMPC([[a]], [[b]], X, U, C_xu, Tuning("t", (1.0, 1.0), (r,), 1))
+    with pytest.raises(ValueError, match="Q must be 1 x 1 and R 1 x 1"):
+        QuantizedMPC([[a]], [[b]], X, U, C_xu, Tuning((1.0, 1.0), (r,), 1, name="t"))
     with pytest.raises(ValueError, match="U must be a Polytope"):
         QuantizedMPC([[a]], [[b]], X, [[-1.0, 1.0]], C_xu, t)
     with pytest.raises(ValueError, match="C_xu must live"):
@@ -406,8 +406,10 @@ def agreement_states(design, vehicle):
     for t in ("fast", "slow"):
         mpc = build(design, vehicle, t)
         x0s = initial_states(case, design.C, np.random.default_rng(5), 20)
-        out[t] = np.vstack([simulate_vehicle(mpc, rule, case, case.X, design.C, x0,
-                                             np.random.default_rng([5, i]), case.max_steps).x[:-1]
+        ctrl = controller(case, mpc, rule)
+        out[t] = np.vstack([simulate_vehicle(ctrl, case, case.X, design.C, x0,
+                                             np.random.default_rng([5, i]), case.max_steps,
+                                             warm_start=True).x[:-1]
                             for i, x0 in enumerate(x0s)])
     rng = np.random.default_rng(6)
     lo, hi = design.C.vertices.min(0), design.C.vertices.max(0)

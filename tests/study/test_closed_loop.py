@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from softland.mpc import InfeasibleStateError, QuantizedMPC
 from softland.rounding import RoundingRule
 from softland.study.closed_loop import initial_states, margin
+from softland.study.closed_loop import controller
 from softland.study.closed_loop import simulate_vehicle as simulate
 from softland.study.design import load_design
 from softland.study.montecarlo import rule_error_sets, run
@@ -88,7 +89,8 @@ def test_designed_rule_never_leaves_X_or_C(design, case, seed, time_varying):
     x0 = initial_states(case, design.C, rng, 1)[0]
     for tuning in tunings(case).values():
         m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning)
-        tr = simulate(m, rule, case, case.X, design.C, x0, rng, 200, time_varying)
+        tr = simulate(controller(case, m, rule), case, case.X, design.C, x0, rng, 200,
+                      time_varying)
         assert not tr.violated_X and not tr.left_C
         assert tr.fallback_steps == 0
         assert tr.reached_target
@@ -103,8 +105,8 @@ def test_fallback_outside_C(design, case):
     assert margin(case.X, x0)[0] > 0 and margin(design.C, x0)[0] < 0
     with pytest.raises(InfeasibleStateError):
         m.step(x0)
-    tr = simulate(m, RoundingRule(design.Q, design.W_star), case, case.X, design.C, x0,
-                  np.random.default_rng(0), 5)
+    tr = simulate(controller(case, m, RoundingRule(design.Q, design.W_star)), case, case.X,
+                  design.C, x0, np.random.default_rng(0), 5)
     assert tr.status[0] == "fallback" and tr.fallback_steps >= 1
     assert np.all(design.U.contains(tr.u, tol=FEAS))
 
@@ -116,9 +118,9 @@ def test_held_steps_are_counted_as_fallback_steps(design, case):
     A, B = nominal_model(case)
     m = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tunings(case)["fast"])
     x0 = np.array([-10.0, 6.5, 0.0])  # in X, outside C: see test_fallback_outside_C
-    tr = simulate(m, RoundingRule(design.Q, design.W_star),
-                  dataclasses.replace(case, after_exit="hold"), case.X, design.C, x0,
-                  np.random.default_rng(0), 5)
+    held_case = dataclasses.replace(case, after_exit="hold")
+    tr = simulate(controller(held_case, m, RoundingRule(design.Q, design.W_star)), held_case,
+                  case.X, design.C, x0, np.random.default_rng(0), 5)
     held = sum(s == "held" for s in tr.status)
     assert tr.status[0] == "held" and held >= 1
     assert tr.fallback_steps == held + sum(s == "fallback" for s in tr.status)

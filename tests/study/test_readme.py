@@ -19,7 +19,8 @@ def test_readme_quick_start_runs():
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     scope: dict = {}
     exec(compile(code, "README.md", "exec"), scope)
-    result, rci, C_xu, Q, mpc = (scope[k] for k in ("result", "rci", "C_xu", "Q", "mpc"))
+    result, rci, C_xu, Q, ctrl = (scope[k] for k in ("result", "rci", "C_xu", "Q",
+                                                      "controller"))
     # U contains conv(Q), and the error set lies in E(W*) (Corollary 2).
     assert np.all(result.U.contains(Q))
     w = result.error_set.vertices
@@ -31,10 +32,13 @@ def test_readme_quick_start_runs():
     for gain in (0.9, 1.0, 1.1):
         x = np.array([0.8, 0.0])
         assert np.all(rci.C.contains(x[None]))
+        ctrl.reset()
         for _ in range(50):
-            u = mpc.step(x).u0
+            s = ctrl.step(x)
+            u, q = s.u, s.q
+            assert s.status == "optimal"  # inside C, (11) is feasible: no fallback
             assert np.all(C_xu.contains(np.r_[x, u][None], tol=1e-9))  # (x0, u0) in C_xu
-            q = result.rule(u[None])[0]
+            np.testing.assert_array_equal(q, result.rule(u[None])[0])  # q = q(u0) by (7)
             assert np.any(np.all(np.isclose(Q, q), axis=1))  # a point of Q
             x = A @ x + gain * B @ q
             assert np.all(rci.C.contains(x[None])), x

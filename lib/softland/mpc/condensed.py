@@ -104,7 +104,7 @@ class CondensedQP:
     >>> X = Polytope.from_halfspaces([[1.0], [-1.0]], [10.0, 10.0])
     >>> U = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
     >>> C_xu = Polytope.from_halfspaces([[1, 0], [-1, 0], [1, 1], [-1, -1]], [5, 5, 4, 4])
-    >>> qp = CondensedQP([[1.2]], [[1.0]], X, U, C_xu, Tuning("t", (1,), (1,), 2))
+    >>> qp = CondensedQP([[1.2]], [[1.0]], X, U, C_xu, Tuning((1,), (1,), 2))
     >>> qp.H.shape, qp.rows_x, qp.rows_u, qp.rows_c
     ((2, 2), slice(0, 4, None), slice(4, 8, None), slice(8, 12, None))
     """
@@ -129,9 +129,9 @@ class CondensedQP:
             raise ValueError("U must contain 0 in its interior (it contains conv(Q), Sec. 3.2)")
         if not isinstance(tuning, Tuning):
             raise ValueError(f"tuning must be a Tuning, got {type(tuning).__name__}")
-        if len(tuning.Q) != n or len(tuning.R) != m:
-            raise ValueError(f"tuning {tuning.name!r}: Q needs {n} entries and R {m} for this "
-                             f"model, got {len(tuning.Q)} and {len(tuning.R)}")
+        if tuning.n != n or tuning.m != m:
+            raise ValueError(f"tuning {tuning.name!r}: Q must be {n} x {n} and R {m} x {m} for "
+                             f"this model, got {tuning.n} x {tuning.n} and {tuning.m} x {tuning.m}")
         if not isinstance(tol, Tolerances):
             raise ValueError(f"tol must be a Tolerances, got {type(tol).__name__}")
         self.n, self.m, self.N, self.tol, self.tuning = n, m, tuning.N, tol, tuning

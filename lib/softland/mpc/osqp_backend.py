@@ -40,6 +40,10 @@ class OSQPSolver:
         # exact where the guess is right; without it, u0 was seen 0.66 from the optimum
         # (H is ill-conditioned: R = 1e-3), at about the same time per step.
 
+    def reset(self) -> None:
+        """Discard OSQP's warm start (the next solve starts from zero)."""
+        self.osqp.warm_start(x=np.zeros(len(self.qp.H)), y=np.zeros(len(self.qp.g)))
+
     def step(self, x0: np.ndarray, xl: list[float], t0: float) -> StepResult:
         """Solve the QP at a checked state x0 (``xl`` unused: the working-set solver's
         signature; ``t0``: the step's start on ``time.perf_counter``).

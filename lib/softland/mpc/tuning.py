@@ -8,58 +8,91 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def _weights(value, name: str) -> tuple[float, ...]:
+def _weight(value, name: str) -> np.ndarray:
+    """A weight as a square matrix: a 1-D sequence is its diagonal."""
     try:
         w = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"Tuning.{name} must be a sequence of numbers, got {value!r}") from err
-    if w.ndim != 1 or w.size == 0:
-        raise ValueError(f"Tuning.{name} must be a non-empty 1-D sequence (the diagonal of "
-                         f"{name}), got shape {w.shape}")
+        raise ValueError(f"Tuning.{name} must be numbers (a diagonal or a matrix), "
+                         f"got {value!r}") from err
+    if w.ndim == 1 and w.size:
+        w = np.diag(w)
+    if w.ndim != 2 or w.shape[0] != w.shape[1] or w.size == 0:
+        raise ValueError(f"Tuning.{name} must be a non-empty diagonal (1-D) or a square "
+                         f"matrix, got shape {w.shape}")
     if not np.isfinite(w).all():
-        raise ValueError(f"Tuning.{name} must be finite, got {tuple(w)}")
-    return tuple(float(x) for x in w)
+        raise ValueError(f"Tuning.{name} must be finite, got {w.tolist()}")
+    if not np.allclose(w, w.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(w).max())):
+        raise ValueError(f"Tuning.{name} must be symmetric, got {w.tolist()}")
+    return (w + w.T) / 2.0
+
+
+def _frozen(w: np.ndarray):
+    """The hashable form stored: the diagonal for a diagonal weight, else the rows."""
+    if np.count_nonzero(w - np.diag(np.diag(w))) == 0:
+        return tuple(float(x) for x in np.diag(w))
+    return tuple(tuple(float(x) for x in row) for row in w)
 
 
 @dataclass(frozen=True)
 class Tuning:
     """Weights of the cost (11a) and the horizon N.
 
-    Q and R are the diagonals of the weight matrices. Q >= 0 (entrywise: Q is positive
-    semidefinite, a state may be left unweighted) and R > 0 (H of the QP is then positive
-    definite and its optimum unique). Their lengths are checked against the model by
+    Q and R are given as matrices or as their diagonals (1-D); a diagonal weight is stored
+    as its diagonal (a tuple of floats), any other as its rows (a tuple of tuples), so a
+    tuning is hashable and a diagonal one serializes as before. Q is positive semidefinite
+    (a state may be left unweighted), R positive definite (H of the QP is then positive
+    definite and its optimum unique). Their sizes are checked against the model by
     :class:`~softland.mpc.CondensedQP`, which also refuses a (Q, A) whose DARE has no
-    stabilizing solution.
+    stabilizing solution. ``name`` labels the tuning in logs and errors, nothing else.
 
     Raises
     ------
     ValueError
-        If N is not an integer >= 1, or Q, R are not finite 1-D sequences with Q >= 0 and
-        R > 0.
+        If N is not an integer >= 1, or Q, R are not finite symmetric weights with
+        Q >= 0 and R > 0 (eigenvalues, to 1e-12 relative).
 
     Examples
     --------
-    >>> Tuning("slow", (1.0, 0.0), (0.5,), 10).matrices()[1]
+    >>> Tuning((1.0, 0.0), (0.5,), 10).matrices()[1]
     array([[0.5]])
+    >>> Tuning([[2.0, 1.0], [1.0, 2.0]], [0.1], 5, name="coupled").Q
+    ((2.0, 1.0), (1.0, 2.0))
     """
 
-    name: str
-    Q: tuple[float, ...]
-    R: tuple[float, ...]
+    Q: tuple
+    R: tuple
     N: int
+    name: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.N, numbers.Integral) or isinstance(self.N, bool) or self.N < 1:
             raise ValueError(f"Tuning.N (the horizon) must be an integer >= 1, got {self.N!r}")
-        Q, R = _weights(self.Q, "Q"), _weights(self.R, "R")
-        if min(Q) < 0.0:
-            raise ValueError(f"Tuning.Q must be >= 0 (a positive semidefinite weight), got {Q}")
-        if min(R) <= 0.0:
-            raise ValueError(f"Tuning.R must be > 0 (a positive definite weight), got {R}")
-        object.__setattr__(self, "Q", Q)
-        object.__setattr__(self, "R", R)
+        if not isinstance(self.name, str):
+            raise ValueError(f"Tuning.name must be a str, got {self.name!r}")
+        Q, R = _weight(self.Q, "Q"), _weight(self.R, "R")
+        eq, er = np.linalg.eigvalsh(Q), np.linalg.eigvalsh(R)
+        if eq.min() < -1e-12 * max(1.0, eq.max()):
+            raise ValueError(f"Tuning.Q must be positive semidefinite, got eigenvalues "
+                             f"{eq.tolist()}")
+        if er.min() <= 1e-12 * max(1.0, er.max()):
+            raise ValueError(f"Tuning.R must be positive definite, got eigenvalues "
+                             f"{er.tolist()}")
+        object.__setattr__(self, "Q", _frozen(Q))
+        object.__setattr__(self, "R", _frozen(R))
         object.__setattr__(self, "N", int(self.N))
 
+    @property
+    def n(self) -> int:
+        """The state dimension Q weights."""
+        return len(self.Q)
+
+    @property
+    def m(self) -> int:
+        """The input dimension R weights."""
+        return len(self.R)
+
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """The diagonal weight matrices (Q, R) of (11a)."""
-        return np.diag(self.Q), np.diag(self.R)
+        """The weight matrices (Q, R) of (11a)."""
+        return tuple(np.diag(w) if np.ndim(w) == 1 else np.array(w, dtype=float)
+                     for w in (self.Q, self.R))

@@ -41,9 +41,10 @@ from softland.rounding import RoundingRule, hessian_weight
 from softland.simulation import Trajectory
 from softland.study import paths
 from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import controller
 from softland.study.design import Design
 from softland.study.montecarlo import coverage
-from softland.study.trials import Loop, RunSummary, run_paired, tunings
+from softland.study.trials import RunSummary, run_paired, tunings
 from softland.study.vehicle import nominal_model
 
 CONTROLLERS = ("designed", "naive", "hessian", "miqp")
@@ -78,9 +79,9 @@ def controllers(design: Design, case: CaseStudy, C_xq: Polytope | None = None
 
 def closed_loop_cost(traj: Trajectory, tuning: Tuning) -> float:
     """The stage cost of (11a) summed over a trial on the true plant: sum x'Qx + q'Rq."""
-    Qx, R = np.asarray(tuning.Q), np.asarray(tuning.R)
+    Qx, R = tuning.matrices()
     x, q = traj.x[:-1], traj.q
-    return float(np.sum(x * x * Qx) + np.sum(q * q * R))
+    return float(np.einsum("ki,ij,kj->", x, Qx, x) + np.einsum("ki,ij,kj->", q, R, q))
 
 
 def coverage_text(ctrls: dict) -> str:
@@ -116,7 +117,7 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
         ) -> dict[tuple[str, str], list[Trajectory]]:
     """The paired trials of every (controller, tuning) (:func:`trials.run_paired`, the
     Monte Carlo's seeds)."""
-    loops = {k: Loop(ctrl, rule) for k, (ctrl, rule, _) in
+    loops = {k: controller(case, ctrl, rule) for k, (ctrl, rule, _) in
              controllers(design, case, C_xq).items() if k[0] in names}
     return run_paired(loops, case, design.C, trials, time_varying)
 

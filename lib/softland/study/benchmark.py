@@ -49,7 +49,7 @@ from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study import paths
 from softland.study.case_study import CaseStudy
-from softland.study.closed_loop import simulate_vehicle
+from softland.study.closed_loop import controller, simulate_vehicle
 from softland.study.design import compute_design
 from softland.study.montecarlo import run
 from softland.study.trials import tunings
@@ -83,8 +83,10 @@ def closed_loop_states(mpc: QuantizedMPC, design, case: CaseStudy, count: int = 
     """The states of ``count`` landings (designed rule) from states spread over C, in order."""
     rng = np.random.default_rng(seed)
     rule = RoundingRule(design.Q, design.W_star)
-    return np.vstack([simulate_vehicle(mpc, rule, case, case.X, design.C, x0,
-                                       np.random.default_rng([seed, i]), case.max_steps).x[:-1]
+    ctrl = controller(case, mpc, rule)
+    return np.vstack([simulate_vehicle(ctrl, case, case.X, design.C, x0,
+                                       np.random.default_rng([seed, i]), case.max_steps,
+                                       warm_start=True).x[:-1]
                       for i, x0 in enumerate(uniform_in(design.C, rng, count))])
 
 

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from softland.mpc import QuantizedMPC, Status, StepResult
+from softland.controller import QuantizedController
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.simulation import Trajectory, margin, simulate
 from softland.study.case_study import CaseStudy
 from softland.study.vehicle import discrete_model, sample_parameters
 
-__all__ = ["in_target", "initial_states", "margin", "simulate_vehicle"]
+__all__ = ["controller", "in_target", "initial_states", "margin", "simulate_vehicle"]
 
 
 def in_target(case: CaseStudy, x: np.ndarray) -> bool:
@@ -50,37 +50,24 @@ class VehiclePlant:
         return self.p
 
 
-class HoldLast:
-    """The MPC, but where (11) is infeasible the last requested input is held (no fallback).
-
-    ``case.after_exit == "hold"``: what a controller without a soft fallback does; a state
-    outside C at the first step gets u = 0.
-    """
-
-    def __init__(self, mpc: QuantizedMPC) -> None:
-        self.mpc, self.last = mpc, np.zeros(mpc.m)
-
-    def step(self, x):
-        res = self.mpc.step(x)
-        self.last = res.u0
-        return res
-
-    def fallback(self, x):
-        return StepResult(self.last.copy(), Status.HELD, 0.0)
+#: The controller's policy where (11) is infeasible (softland.controller.FALLBACKS) for
+#: each value of the ledger's ``after_exit``.
+POLICY = {"fallback": "soft", "hold": "hold"}
 
 
-def simulate_vehicle(mpc: QuantizedMPC, rule: RoundingRule, case: CaseStudy, X: Polytope,
-                     C: Polytope, x0, rng: np.random.Generator, steps: int,
-                     time_varying: bool = False, params=None) -> Trajectory:
-    """One closed-loop trial of the vehicle from x0; true parameters drawn by ``rng``.
+def controller(case: CaseStudy, mpc, rule: RoundingRule) -> QuantizedController:
+    """The MPC and the rule in series, with the policy ``case.after_exit`` names."""
+    return QuantizedController(mpc, rule, POLICY[case.after_exit])
 
-    Outside the feasible set of (11) the MPC's soft fallback is used, or the last input
-    held, as ``case.after_exit`` says.
-    """
+
+def simulate_vehicle(ctrl: QuantizedController, case: CaseStudy, X: Polytope, C: Polytope,
+                     x0, rng: np.random.Generator, steps: int, time_varying: bool = False,
+                     params=None, warm_start: bool = False) -> Trajectory:
+    """One closed-loop trial of the vehicle from x0; true parameters drawn by ``rng``
+    (or ``params`` for a fixed plant)."""
     plant = VehiclePlant(case, rng, time_varying, params)
-    controller = HoldLast(mpc) if case.after_exit == "hold" else mpc
-    return simulate(controller, rule, x0, plant, steps, stop=lambda x: in_target(case, x),
-                    X=X, C=C, dt=case.dt, record=plant.params)
+    return simulate(ctrl, x0, plant, steps, stop=lambda x: in_target(case, x), X=X, C=C,
+                    dt=case.dt, record=plant.params, warm_start=warm_start)
 
 
 def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count: int,

@@ -14,12 +14,14 @@ import time
 
 import numpy as np
 
+from softland.controller import QuantizedController
 from softland.mpc import QuantizedMPC
 from softland.rounding import RoundingRule
 from softland.simulation import Trajectory
 from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import controller
 from softland.study.design import Design
-from softland.study.trials import RULES, Loop, run_paired, summarize, tunings
+from softland.study.trials import RULES, run_paired, summarize, tunings
 from softland.study.vehicle import nominal_model
 from softland.tolerances import DEFAULT
 
@@ -58,15 +60,17 @@ def rule_error_sets(design: Design) -> dict[str, dict[str, float]]:
 
 
 def loops(design: Design, case: CaseStudy, rules=RULES, backend: str = "daqp"
-          ) -> dict[tuple[str, str], Loop]:
-    """(rule, tuning) -> :class:`~softland.study.trials.Loop`: the MPC (11) of each tuning,
-    shared by the rules that round its request (for each tuning, the rules in order)."""
+          ) -> dict[tuple[str, str], QuantizedController]:
+    """(rule, tuning) -> the controller: the MPC (11) of each tuning, shared by the rules
+    that round its request (for each tuning, the rules in order), with the policy of
+    ``case.after_exit``."""
     A, B = nominal_model(case)
-    out: dict[tuple[str, str], Loop] = {}
+    out: dict[tuple[str, str], QuantizedController] = {}
     for tname, tuning in tunings(case).items():
         mpc = QuantizedMPC(A, B, case.X, design.U, design.C_xu, tuning, backend=backend)
         for rule in rules:
-            out[(rule, tname)] = Loop(mpc, RoundingRule(design.Q, rule_weight(design, rule)))
+            out[(rule, tname)] = controller(
+                case, mpc, RoundingRule(design.Q, rule_weight(design, rule)))
     return out
 
 

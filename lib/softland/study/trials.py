@@ -26,13 +26,12 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
+from softland.controller import QuantizedController
 from softland.mpc import Tuning
 from softland.polyhedra import Polytope
-from softland.rounding import RoundingRule
 from softland.simulation import Trajectory
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import initial_states, simulate_vehicle
@@ -49,21 +48,13 @@ def tunings(case: CaseStudy) -> dict[str, Tuning]:
     """The tunings of :data:`TUNINGS` as (11a)'s weights, named as in the paper's Fig. 2
     discussion."""
     return {
-        "fast": Tuning("fast", *case.tuning_fast, case.horizon),
-        "slow": Tuning("slow", *case.tuning_slow, case.horizon),
+        "fast": Tuning(*case.tuning_fast, case.horizon, name="fast"),
+        "slow": Tuning(*case.tuning_slow, case.horizon, name="slow"),
     }
 
 
-class Loop(NamedTuple):
-    """What one (controller name, tuning) runs: the controller (``step``/``fallback``, a
-    :class:`softland.mpc.QuantizedMPC` or the MIQP) and the rounding rule (7) that maps
-    its request into Q (W = I for a controller whose request is already in Q)."""
-
-    controller: object
-    rule: RoundingRule
-
-
-def run_paired(loops: Mapping[tuple[str, str], Loop], case: CaseStudy, C: Polytope,
+def run_paired(loops: Mapping[tuple[str, str], QuantizedController], case: CaseStudy,
+               C: Polytope,
                trials: int | None = None, time_varying: bool = False,
                seed: int | None = None) -> dict[tuple[str, str], list[Trajectory]]:
     """Every (controller name, tuning) of ``loops`` on the same paired trials.
@@ -71,11 +62,13 @@ def run_paired(loops: Mapping[tuple[str, str], Loop], case: CaseStudy, C: Polyto
     Parameters
     ----------
     loops : mapping
-        (controller name, tuning) -> :class:`Loop`. Instances, not factories: the
-        loops of one tuning share its MPC (one QP, rounded by each rule), and the loops
-        run in the mapping's order, each trial after the other, as the committed data
-        were made (the MPC warm-starts from its last solve, so the order is part of the
-        result at solver precision).
+        (controller name, tuning) -> :class:`~softland.controller.QuantizedController`
+        (the MPC, its rule (7), the policy of ``case.after_exit``). Instances, not
+        factories: the controllers of one tuning share its MPC (one QP, rounded by each
+        rule), and they run in the mapping's order, each trial after the other, warm
+        started from the last solve, as the committed data were made: the order is part
+        of the result at solver precision (a worst-case search, whose verdict must not
+        depend on it, starts every trial cold: :mod:`softland.falsify`).
     case : CaseStudy
         The case study: X, the start positions and speeds, the parameter intervals,
         ``max_steps``; ``case.trials`` and ``case.seed`` unless given.
@@ -96,11 +89,10 @@ def run_paired(loops: Mapping[tuple[str, str], Loop], case: CaseStudy, C: Polyto
     trials = case.trials if trials is None else trials
     seed = case.seed if seed is None else seed
     x0s = initial_states(case, C, np.random.default_rng(seed), trials)
-    return {key: [simulate_vehicle(loop.controller, loop.rule, case, case.X, C, x0,
-                                   np.random.default_rng([seed, i]), case.max_steps,
-                                   time_varying)
+    return {key: [simulate_vehicle(ctrl, case, case.X, C, x0, np.random.default_rng([seed, i]),
+                                   case.max_steps, time_varying, warm_start=True)
                   for i, x0 in enumerate(x0s)]
-            for key, loop in loops.items()}
+            for key, ctrl in loops.items()}
 
 
 def sign_flips(u: np.ndarray, q: np.ndarray, channel: int = 0,

@@ -1,0 +1,152 @@
+"""The vehicle's worst case: the falsifier (:mod:`softland.falsify`) on both rounding rules.
+
+For each rule (W*, W = I) and tuning, from the Monte Carlo's initial states, three
+searches for a trajectory that leaves X, one per reading of "every trajectory":
+
+- ``fixed``: one (m, b, k_a, k_e) per trial: the 16 corners of Sec. 4's box, then
+  differential evolution inside the box where no corner left X;
+- ``varying``: (m, b, k_a, k_e) redrawn every step among the box's corners, by the greedy
+  adversary and a beam search;
+- ``cover``: the cover's vertex systems (6) per step, the certificate's own reading.
+
+A constant realization is one sequence of the time-varying reading, so a start with a
+fixed witness counts for ``varying`` too (the JSON says which search found it). The
+budgets (:data:`SEARCH`) are fixed here, before any result was looked at, and recorded in
+``worst_case.json`` with the steps each search used.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from softland.falsify import Falsifier, PlantFamily, SearchResult
+from softland.mpc import QuantizedMPC
+from softland.rounding import RoundingRule
+from softland.study import violations
+from softland.study.case_study import CaseStudy
+from softland.study.closed_loop import controller, in_target, initial_states
+from softland.study.design import Design
+from softland.study.montecarlo import rule_weight
+from softland.study.trials import RULES, TUNINGS, tunings
+from softland.study.vehicle import discrete_model, nominal_model
+
+#: The searches of each reading and their budgets: differential evolution's generations
+#: and population factor (4 parameters: 16 per generation), the beam's width. Chosen as
+#: the budget a whole baseline run can afford in a few minutes on two cores.
+SEARCH = {
+    "fixed": {"maxiter": 4, "popsize": 4, "seed": 0},
+    "varying": ({"width": 1, "depth": 0}, {"width": 4, "depth": 0}),
+    "cover": ({"width": 1, "depth": 0}, {"width": 4, "depth": 0}),
+}
+READINGS = tuple(SEARCH)
+
+
+def box_family(case: CaseStudy) -> PlantFamily:
+    """Sec. 4's parameter box (m, b, k_a, k_e) with the exact ZOH of (1)+(14)."""
+    lo = [v[0] for v in case.intervals.values()]
+    hi = [v[1] for v in case.intervals.values()]
+    return PlantFamily.box(lo, hi, lambda p: discrete_model(case, *p))
+
+
+def falsifiers(design: Design, case: CaseStudy, rule: str, tuning: str
+               ) -> dict[str, Falsifier]:
+    """The falsifier of each reading for one (rule, tuning): the Monte Carlo's closed loop
+    (the nominal MPC, the rule, the policy of ``case.after_exit``), its step limit and its
+    stop rule (the target set)."""
+    mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu,
+                       tunings(case)[tuning])
+    ctrl = controller(case, mpc, RoundingRule(design.Q, rule_weight(design, rule)))
+    box, cover = box_family(case), PlantFamily.cover(design.systems)
+    stop = lambda x: in_target(case, x)  # noqa: E731
+    return {reading: Falsifier(ctrl, cover if reading == "cover" else box, case.X, design.C,
+                               case.max_steps, stop=stop) for reading in READINGS}
+
+
+def search_start(f: dict[str, Falsifier], x0: np.ndarray) -> dict[str, SearchResult]:
+    """Every reading's search from one start; per reading the result whose witness goes
+    furthest (an exit of X before one of C only), the steps of all its searches summed."""
+    out = {}
+    fixed = f["fixed"].fixed(x0, **SEARCH["fixed"])
+    out["fixed"] = fixed
+    for reading in ("varying", "cover"):
+        results = [f[reading].varying(x0, **opts) for opts in SEARCH[reading]]
+        if reading == "varying":
+            results.append(fixed)  # a constant sequence is a time-varying one
+        best = min(results, key=_rank)
+        steps = sum(r.steps for r in results)
+        out[reading] = SearchResult(best.start, reading, best.witness, steps,
+                                    sum(r.trials for r in results),
+                                    min(r.min_margin_X for r in results),
+                                    min(r.min_margin_C for r in results), best.found_at_step,
+                                    {r.witness.method if r.witness else f"search {i}": r.steps
+                                     for i, r in enumerate(results)})
+    return out
+
+
+def _rank(r: SearchResult) -> tuple:
+    w = r.witness
+    if w is None:
+        return (2, r.min_margin_X)
+    return (0 if w.exit_X_step is not None else 1, w.worst_margin_X)
+
+
+def run(design: Design, case: CaseStudy, trials: int | None = None,
+        rules=RULES) -> dict[str, object]:
+    """The worst case of every (rule, tuning, reading) from the first ``trials`` Monte
+    Carlo starts (default ``case.trials``), as ``worst_case.json``."""
+    trials = case.trials if trials is None else trials
+    x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
+    rows = []
+    for rule in rules:
+        for tuning in TUNINGS:
+            t0 = time.perf_counter()
+            f = falsifiers(design, case, rule, tuning)
+            per_start = [search_start(f, x0) for x0 in x0s]
+            seconds = time.perf_counter() - t0
+            for reading in READINGS:
+                results = [s[reading] for s in per_start]
+                rows.append(summary(rule, tuning, reading, results, case, design,
+                                    seconds / len(READINGS)))
+    return {"seed": case.seed, "starts": trials, "max_steps": case.max_steps,
+            "search": {k: v if isinstance(v, dict) else list(v) for k, v in SEARCH.items()},
+            "exit_tolerance": next(iter(falsifiers(design, case, rules[0], TUNINGS[0])
+                                        .values())).eps,
+            "rows": rows}
+
+
+def summary(rule: str, tuning: str, reading: str, results: list[SearchResult],
+            case: CaseStudy, design: Design, seconds: float) -> dict[str, object]:
+    """One row of ``worst_case.json``: the counts, the earliest exit, the farthest distance
+    outside X in m and m/s (:func:`softland.study.violations.components`), the cost, and
+    per start the witness or None."""
+    wit = [r.witness for r in results if r.witness is not None]
+    out_X = [w for w in wit if w.exit_X_step is not None]
+    states = np.vstack([w.trajectory.x for w in out_X]) if out_X else np.zeros((0, 3))
+    position, velocity = violations.components(case.X, states) if out_X else (0.0, 0.0)
+    return {
+        "controller": rule, "tuning": tuning, "reading": reading, "starts": len(results),
+        "witness_X": len(out_X), "witness_C": len(wit),
+        "repeated": sum(w.repeated for w in wit),
+        "earliest_exit_X_step": min((w.exit_X_step for w in out_X), default=None),
+        "worst_position_m": violations.finite(position),
+        "worst_velocity_m_per_s": violations.finite(velocity),
+        "min_margin_X": min(r.min_margin_X for r in results),
+        "min_margin_C": min(r.min_margin_C for r in results),
+        "steps": sum(r.steps for r in results), "seconds": seconds,
+        "steps_to_first_witness": _to_first(results),
+        "witnesses": [r.witness.to_json() if r.witness is not None else None
+                      for r in results],
+    }
+
+
+def _to_first(results: list[SearchResult]) -> int | None:
+    """Steps simulated, over the starts in order, until the first witness that left X."""
+    total = 0
+    for r in results:
+        w = r.witness
+        if w is not None and w.exit_X_step is not None:
+            return total + (r.found_at_step or r.steps)
+        total += r.steps
+    return None
