@@ -41,6 +41,7 @@ ATLAS_JSON = Path("figures/data/atlas.json")
 #: import the package, so the names are repeated here and a test checks they agree).
 ATLAS_CASES = ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
+BENCH_LOCK = "requirements/bench.lock"
 NOTEBOOK_HTML = Path("figures/notebooks")
 # In the kernel, figures are shown inline (into the HTML); savefig writes the same files as
 # with Agg (matplotlib-inline overrides no rc values).
@@ -167,10 +168,18 @@ def notebooks(session: nox.Session) -> None:
 
 @nox.session(python=PYTHON[0], default=False)
 def bench(session: nox.Session) -> None:
-    """Timings of the offline design into figures/data/bench.json (not a test)."""
+    """Timings of the offline design into figures/data/bench.json, then the worst-case
+    search against uniform sampling and psy-taliro into figures/data/search_bench.json
+    (not a test). ``nox -s bench -- search`` runs only the search comparison."""
     t0 = time.perf_counter()
-    install_s = _install(session)
-    session.run("python", "-m", "softland.study.benchmark", *session.posargs, env=ENV)
+    install_s = _install(session, BENCH_LOCK)
+    args = list(session.posargs)
+    if args[:1] != ["search"]:
+        session.run("python", "-m", "softland.study.benchmark", *args, env=ENV)
+    else:
+        session.run("python", "-m", "softland.study", "search-bench", *args[1:], env=ENV)
+    if not args:
+        session.run("python", "-m", "softland.study", "search-bench", env=ENV)
     _record(session, install_s, t0)
 
 

@@ -312,3 +312,41 @@ fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
 fig.savefig(paths.figure("fig2"), dpi=150)
 fig.savefig(paths.figure("fig2", "pdf"))
 plt.show()
+
+# %% [markdown]
+# ## Fig. 2 in the worst case
+#
+# The Monte Carlo above draws one plant per trial, uniformly in the parameter box. The
+# worst-case search (`softland.study.worst_case`, run by the pipeline into
+# `worst_case.json`) starts from the same initial states and chooses the plants against
+# each rule: per step, among the box's corners (greedy and beam search), and once per
+# trial (corners, then differential evolution inside the box). Here each start is
+# re-simulated (`worst_case.replay`, through the Monte Carlo's `simulate`) under the plants
+# the adversary found against that rule: its witness where it left X, else its closest
+# approach to leaving C. W* stays in C under every one of them (the certificate says it
+# must); W = I leaves X from the starts the table of the report counts. A trial stops at
+# its first state outside X (a state that has left X may run away: its distance would
+# only grow with the trial). Drawn for the baseline only: the atlas's cases do not run the
+# search.
+
+# %%
+wc = load(paths.DATA).get("worst_case") if chosen.name == "baseline" else None
+if wc is None:
+    print("no worst case for this case (the pipeline runs it at the baseline)")
+else:
+    from softland.study import worst_case
+
+    design = design_for(case, tol, paths.DESIGN)
+    worst = worst_case.replay(design, case, wc, "varying")
+    counts = fig2_counts(worst)
+    for r in (r for r in wc["rows"] if r["reading"] == "varying"):
+        got = counts[(r["controller"], r["tuning"])]
+        print(f"{r['controller']:>9} {r['tuning']:>5}: witnesses outside X "
+              f"{got['violated_X']}/{got['trials']} re-simulated, "
+              f"{r['witness_X']} in worst_case.json; outside C {got['left_C']}")
+        assert got["violated_X"] == r["witness_X"], "a witness did not re-simulate"
+    fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
+    fig.suptitle("Fig. 2 in the worst case: the plant per step chosen against each rule "
+                 "(box corners), from the Monte Carlo's starts", fontsize=10)
+    fig.savefig(paths.figure("fig2_worst_case"), dpi=150)
+    plt.show()

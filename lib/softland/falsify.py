@@ -113,8 +113,10 @@ class Witness:
 
     ``parameters`` has one row for the fixed reading, one row per step otherwise (for a
     cover, the row is the vertex system's index). ``trajectory`` is the re-simulation
-    through :func:`softland.simulation.simulate` with the recorded plants; ``repeated``
-    says whether it left the set the search saw it leave, at the same step.
+    through :func:`softland.simulation.simulate` with the recorded plants, to the first
+    state outside X (or the step limit); ``repeated`` says whether it left X and C at the
+    steps the search saw. ``worst_margin_X`` is the margin of that first state outside X:
+    the witness stops there, as a runaway's distance would only grow with the trial.
     """
 
     start: np.ndarray
@@ -126,16 +128,21 @@ class Witness:
     exit_C_step: int | None
     worst_margin_X: float
     repeated: bool
+    path: list[int] | None = None
 
     def to_json(self) -> dict:
-        """The witness as ``worst_case.json`` stores it."""
+        """The witness as ``worst_case.json`` stores it: per-step readings as the indices
+        of the candidates chosen (``systems`` for a cover, ``candidates`` for a box), and
+        for a box the parameter rows too where the witness left X (its path ends there)."""
         out = {"start": self.start.tolist(), "method": self.method,
                "exit_X_step": self.exit_X_step, "exit_C_step": self.exit_C_step,
                "worst_margin_X": self.worst_margin_X, "repeated": self.repeated}
         if self.reading == "cover":
             out["systems"] = [int(i) for i in self.parameters[:, 0]]
-        else:
+        elif self.path is None or self.exit_X_step is not None:
             out["parameters"] = self.parameters.tolist()
+        if self.path is not None and self.reading != "cover":
+            out["candidates"] = list(self.path)
         return out
 
 
@@ -143,8 +150,11 @@ class Witness:
 class SearchResult:
     """One search from one start: the witness (or None) and what the search cost.
 
-    ``closest`` is the adversary's best key (:func:`adversary_key`) reached; ``steps`` the
-    closed-loop steps simulated (one MPC solve each), ``trials`` the rollouts started.
+    ``steps`` counts the closed-loop steps simulated (one MPC solve each), ``trials`` the
+    rollouts started, ``found_at_step`` the steps simulated until the witness was seen.
+    ``parameters`` are the realizations of the adversary's best trajectory, witness or not
+    (the rows as in :class:`Witness`), and ``min_margin_X``, ``min_margin_C`` the smallest
+    margins the search reached.
     """
 
     start: np.ndarray
@@ -156,6 +166,8 @@ class SearchResult:
     min_margin_C: float
     found_at_step: int | None = None
     methods: dict = field(default_factory=dict)
+    parameters: np.ndarray | None = None
+    path: list[int] | None = None
 
 
 def adversary_key(margin_X: float, margin_C: float, tol: float) -> tuple[int, float]:
@@ -247,8 +259,15 @@ class Falsifier:
         return x
 
     # -- the fixed reading ------------------------------------------------------------
+    def _ends(self, x) -> bool:
+        """A trial ends at the caller's stop rule or at its first exit of X: a witness
+        needs no more, and a state that has left X may run away, its distance growing
+        with the trial's length (the soft fallback's steps are the slowest, too)."""
+        return (self.stop is not None and bool(self.stop(x))) or \
+            float(margin(self.X, x)[0]) < -self.eps
+
     def _rollout(self, x0, plant: Callable[[int], tuple], budget: list) -> Trajectory:
-        tr = simulate(self.controller, x0, plant, self.steps, stop=self.stop, X=self.X,
+        tr = simulate(self.controller, x0, plant, self.steps, stop=self._ends, X=self.X,
                       C=self.C)
         budget[0] += tr.steps
         budget[1] += 1
@@ -301,7 +320,8 @@ class Falsifier:
             witness = self._witness(x0, reading, method, np.atleast_2d(p), lambda k: (A, B),
                                     self.steps, seen)
         return SearchResult(x0, reading, witness, budget[0], budget[1], mX, mC,
-                            budget[0] if witness is not None else None, methods)
+                            budget[0] if witness is not None else None, methods,
+                            np.atleast_2d(np.asarray(p, dtype=float)))
 
     # -- the time-varying readings ----------------------------------------------------
     def varying(self, start, *, width: int = 1, depth: int = 0) -> SearchResult:
@@ -334,9 +354,12 @@ class Falsifier:
                     continue
                 q = node.ctrl.step(node.x).q  # one solve: q does not depend on the next plant
                 budget[0] += 1
-                for i, (A, B) in enumerate(models):
-                    x = A @ node.x + B @ q
-                    cX, cC = self._margins(x)
+                # Every candidate's successor (as simulate() computes it), margins at once.
+                xs = np.array([A @ node.x + B @ q for A, B in models])
+                mXs = np.min(self.X.b - xs @ self.X.A.T, axis=1)
+                mCs = np.min(self.C.b - xs @ self.C.A.T, axis=1) if self.C is not None \
+                    else np.full(len(xs), np.inf)
+                for i, (x, cX, cC) in enumerate(zip(xs, mXs.tolist(), mCs.tolist())):
                     done = self.stop is not None and bool(self.stop(x))
                     key = adversary_key(cX, cC, self.eps)
                     rank = key if depth == 0 or done or key[0] == 0 else \
@@ -358,8 +381,30 @@ class Falsifier:
             witness = self._witness(x0, reading, f"beam(width={width}, depth={depth})",
                                     self.family.candidates[idx], lambda k: models[idx[k]],
                                     len(idx), (best.exit_X, best.exit_C))
+            witness.path = idx
         return SearchResult(x0, reading, witness, budget[0], budget[1], best.min_X,
-                            best.min_C, budget[0] if witness is not None else None)
+                            best.min_C, budget[0] if witness is not None else None,
+                            parameters=self.family.candidates[list(best.path)],
+                            path=list(best.path))
+
+    def share(self, start, points: int = 256, seed: int = 0) -> tuple[float, int]:
+        """The share of the box whose fixed realization leaves X from ``start``: the
+        fraction of ``points`` scrambled Sobol points of the box (a power of 2) whose trial
+        leaves X, and the steps simulated. An estimate of how likely uniform sampling of
+        the box is to find a witness from this start."""
+        if self.family.kind != "box":
+            raise ValueError("the share is of a parameter box; this family is finite systems")
+        x0 = self._check_start(start)
+        from scipy.stats import qmc
+
+        P = qmc.scale(qmc.Sobol(len(self.family.lower), seed=seed).random(points),
+                      self.family.lower, self.family.upper)
+        budget, hits = [0, 0], 0
+        for p in P:
+            A, B = self.family.model(p)
+            tr = self._rollout(x0, lambda k: (A, B), budget)
+            hits += bool(tr.margin_X.min() < -self.eps)
+        return hits / points, budget[0]
 
     def _lookahead(self, ctrl, x, depth, budget) -> tuple[int, float]:
         """The best key a greedy rollout of ``depth`` steps reaches from x."""
@@ -379,11 +424,25 @@ class Falsifier:
         return best
 
     # -- the witness ------------------------------------------------------------------
+    def replay(self, start, parameters) -> Trajectory:
+        """The trial from ``start`` under recorded realizations, through :func:`simulate`
+        on a cold controller: one row of ``parameters`` for the whole trial, or one per
+        step (the last row repeats past its end; a search's path ends where the trial
+        does, at the stop rule, the first exit of X or the step limit)."""
+        x0 = self._check_start(start)
+        P = np.atleast_2d(np.asarray(parameters, dtype=float))
+        if len(P) == 0:
+            raise ValueError("parameters needs at least one row")
+        models = [self.family.model(p) for p in P]
+        last = len(models) - 1
+        return simulate(self.controller, x0, lambda k: models[min(k, last)], self.steps,
+                        stop=self._ends, X=self.X, C=self.C)
+
     def _witness(self, x0, reading, method, params, plant, steps: int,
                  seen: tuple[int | None, int | None]) -> Witness:
         """Re-simulate the realizations through :func:`simulate` on a cold controller; it
         repeats if it leaves X and C at the steps the search saw (``seen``)."""
-        tr = simulate(self.controller, x0, plant, steps, stop=self.stop, X=self.X, C=self.C)
+        tr = simulate(self.controller, x0, plant, steps, stop=self._ends, X=self.X, C=self.C)
         exit_X, exit_C = _first(tr.margin_X < -self.eps), _first(tr.margin_C < -self.eps)
         return Witness(x0, reading, method, np.asarray(params, dtype=float), tr, exit_X,
                        exit_C, float(tr.margin_X.min()), (exit_X, exit_C) == tuple(seen))

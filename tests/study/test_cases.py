@@ -293,7 +293,8 @@ def _fake_trajectory(flip: float, x0: float) -> SimpleNamespace:
 @pytest.fixture
 def fake_stages(monkeypatch):
     """pipeline with design, Monte Carlo and recording replaced by recorders."""
-    calls: dict[str, list] = {"design": [], "montecarlo": [], "recording": []}
+    calls: dict[str, list] = {"design": [], "montecarlo": [], "recording": [],
+                              "worst_case": []}
 
     def write_design(path, case, force=False):
         calls["design"].append((Path(path), case))
@@ -310,14 +311,20 @@ def fake_stages(monkeypatch):
                  "reached_target": case.trials} for (r, t) in fixed]
         return {"runs": rows, "runs_time_varying": rows}, fixed, fixed
 
-    def write_recording(path, runs, *planes, selected):
+    def write_recording(path, runs, *planes, selected, worst=None, witness=None):
         calls["recording"].append((Path(path), selected))
+
+    def write_worst_case(path, design, case, force=False):
+        calls["worst_case"].append(Path(path))
+        return {"rows": []}
 
     monkeypatch.setattr(pipeline, "write_design", write_design)
     monkeypatch.setattr(pipeline, "load_design", lambda path: SimpleNamespace(X_rci=None, C=None))
     monkeypatch.setattr(pipeline, "montecarlo_json", montecarlo_json)
     monkeypatch.setattr(pipeline, "write_recording", write_recording)
     monkeypatch.setattr(pipeline, "phase_plane", lambda X, C: (None, None))
+    monkeypatch.setattr(pipeline, "worst_case", SimpleNamespace(
+        write=write_worst_case, replay=lambda *a: {}, shown_witness=lambda *a: None))
     return calls
 
 
@@ -329,6 +336,7 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     assert fake_stages["montecarlo"] == [dataclasses.replace(atlas.configure(NEAR),
                                                              trials=atlas.TRIALS)]
     assert fake_stages["recording"] == []  # the recording is the baseline's only
+    assert fake_stages["worst_case"] == []  # so is the worst case
     assert (data / "montecarlo.json").exists() and (data / "trajectories.npz").exists()
     assert (tree / "paper_like").is_dir()  # where the notebooks save the figures
     assert not (tree / "data" / "montecarlo.json").exists()
@@ -355,6 +363,7 @@ def test_pipeline_baseline_is_unchanged(tree, fake_stages):
     assert fake_stages["montecarlo"] == [CaseStudy()]
     # designed/fast flips 0.4, 0.1, 0.2, 0.3: the lower median 0.2 is trial 2.
     assert fake_stages["recording"] == [(tree / "closed_loop.rrd", ("designed", "fast", 2))]
+    assert fake_stages["worst_case"] == [tree / "data" / "worst_case.json"]  # baseline only
     assert (tree / "data" / "montecarlo.json").exists()
     case = json.loads((tree / "data" / "case.json").read_text())
     assert case["case"] == "baseline" and case["fig3_trial"] == ["designed", "fast", 2]

@@ -164,3 +164,38 @@ def test_design_verdicts_on_their_numbers_are_the_design_rules(data):
         e["algorithm2"]["certificate"]["min_slack"] = slack
         e.pop("exact_certificate", None)
         assert claims.certificate_verdict(slack) == claims.invariant_set_certified(e).verdict
+
+
+def _worst(naive_X: dict, designed_C: int = 0, starts: int = 10) -> dict:
+    """A worst_case.json with W = I's starts that leave X per (tuning, reading), and
+    ``designed_C`` of W*'s searches that leave C."""
+    rows = []
+    for rule in ("designed", "naive"):
+        for tuning in ("fast", "slow"):
+            for reading in claims.WORST_READINGS:
+                n = naive_X.get((tuning, reading), 0) if rule == "naive" else 0
+                c = designed_C if (rule, tuning, reading) == ("designed", "fast", "fixed") else n
+                rows.append({"controller": rule, "tuning": tuning, "reading": reading,
+                             "starts": starts, "witness_X": n, "witness_C": c,
+                             "steps": 100})
+    return {"rows": rows}
+
+
+def test_worst_case_verdicts(data):
+    """W = I: reproduced when a realization leaves X from every start of both tunings
+    (the fixed reading), partly from some, not from none; W*: reproduced with the
+    certificate and no search that leaves C, not reproduced with one."""
+    design, _ = data
+    every = {("fast", "fixed"): 10, ("slow", "fixed"): 10}
+    some = {("fast", "fixed"): 7, ("slow", "varying"): 10}
+    assert claims.naive_rule_worst_case(_worst(every)).verdict == "reproduced"
+    assert claims.naive_rule_worst_case(_worst(some)).verdict == "partly"
+    assert claims.naive_rule_worst_case(_worst(some), "varying").verdict == "partly"
+    assert claims.naive_rule_worst_case(_worst({})).verdict == "not reproduced"
+    assert "7/10 (fast), 0/10 (slow)" in claims.naive_rule_worst_case(_worst(some)).measurement
+    assert claims.designed_rule_worst_case(design, _worst({})).verdict == "reproduced"
+    assert claims.designed_rule_worst_case(design, _worst({}, 1)).verdict == "not reproduced"
+    broken = copy.deepcopy(design)
+    broken["algorithm2"]["certificate"]["min_slack"] = -1e-3
+    assert claims.designed_rule_worst_case(broken, _worst({})).verdict == "not reproduced"
+    assert claims.worst_case_claims(design, None) == []

@@ -197,3 +197,24 @@ def test_unknown_selected_trial_is_refused(runs, design, tmp_path):
     with pytest.raises(ValueError, match="not in runs"):
         write_recording(tmp_path / "x.rrd", runs, *phase_plane(design.X_rci, design.C),
                         selected=("designed", "slow", 3))
+
+
+def test_the_worst_case_is_drawn_with_its_witness_plant(runs, design, tmp_path):
+    """Given the worst case, each rule's phase view also shows its worst-case strips, and
+    the witness's plant per step (scaled to the box) gets its own time-series view."""
+    from softland.study.recording import Witness
+
+    worst = {k: v[:2] for k, v in runs.items()}  # any trajectories: the layout is tested
+    tr = runs[("naive", "fast")][0]
+    scaled = {n: np.linspace(0.0, 1.0, tr.steps) for n in ("m", "b", "k_a", "k_e")}
+    path = tmp_path / "w.rrd"
+    write_recording(path, runs, *phase_plane(design.X_rci, design.C), selected=SELECTED,
+                    worst=worst, witness=Witness("(naive, fast, start 0)", tr, scaled))
+    for (rule, tuning), trajs in worst.items():
+        strips = read_static(path, f"phase/{rule}/{tuning}/worst", "LineStrips2D:strips")
+        assert len(strips) == len(trajs)
+    series = read_series(path)
+    for n, values in scaled.items():
+        np.testing.assert_allclose(series[f"worst_case/plant/{n}"].values, values)
+    (v,) = [v for v in views(read_blueprint(path)["root"]) if v["origin"] == "/worst_case"]
+    assert v["class"] == "TimeSeries" and "(naive, fast, start 0)" in v["name"]

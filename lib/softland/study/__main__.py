@@ -9,6 +9,8 @@ Commands (each is the ``main`` of one module; ``--help`` after a command lists i
   ``figures/data/atlas.json``; see ``softland.study.cases``);
 - ``report``: ``paper/report.md`` and the README's generated blocks from ``figures/data``;
 - ``bench``: the timings into ``figures/data/bench.json`` (``nox -s bench``);
+- ``search-bench``: the worst-case search against uniform sampling and psy-taliro into
+  ``figures/data/search_bench.json`` (``nox -s bench``, ``softland.study.search_bench``);
 - ``baselines``: the four controllers' paired Monte Carlo into
   ``figures/data/baselines.json`` (``softland.study.baselines``);
 - ``atlas``: the claim atlas into ``figures/data/atlas.json`` (``nox -s atlas``).
@@ -28,7 +30,8 @@ import sys
 COMMANDS = {"design": "softland.study.design", "pipeline": "softland.study.pipeline",
             "report": "softland.study.report", "bench": "softland.study.benchmark",
             "atlas": "softland.study.atlas",
-            "baselines": "softland.study.baselines"}
+            "baselines": "softland.study.baselines",
+            "search-bench": "softland.study.search_bench"}
 
 
 def main(argv: list[str] | None = None) -> None:

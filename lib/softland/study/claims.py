@@ -163,6 +163,59 @@ def sign_flips_often(design: dict, runs: Runs) -> Claim:
                  verdict)
 
 
+#: The readings of "every trajectory" a worst-case claim names, in the report's words.
+WORST_READINGS = {"fixed": "one plant per trial", "varying": "a plant per step in the box",
+                  "cover": "the cover's vertex systems per step"}
+
+
+def _wc(wc: dict, rule: str, tuning: str, reading: str) -> dict:
+    return next(r for r in wc["rows"] if r["controller"] == rule and r["tuning"] == tuning
+                and r["reading"] == reading)
+
+
+def designed_rule_worst_case(design: dict, wc: dict) -> Claim:
+    """Fig. 2(a) in the worst case: with W* no trajectory leaves X under any realization.
+    Proven by the certificate (Prop. 4) for every realization sequence of the cover, and
+    unfalsified by the worst-case search (:mod:`softland.study.worst_case`) under every
+    reading; a witness would contradict the certificate: 'not reproduced'."""
+    rows = [r for r in wc["rows"] if r["controller"] == "designed"]
+    left_C = sum(r["witness_C"] for r in rows)
+    steps = sum(r["steps"] for r in rows)
+    certified = design["algorithm2"]["certificate"]["min_slack"] >= 0
+    verdict = REPRODUCED if certified and left_C == 0 else NOT_REPRODUCED
+    return Claim("with W* no trajectory violates the constraints, in the worst case",
+                 "Fig. 2(a)", f"certificate {'holds' if certified else 'fails'}; the search "
+                 f"found no realization that leaves C from any of {rows[0]['starts']} starts "
+                 f"under any of {len(WORST_READINGS)} readings ({steps} steps simulated)"
+                 if left_C == 0 else f"{left_C} searches left C", verdict)
+
+
+def naive_rule_worst_case(wc: dict, reading: str = "fixed") -> Claim:
+    """Fig. 2(b) in the worst case: with W = I every trajectory violates the constraints,
+    read as "from every start some realization of ``reading`` drives it out of X":
+    reproduced when a witness exists from every start of both tunings, partly from some."""
+    rows = [_wc(wc, "naive", t, reading) for t in TUNINGS]
+    found = [f"{r['witness_X']}/{r['starts']}" for r in rows]
+    others = "; ".join(
+        f"{WORST_READINGS[g]}: " + ", ".join(f"{_wc(wc, 'naive', t, g)['witness_X']}/"
+                                             f"{_wc(wc, 'naive', t, g)['starts']}"
+                                             for t in TUNINGS)
+        for g in WORST_READINGS if g != reading)
+    return Claim("with W = I every trajectory violates the constraints, in the worst case",
+                 "Fig. 2(b)", f"starts from which a realization ({WORST_READINGS[reading]}) "
+                 f"leaves X: {found[0]} (fast), {found[1]} (slow); {others}",
+                 count_verdict(sum(r["witness_X"] for r in rows),
+                               sum(r["starts"] for r in rows)))
+
+
+def worst_case_claims(design: dict, wc: dict | None) -> list[Claim]:
+    """The two claims about every trajectory, judged in the worst case (none without
+    ``worst_case.json``)."""
+    if wc is None:
+        return []
+    return [designed_rule_worst_case(design, wc), naive_rule_worst_case(wc)]
+
+
 def all_claims(design: dict, mc: dict) -> list[Claim]:
     """Every claim, in the order of the report's claims table, from ``design.json`` and
     ``montecarlo.json``'s fixed-realization runs."""

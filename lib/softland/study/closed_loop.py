@@ -19,7 +19,8 @@ from softland.simulation import Trajectory, margin, simulate
 from softland.study.case_study import CaseStudy
 from softland.study.vehicle import discrete_model, sample_parameters
 
-__all__ = ["controller", "in_target", "initial_states", "margin", "simulate_vehicle"]
+__all__ = ["controller", "in_target", "initial_states", "margin", "simulate_vehicle",
+           "velocity_interval"]
 
 
 def in_target(case: CaseStudy, x: np.ndarray) -> bool:
@@ -70,6 +71,18 @@ def simulate_vehicle(ctrl: QuantizedController, case: CaseStudy, X: Polytope, C:
                     dt=case.dt, record=plant.params, warm_start=warm_start)
 
 
+def velocity_interval(C: Polytope, y0: float) -> tuple[float, float] | None:
+    """C's velocities at position y0 with the filter at rest: the interval [v_lo, v_hi] of
+    {v : (y0, v, 0) in C}, or None where that slice is empty or a point."""
+    # C at (y0, ., 0) is the interval {v : a_v v <= b - a_y y0}.
+    a_v, r = C.A[:, 1], C.b - C.A[:, 0] * y0
+    if np.any(r[a_v == 0.0] < 0.0):
+        return None
+    v_hi = np.min(r[a_v > 0] / a_v[a_v > 0])
+    v_lo = np.max(r[a_v < 0] / a_v[a_v < 0])
+    return None if v_hi <= v_lo else (float(v_lo), float(v_hi))
+
+
 def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count: int,
                    max_draws: int = 100_000, inset: float = 1e-3) -> np.ndarray:
     """States of C far from the target, for the Monte Carlo.
@@ -90,14 +103,10 @@ def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count
         if len(out) == count:
             return np.array(out)
         y0 = rng.uniform(lo_y, hi_y)
-        # C at (y0, ., 0) is the interval {v : a_v v <= b - a_y y0}.
-        a_v, r = C.A[:, 1], C.b - C.A[:, 0] * y0
-        if np.any(r[a_v == 0.0] < 0.0):
+        interval = velocity_interval(C, y0)
+        if interval is None:
             continue
-        v_hi = np.min(r[a_v > 0] / a_v[a_v > 0])
-        v_lo = np.max(r[a_v < 0] / a_v[a_v < 0])
-        if v_hi <= v_lo:
-            continue
+        v_lo, v_hi = interval
         d = v_hi - v_lo
         if lo_f == hi_f:  # a point: draw anyway, so every trial consumes the same draws
             rng.random()

@@ -3,7 +3,8 @@
 ``python -m softland.study.pipeline`` writes, for the baseline case,
 ``figures/data/design.json`` (cached by hash), ``figures/data/montecarlo.json``,
 ``figures/data/trajectories.npz`` (the arrays the Fig. 2/3 notebooks plot),
-and ``figures/closed_loop.rrd``. (The one-factor sensitivity sweep is the claim atlas's
+``figures/data/worst_case.json`` (the falsifier on both rules, cached by hash;
+:mod:`softland.study.worst_case`) and ``figures/closed_loop.rrd``. (The one-factor sensitivity sweep is the claim atlas's
 named rows, :func:`softland.study.atlas.named_rows`.)
 
 ``--case paper_like`` (or ``SOFTLAND_CASE=paper_like``; see :mod:`softland.study.cases`)
@@ -31,7 +32,7 @@ import numpy as np
 
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
-from softland.study import paths, violations
+from softland.study import paths, violations, worst_case
 from softland.study.cases import CaseNotAvailableError, flip_fractions, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
@@ -118,8 +119,12 @@ def main(argv: list[str] | None = None) -> None:
         violations.summary(shown, case.X, case.visible_violation), indent=1) + "\n")
     fig3 = chosen.fig3_trial(shown)
     if chosen.name == "baseline":
+        # The worst case at the baseline only (minutes; the atlas's cases do not draw it).
+        wc = worst_case.write(files.DATA / "worst_case.json", design, case, force=args.force)
+        worst = worst_case.replay(design, case, wc, "varying")
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
-                        selected=fig3)
+                        selected=fig3, worst=worst,
+                        witness=worst_case.shown_witness(wc, worst))
     rule, tuning, trial = fig3
     flips = flip_fractions(shown[(rule, tuning)])
     files.CASE.write_text(json.dumps({**chosen.to_json(), "fig3_trial": list(fig3),

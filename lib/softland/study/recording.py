@@ -20,6 +20,10 @@ and ``step``, the sample index k)::
                                                   pair's trials still running (worst trial)
     margins/selected/{X,C}                        the margins of the selected trial
     margins/zero                                  the zero line: below it, the state left
+    phase/{rule}/{tuning}/worst                   the worst case: each start under the plants
+                                                  the adversary chose (static strips, if given)
+    worst_case/plant/{m,b,k_a,k_e}                one witness's plant per step, each parameter
+                                                  scaled to its interval (0 lower, 1 upper)
     key                                           colour key of the dashboard (markdown)
 
 The blueprint stored with the recording (a separate blueprint store with the same
@@ -54,6 +58,11 @@ COLOR_NAMES = {("designed", "fast"): "red", ("naive", "fast"): "orange",
                ("designed", "slow"): "blue", ("naive", "slow"): "cyan"}
 SET_COLORS = {"X": (200, 200, 200), "C": (120, 200, 120)}
 OUTSIDE_COLORS = {"C": (255, 235, 0), "X": (255, 0, 255)}
+#: The worst-case trajectories: white-ish, thin, over the Monte Carlo's colours.
+WORST_COLOR = (235, 235, 235)
+#: The witness's parameters per step: one colour each.
+PLANT_COLORS = {"m": (255, 120, 120), "b": (150, 150, 150), "k_a": (120, 200, 255),
+                "k_e": (255, 210, 90)}
 INPUT_COLORS = {"u": (80, 160, 255), "q": (255, 150, 40)}  # Fig. 3: tab:blue, tab:orange
 ACTUATORS = {"a": (1, "pneumatic"), "e": (0, "electric")}  # column of u, q; Fig. 3 order
 #: The 2D view keeps one unit of both axes the same length on screen; positions span
@@ -101,7 +110,8 @@ def _pair_label(rule: str, tuning: str) -> str:
     return f"{rule}, {tuning}"
 
 
-def _key(runs: dict[tuple[str, str], list[Trajectory]], selected: tuple[str, str, int]) -> str:
+def _key(runs: dict[tuple[str, str], list[Trajectory]], selected: tuple[str, str, int],
+         witness: Witness | None = None) -> str:
     """Markdown colour key of the dashboard."""
     rows = "\n".join(
         f"| {COLOR_NAMES[k]} | {k[0]} | {k[1]} | {len(v)} | "
@@ -116,11 +126,24 @@ def _key(runs: dict[tuple[str, str], list[Trajectory]], selected: tuple[str, str
         f"is drawn {VELOCITY_SCALE:g}x (display only). Margins: per pair, the smallest over "
         "its trials still running (the worst trial at each time), to X thick, to C thin; "
         "white: the Fig. 3 trial's; below the zero line a state is outside. "
-        f"Fig. 3: {rule}, {tuning}, trial {trial}; time in seconds.")
+        f"Fig. 3: {rule}, {tuning}, trial {trial}; time in seconds."
+        + ("" if witness is None else
+           f"\n\nWorst case (light grey strips): every start under the plants the adversary "
+           f"chose against that rule; the plant view shows the witness {witness.label}, "
+           "each parameter scaled to its interval (0: lower bound, 1: upper)."))
+
+
+class Witness(NamedTuple):
+    """The witness whose plant per step the dashboard plots: its label, its trajectory
+    and its parameters per step, scaled to the box (0 lower bound, 1 upper)."""
+
+    label: str
+    trajectory: Trajectory
+    scaled: dict[str, np.ndarray]
 
 
 def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
-              selected: tuple[str, str, int]) -> rrb.Blueprint:
+              selected: tuple[str, str, int], witness: Witness | None = None) -> rrb.Blueprint:
     """The blueprint of the recording: phase planes, Fig. 3 and the margins.
 
     Parameters
@@ -165,10 +188,17 @@ def dashboard(runs: dict[tuple[str, str], list[Trajectory]],
         # Eleven lines: the key view names the colours; a legend would cover the zero line.
         plot_legend=rrb.PlotLegend(visible=False))
     key = rrb.TextDocumentView(name="key", origin="/key")
+    right = [*inputs, key]
+    if witness is not None:
+        right.insert(2, rrb.TimeSeriesView(
+            name=f"worst case: the plant per step of the witness {witness.label} (0 lower "
+                 "bound, 1 upper)", origin="/worst_case",
+            axis_y=rrb.ScalarAxis(range=(-0.1, 1.1)),
+            plot_legend=rrb.PlotLegend(corner="RightBottom")))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(rrb.Horizontal(*phase), margins, row_shares=[3, 2]),
-            rrb.Vertical(*inputs, key, row_shares=[2, 2, 1]),
+            rrb.Vertical(*right, row_shares=[2, 2, 2, 1] if witness else [2, 2, 1]),
             column_shares=[3, 2]),
         rrb.TimePanel(timeline=TIMELINE, state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
@@ -201,7 +231,9 @@ def _log_axes(rec: rr.RecordingStream) -> None:
 
 def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
                     X_proj: Polytope, C_proj: Polytope,
-                    selected: tuple[str, str, int]) -> None:
+                    selected: tuple[str, str, int],
+                    worst: dict[tuple[str, str], list[Trajectory]] | None = None,
+                    witness: Witness | None = None) -> None:
     """Write the trials of ``runs`` and the dashboard blueprint to an .rrd file.
 
     Parameters
@@ -214,6 +246,10 @@ def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
         X (or X_rci) and C projected onto (position, velocity).
     selected
         (rule, tuning, trial index) of the trial of Fig. 3.
+    worst, witness
+        The worst case (:func:`softland.study.worst_case.replay`): (rule, tuning) -> the
+        trajectories under the adversary's plants, drawn in the phase planes; and one
+        witness whose plant per step gets a view of its own.
     """
     rule_s, tuning_s, trial_s = selected
     if not 0 <= trial_s < len(runs[(rule_s, tuning_s)]):
@@ -221,10 +257,18 @@ def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=RECORDING_ID)
-    rec.save(str(path), default_blueprint=dashboard(runs, selected))
+    rec.save(str(path), default_blueprint=dashboard(runs, selected, witness))
     # The small views first: the viewer shows the key and Fig. 3 while the rest arrives.
-    rec.log("key", rr.TextDocument(_key(runs, selected), media_type=rr.MediaType.MARKDOWN),
-            static=True)
+    rec.log("key", rr.TextDocument(_key(runs, selected, witness),
+                                   media_type=rr.MediaType.MARKDOWN), static=True)
+    if witness is not None:
+        for name, values in witness.scaled.items():
+            entity = f"worst_case/plant/{name}"
+            rec.log(entity, rr.SeriesLines(colors=[PLANT_COLORS[name]], widths=[1.5],
+                                           names=[name], interpolation_mode="StepAfter"),
+                    static=True)
+            rec.send_columns(entity, indexes=_times(len(values), witness.trajectory.dt),
+                             columns=rr.Scalars.columns(scalars=values))
     traj = runs[(rule_s, tuning_s)][trial_s]
     for a, (j, _) in ACTUATORS.items():
         for kind, values in (("u", traj.u[:, j]), ("q", traj.q[:, j])):
@@ -263,6 +307,13 @@ def write_recording(path: Path, runs: dict[tuple[str, str], list[Trajectory]],
                 rec.log(f"phase/{rule}/{tuning}/outside_{s}", rr.Points2D(
                     outside, colors=[OUTSIDE_COLORS[s]], radii=rr.Radius.ui_points(2.5)),
                     static=True)
+
+    for (rule, tuning), trajectories in (worst or {}).items():
+        rec.log(f"phase/{rule}/{tuning}/worst", rr.LineStrips2D(
+            [t.x[:, :2] for t in trajectories], colors=[WORST_COLOR],
+            radii=rr.Radius.ui_points(0.4),
+            labels=[f"worst case {_pair_label(rule, tuning)}, start {i}"
+                    for i in range(len(trajectories))], show_labels=False), static=True)
 
     t_max = max(len(t.x) for v in runs.values() for t in v)
     rec.log("margins/zero", rr.SeriesLines(colors=[(255, 255, 255)], widths=[1.0],

@@ -16,6 +16,8 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
+
 from softland.study import claims, paths
 from softland.study.atlas import readings_map
 from softland.study.paths import CASES as CASE_NAMES
@@ -42,7 +44,8 @@ PAPER_CAPTIONS = {
             "pneumatic and electric actuators.",
 }
 
-FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case")
+FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case",
+         "worst_case")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -244,6 +247,62 @@ def _unlanded(unlanded: list[dict] | None) -> list[str]:
             + (": a limit cycle of the rounding around the target, not a departure from it; "
                "its missing landing is what the landed counts compare." if cycle else "."))
     return ["", *out]
+
+
+def _worst_case(wc: dict | None, d: dict, mc: dict) -> str:
+    """The worst-case table, the plants of W = I's witnesses, their share of the box."""
+    if wc is None:
+        return "(`figures/data/worst_case.json` not written yet: run `nox -s figures`)"
+    dt, names = d["parameters"]["dt"], ("m", "b", "k_a", "k_e")
+    rows = []
+    for r in wc["rows"]:
+        exit_s = (f"{r['earliest_exit_X_step'] * dt:g}" if r["earliest_exit_X_step"]
+                  is not None else "–")
+        far = (f"{_num(r['worst_position_m'])} m / {_num(r['worst_velocity_m_per_s'])} m/s"
+               if r["witness_X"] else "–")
+        rows.append([_RULE_NAMES[r["controller"]], r["tuning"],
+                     claims.WORST_READINGS[r["reading"]], f"{r['witness_X']}/{r['starts']}",
+                     f"{r['witness_C']}/{r['starts']}", exit_s, far,
+                     f"{r['min_margin_C']:.2g}", f"{r['steps']:,}"])
+    out = [_table(["rule", "tuning", "reading", "starts with a witness outside X",
+                   "outside C", "earliest exit [s]", "farthest outside X at the exit",
+                   "least margin to C", "steps simulated"], rows)]
+    fixed = [r for r in wc["rows"] if r["controller"] == "naive" and r["reading"] == "fixed"]
+    plants = [w["parameters"][0] for r in fixed for w in r["witnesses"]
+              if w is not None and w["exit_X_step"] is not None]
+    if plants:
+        lo = [iv[0] for iv in wc["box"]]
+        hi = [iv[1] for iv in wc["box"]]
+        at = [f"{n} at its {'upper' if sum(p[i] == hi[i] for p in plants) >= len(plants) / 2 else 'lower'}"
+              f" bound in {max(sum(p[i] == hi[i] for p in plants), sum(p[i] == lo[i] for p in plants))}"
+              for i, n in enumerate(names)]
+        out.append(f"The {len(plants)} plants of W = I's fixed-reading witnesses: "
+                   + ", ".join(at) + f" (box: {_box(wc['box'])}).")
+    shares = wc.get("shares")
+    if shares:
+        for tuning, sh in shares.items():
+            vals = [x for x in sh["share"]]
+            mc_row = _run(mc["runs"], "naive", tuning)
+            out.append(
+                f"Share of the box whose fixed plant drives W = I ({tuning}) out of X, from "
+                f"the first {len(vals)} starts ({sh['points']} Sobol points each): median "
+                f"{np.median(vals):.1%}, largest {max(vals):.1%}; a uniform draw per trial "
+                f"therefore expects about {np.mean(vals) * mc_row['trials']:.1f} violations "
+                f"in the Monte Carlo's {mc_row['trials']} trials, which saw "
+                f"{mc_row['violated_X']}.")
+    return "\n\n".join(out)
+
+
+_RULE_NAMES = {"designed": "W*", "naive": "W = I"}
+
+
+def _num(v) -> str:
+    return "–" if v is None else f"{v:.3g}"
+
+
+def _box(box) -> str:
+    return ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, (lo, hi) in zip(("m", "b", "k_a", "k_e"),
+                                                                       box))
 
 
 def _fig3(d: dict, mc: dict, case: dict | None = None) -> str:
@@ -1031,7 +1090,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
-    found = claims.all_claims(d, mc)
+    found = claims.all_claims(d, mc) + claims.worst_case_claims(d, files.get("worst_case"))
     values = {
         "summary": claims.summary(found),
         "cover_systems": str(len(d["vertex_systems"])),
@@ -1041,6 +1100,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "invariant_set": _invariant_set(d),
         "closed_loop": _closed_loop(mc, files.get("unlanded")),
         "fig3": _fig3(d, mc, files.get("case")),
+        "worst_case": _worst_case(files.get("worst_case"), d, mc),
         "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
@@ -1067,7 +1127,8 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
     files = data if isinstance(data, dict) else load(data)
     d, mc, sessions = files["design"], files["montecarlo"], files["sessions"]
     blocks = {
-        "claims": claims.summary(claims.all_claims(d, mc)) + "\n\n" + _atlas_summary(
+        "claims": claims.summary(claims.all_claims(d, mc) + claims.worst_case_claims(
+            d, files.get("worst_case"))) + "\n\n" + _atlas_summary(
             files.get("atlas"), "paper/report.md#the-claim-atlas") if d and mc
         else "(no results yet)",
         "session timings": sessions_table(sessions, README_SESSIONS) if sessions

@@ -17,14 +17,18 @@ budgets (:data:`SEARCH`) are fixed here, before any result was looked at, and re
 
 from __future__ import annotations
 
+import itertools
+import json
+import logging
 import time
+from pathlib import Path
 
 import numpy as np
 
 from softland.falsify import Falsifier, PlantFamily, SearchResult
 from softland.mpc import QuantizedMPC
 from softland.rounding import RoundingRule
-from softland.study import violations
+from softland.study import provenance, violations
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import controller, in_target, initial_states
 from softland.study.design import Design
@@ -41,6 +45,9 @@ SEARCH = {
     "cover": ({"width": 1, "depth": 0}, {"width": 4, "depth": 0}),
 }
 READINGS = tuple(SEARCH)
+#: How the share of the box that breaks W = I is estimated: at the first ``starts``
+#: starts, the fraction of ``points`` scrambled Sobol points whose fixed plant leaves X.
+SHARE = {"starts": 10, "points": 256, "seed": 0}
 
 
 def box_family(case: CaseStudy) -> PlantFamily:
@@ -71,25 +78,27 @@ def search_start(f: dict[str, Falsifier], x0: np.ndarray) -> dict[str, SearchRes
     fixed = f["fixed"].fixed(x0, **SEARCH["fixed"])
     out["fixed"] = fixed
     for reading in ("varying", "cover"):
-        results = [f[reading].varying(x0, **opts) for opts in SEARCH[reading]]
-        if reading == "varying":
-            results.append(fixed)  # a constant sequence is a time-varying one
+        own = [f[reading].varying(x0, **opts) for opts in SEARCH[reading]]
+        # A constant sequence is a time-varying one: the fixed search's witness counts
+        # (its steps are the fixed reading's, not counted again).
+        results = own + [fixed] if reading == "varying" else own
         best = min(results, key=_rank)
-        steps = sum(r.steps for r in results)
+        steps = sum(r.steps for r in own)
         out[reading] = SearchResult(best.start, reading, best.witness, steps,
-                                    sum(r.trials for r in results),
+                                    sum(r.trials for r in own),
                                     min(r.min_margin_X for r in results),
                                     min(r.min_margin_C for r in results), best.found_at_step,
                                     {r.witness.method if r.witness else f"search {i}": r.steps
-                                     for i, r in enumerate(results)})
+                                     for i, r in enumerate(results)}, best.parameters,
+                                    best.path)
     return out
 
 
 def _rank(r: SearchResult) -> tuple:
     w = r.witness
     if w is None:
-        return (2, r.min_margin_X)
-    return (0 if w.exit_X_step is not None else 1, w.worst_margin_X)
+        return (2, r.min_margin_C, r.min_margin_X)
+    return (0 if w.exit_X_step is not None else 1, w.worst_margin_X, 0.0)
 
 
 def run(design: Design, case: CaseStudy, trials: int | None = None,
@@ -109,11 +118,30 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
                 results = [s[reading] for s in per_start]
                 rows.append(summary(rule, tuning, reading, results, case, design,
                                     seconds / len(READINGS)))
+    shares = {}
+    if "naive" in rules:
+        for tuning in TUNINGS:
+            f = falsifiers(design, case, "naive", tuning)["fixed"]
+            got = [f.share(x0, SHARE["points"], SHARE["seed"]) for x0 in x0s[:SHARE["starts"]]]
+            shares[tuning] = {"points": SHARE["points"], "share": [g[0] for g in got],
+                              "steps": sum(g[1] for g in got)}
     return {"seed": case.seed, "starts": trials, "max_steps": case.max_steps,
+            "box": [list(v) for v in case.intervals.values()],
             "search": {k: v if isinstance(v, dict) else list(v) for k, v in SEARCH.items()},
-            "exit_tolerance": next(iter(falsifiers(design, case, rules[0], TUNINGS[0])
-                                        .values())).eps,
-            "rows": rows}
+            "share_settings": SHARE, "exit_tolerance": f.eps if shares else None,
+            "rows": rows, "shares": shares}
+
+
+def _closest(r: SearchResult, reading: str) -> dict[str, object]:
+    """The adversary's best trajectory from one start, witness or not: one parameter row
+    (a fixed plant), or the candidates' indices per step (``systems`` for the cover,
+    ``candidates`` into the box's corners)."""
+    out: dict[str, object] = {"start": r.start.tolist()}
+    if r.path is None:
+        out["parameters"] = np.atleast_2d(r.parameters).tolist()
+    else:
+        out["systems" if reading == "cover" else "candidates"] = list(r.path)
+    return {**out, "min_margin_X": r.min_margin_X, "min_margin_C": r.min_margin_C}
 
 
 def summary(rule: str, tuning: str, reading: str, results: list[SearchResult],
@@ -138,6 +166,7 @@ def summary(rule: str, tuning: str, reading: str, results: list[SearchResult],
         "steps_to_first_witness": _to_first(results),
         "witnesses": [r.witness.to_json() if r.witness is not None else None
                       for r in results],
+        "closest": [_closest(r, reading) for r in results],
     }
 
 
@@ -150,3 +179,79 @@ def _to_first(results: list[SearchResult]) -> int | None:
             return total + (r.found_at_step or r.steps)
         total += r.steps
     return None
+
+
+log = logging.getLogger(__name__)
+
+
+def input_hash(design: Design, case: CaseStudy) -> str:
+    """Hash of what ``worst_case.json`` depends on: the design's own input hash, the case's
+    parameters (online ones too: tunings, starts, step limit), the budgets and the code."""
+    return provenance.digest({"design": design.raw["input_hash"], "case": case.parameters(),
+                              "search": SEARCH, "share": SHARE,
+                              "code": provenance.code_version([__name__])})[:16]
+
+
+def write(path: Path, design: Design, case: CaseStudy, force: bool = False) -> dict:
+    """``worst_case.json`` at ``path``, recomputed unless its input hash is current."""
+    path, key = Path(path), input_hash(design, case)
+    if not force and path.exists():
+        old = json.loads(path.read_text())
+        if old.get("input_hash") == key:
+            log.info("worst case cache hit: %s (hash %s)", path, key)
+            return old
+    t0 = time.perf_counter()
+    data = {"input_hash": key, **run(design, case)}
+    data["seconds"] = time.perf_counter() - t0
+    path.write_text(json.dumps(data, indent=1) + "\n")
+    log.info("wrote %s in %.0f s", path, data["seconds"])
+    return data
+
+
+def replay(design: Design, case: CaseStudy, wc: dict, reading: str = "varying"
+           ) -> dict[tuple[str, str], list]:
+    """(rule, tuning) -> the trials of ``worst_case.json`` re-simulated from their starts
+    under the adversary's plants: the witness where one was found, else the search's
+    closest approach to leaving C (what the worst-case Fig. 2 draws)."""
+    out = {}
+    for row in wc["rows"]:
+        if row["reading"] != reading:
+            continue
+        f = falsifiers(design, case, row["controller"], row["tuning"])[reading]
+        trajs = []
+        for w, c in zip(row["witnesses"], row["closest"]):
+            trajs.append(f.replay((w or c)["start"], realizations(f, w or c)))
+        out[(row["controller"], row["tuning"])] = trajs
+    return out
+
+
+def realizations(f: Falsifier, entry: dict) -> np.ndarray:
+    """The parameter rows of a witness or closest approach of ``worst_case.json``: its
+    ``parameters``, or its candidates' (``candidates``, ``systems``) looked up."""
+    for key in ("systems", "candidates"):
+        if key in entry:
+            return f.family.candidates[np.asarray(entry[key], dtype=int)]
+    return np.asarray(entry["parameters"], dtype=float)
+
+
+def shown_witness(wc: dict, worst: dict[tuple[str, str], list], reading: str = "varying"):
+    """The witness the recording plots its plant for, by a rule fixed before any was
+    seen: W = I, fast tuning, the per-step reading, the earliest exit of X (the first
+    start on a tie); None without one. Its parameters per step scaled to the box."""
+    from softland.study.recording import Witness
+
+    row = next(r for r in wc["rows"] if (r["controller"], r["tuning"], r["reading"])
+               == ("naive", "fast", reading))
+    found = [(w["exit_X_step"], i) for i, w in enumerate(row["witnesses"])
+             if w is not None and w["exit_X_step"] is not None]
+    if not found:
+        return None
+    _, i = min(found)
+    w, tr = row["witnesses"][i], worst[("naive", "fast")][i]
+    lo, hi = np.array(wc["box"], dtype=float).T
+    corners = np.array(list(itertools.product(*wc["box"])), dtype=float)
+    P = corners[w["candidates"]] if "candidates" in w else np.asarray(w["parameters"], float)
+    P = P[np.minimum(np.arange(tr.steps), len(P) - 1)]
+    scaled = (P - lo) / np.where(hi > lo, hi - lo, 1.0)
+    return Witness(f"(naive, fast, start {i}, exit at step {w['exit_X_step']})", tr,
+                   {n: scaled[:, j] for j, n in enumerate(("m", "b", "k_a", "k_e"))})
