@@ -1,11 +1,12 @@
 """CI: the figures session reproduced the committed numbers (all but the timings).
 
-Compares figures/data/{design,montecarlo,baselines}.json and every atlas case's
+Compares figures/data/{design,montecarlo,baselines,worst_case}.json and every atlas case's
 design.json and montecarlo.json as regenerated on this machine with
 the committed versions (git HEAD); keys that hold wall times are skipped, floats are
 compared to REL. Every difference is listed. The run fails if a difference touches a
 number the report's claims rest on (CLAIMS: W*, alpha*, Algorithm 1's choice, the
-certificate's sign, every Monte Carlo count); a difference elsewhere (say, a
+certificate's sign, every Monte Carlo count, the worst case's witness counts); a
+difference elsewhere (say, a
 facet count of C after Qhull's merging on a CPU that rounds differently) is printed
 for a person to judge but does not fail the run.
 """
@@ -20,14 +21,14 @@ from pathlib import Path
 
 #: The baseline's files, then each atlas case's (softland.study.paths.CASES).
 FILES = ["figures/data/design.json", "figures/data/montecarlo.json",
-         "figures/data/baselines.json",
+         "figures/data/baselines.json", "figures/data/worst_case.json",
          *(f"figures/data/{case}/{name}.json"
            for case in ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
            for name in ("design", "montecarlo"))]
 REL, ABS = 1e-6, 1e-9
 CLAIMS = ("W_star", "alpha", "max_wWw", "algorithm1_chosen_k", "contained", "min_slack_sign",
           "violated_X", "left_C", "reached_target", "fallback_steps", "corrected_steps",
-          "sign_flip_fraction", "design", "trials")
+          "sign_flip_fraction", "design", "trials", "witness_X", "witness_C", "repeated")
 
 
 def is_timing(key: str) -> bool:

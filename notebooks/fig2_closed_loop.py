@@ -295,7 +295,7 @@ print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
 # ## Fig. 2
 #
 # The trials of the Monte Carlo above over the projected $\mathcal{X}_{rci}$ and
-# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed, samples outside
+# $\mathcal{C}$; samples outside $\mathcal{X}$ are crossed (magenta), samples outside
 # $\mathcal{C}$ circled, and each title counts, per tuning, the trials that left either
 # (the counts of `montecarlo.json`, checked below). $\mathcal{C}$
 # lives in $(y, \dot y, x_q)$: a sample outside it can project inside the green region

@@ -185,8 +185,18 @@ class _Node:
     """A partial trajectory of the beam search: its controller, state, choices, and the
     best key and first exits (of X, of C) along it."""
 
-    __slots__ = ("ctrl", "x", "path", "key", "best", "min_X", "min_C", "exit_X", "exit_C",
-                 "done")
+    __slots__ = (
+        "best",
+        "ctrl",
+        "done",
+        "exit_C",
+        "exit_X",
+        "key",
+        "min_C",
+        "min_X",
+        "path",
+        "x",
+    )
 
     def __init__(self, ctrl, x, path, key, parent, mX, mC, done):
         self.ctrl, self.x, self.path, self.key, self.done = ctrl, x, path, key, done
@@ -370,9 +380,9 @@ class Falsifier:
             # A stable sort on the rank alone: ties keep the candidates' order.
             scored.sort(key=lambda s: s[0])
             beam = [_Node(node.ctrl if width == 1 else copy.copy(node.ctrl), x,
-                          node.path + [i], key, node, cX, cC, done)
+                          [*node.path, i], key, node, cX, cC, done)
                     for _, node, i, x, key, cX, cC, done in scored[:width]]
-            best = min([best] + beam, key=lambda nd: nd.best)
+            best = min([best, *beam], key=lambda nd: nd.best)
             if best.exit_X is not None:
                 break
         witness = None
@@ -401,8 +411,8 @@ class Falsifier:
                       self.family.lower, self.family.upper)
         budget, hits = [0, 0], 0
         for p in P:
-            A, B = self.family.model(p)
-            tr = self._rollout(x0, lambda k: (A, B), budget)
+            AB = self.family.model(p)
+            tr = self._rollout(x0, lambda k, AB=AB: AB, budget)
             hits += bool(tr.margin_X.min() < -self.eps)
         return hits / points, budget[0]
 
@@ -448,7 +458,7 @@ class Falsifier:
                        exit_C, float(tr.margin_X.min()), (exit_X, exit_C) == tuple(seen))
 
 
-class _Found(Exception):
+class _Found(Exception):  # noqa: N818 (control flow, not an error)
     """Raised inside the optimizer's objective at the first witness: the search is done."""
 
 

@@ -141,7 +141,7 @@ def test_verdicts_do_not_depend_on_the_order_of_the_searches(plant):
     """Each search resets the controller cold: the results per start are the same in
     either order (a warm start would carry the working set from one trial to the next)."""
     f = Falsifier(plant["ctrl"], gain_box(0.3, 1.1), X, plant["C"], STEPS)
-    starts = list(starts_in(plant["C"], 4, seed=2)) + [np.array([0.9, 0.9])]
+    starts = [*list(starts_in(plant["C"], 4, seed=2)), np.array([0.9, 0.9])]
     fwd = search(f, starts, "varying")
     bwd = search(f, starts[::-1], "varying")[::-1]
     for a, b in zip(fwd, bwd):

@@ -222,7 +222,8 @@ def test_implied_and_unmeetable_rows_are_decided_by_every_u_in_U(design, vehicle
 
 @pytest.mark.parametrize("kwargs, match", [
     (dict(N=0), "Tuning.N"), (dict(N=2.5), "Tuning.N"), (dict(N=True), "Tuning.N"),
-    (dict(Q=(-1.0,)), "Tuning.Q must be positive semidefinite"), (dict(R=(0.0,)), "Tuning.R must be positive definite"),
+    (dict(Q=(-1.0,)), "Tuning.Q must be positive semidefinite"),
+    (dict(R=(0.0,)), "Tuning.R must be positive definite"),
     (dict(R=(np.nan,)), "Tuning.R must be finite"), (dict(Q=()), "Tuning.Q must be a non-empty"),
     (dict(Q="ab"), "Tuning.Q must be numbers"),
 ])

@@ -7,8 +7,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from softland import (InfeasibleStateError, Polytope, QuantizedController, RoundingRule,
-                      StepResult, simulate)
+from softland import (
+    InfeasibleStateError,
+    Polytope,
+    QuantizedController,
+    RoundingRule,
+    StepResult,
+    simulate,
+)
 
 Q = np.array([[-1.0], [-0.5], [0.0], [0.5], [1.0]])
 
@@ -34,8 +40,8 @@ class Proportional:
 def test_trajectory_follows_the_given_plant_and_rounding(x0, a, steps):
     """x_{k+1} = a x_k + q_k with q_k = q(u_k) exactly; the error w = u - q (8)."""
     rule = RoundingRule(Q, np.eye(1))
-    tr = simulate(QuantizedController(Proportional(0.8), rule), [x0], lambda k: (np.array([[a]]), np.eye(1)),
-                  steps)
+    tr = simulate(QuantizedController(Proportional(0.8), rule), [x0],
+                  lambda k: (np.array([[a]]), np.eye(1)), steps)
     assert tr.steps == steps and len(tr.x) == steps + 1
     np.testing.assert_allclose(tr.x[1:], a * tr.x[:-1] + tr.q, rtol=0, atol=0)
     np.testing.assert_array_equal(tr.q, rule(tr.u))
@@ -51,8 +57,8 @@ def test_time_varying_plant_is_called_once_per_step_in_order():
         seen.append(k)
         return np.array([[1.0 if k % 2 else 0.5]]), np.eye(1)
 
-    tr = simulate(QuantizedController(Proportional(0.5), RoundingRule(Q, np.eye(1))), [2.0], plant, 6,
-                  record=lambda k: np.array([k, 1.0 if k % 2 else 0.5]))
+    tr = simulate(QuantizedController(Proportional(0.5), RoundingRule(Q, np.eye(1))),
+                  [2.0], plant, 6, record=lambda k: np.array([k, 1.0 if k % 2 else 0.5]))
     assert seen == list(range(6))
     np.testing.assert_array_equal(tr.params[:, 0], np.arange(6))
     np.testing.assert_allclose(tr.x[1:, 0], tr.params[:, 1] * tr.x[:-1, 0] + tr.q[:, 0])
@@ -60,11 +66,13 @@ def test_time_varying_plant_is_called_once_per_step_in_order():
 
 def test_stop_rule_ends_the_trial_and_is_checked_at_x0():
     ctrl = Proportional(1.0)
-    tr = simulate(QuantizedController(ctrl, RoundingRule(Q, np.eye(1))), [3.0], lambda k: (np.eye(1), np.eye(1)),
-                  100, stop=lambda x: abs(x[0]) <= 0.5)
+    tr = simulate(QuantizedController(ctrl, RoundingRule(Q, np.eye(1))),
+                  [3.0], lambda k: (np.eye(1), np.eye(1)), 100,
+                  stop=lambda x: abs(x[0]) <= 0.5)
     assert tr.reached_target and abs(tr.x[-1, 0]) <= 0.5 and np.all(np.abs(tr.x[:-1, 0]) > 0.5)
-    tr0 = simulate(QuantizedController(ctrl, RoundingRule(Q, np.eye(1))), [0.1], lambda k: (np.eye(1), np.eye(1)),
-                   100, stop=lambda x: abs(x[0]) <= 0.5)
+    tr0 = simulate(QuantizedController(ctrl, RoundingRule(Q, np.eye(1))),
+                   [0.1], lambda k: (np.eye(1), np.eye(1)), 100,
+                   stop=lambda x: abs(x[0]) <= 0.5)
     assert tr0.reached_target and tr0.steps == 0
 
 

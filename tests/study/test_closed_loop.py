@@ -14,8 +14,7 @@ from hypothesis import strategies as st
 
 from softland.mpc import InfeasibleStateError, QuantizedMPC
 from softland.rounding import RoundingRule
-from softland.study.closed_loop import initial_states, margin
-from softland.study.closed_loop import controller
+from softland.study.closed_loop import controller, initial_states, margin
 from softland.study.closed_loop import simulate_vehicle as simulate
 from softland.study.design import load_design
 from softland.study.montecarlo import rule_error_sets, run

@@ -186,7 +186,7 @@ def designed_rule_worst_case(design: dict, wc: dict) -> Claim:
     return Claim("with W* no trajectory violates the constraints, in the worst case",
                  "Fig. 2(a)", f"certificate {'holds' if certified else 'fails'}; the search "
                  f"found no realization that leaves C from any of {rows[0]['starts']} starts "
-                 f"under any of {len(WORST_READINGS)} readings ({steps} steps simulated)"
+                 f"under any of {len(WORST_READINGS)} readings ({steps:,} steps simulated)"
                  if left_C == 0 else f"{left_C} searches left C", verdict)
 
 

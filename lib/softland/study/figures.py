@@ -50,7 +50,7 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
     with arrays ``x``, ``margin_X`` and ``margin_C``); samples outside X are marked with
-    crosses, samples outside C with open circles, and each panel's title counts, per
+    magenta crosses, samples outside C with open black circles, and each panel's title counts, per
     tuning, the trials that left X and C (:func:`fig2_counts`). The legend sits below the
     panels, off the data (inside, it covered the wedge of X outside C, where the
     trajectories that leave C go). The default axes are the baseline's;
@@ -65,13 +65,18 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
                 x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
                         label=label if i == 0 else None)
-                for field, style, name in (("margin_C", "o", "outside C"),
-                                           ("margin_X", "x", "outside X")):
+                # Outside X is outside C too (C is in X): the cross is drawn larger, in
+                # magenta and on top, or the circle around the same sample hides it.
+                for field, style, name in (("margin_C", dict(marker="o", ms=4, color="k"),
+                                            "outside C"),
+                                           ("margin_X", dict(marker="x", ms=8, mew=1.6,
+                                                             color="m", zorder=5),
+                                            "outside X")):
                     bad = _field(tr, field) < 0.0
                     if np.any(bad):
                         # One legend entry per marker, whichever trial shows it first.
                         seen = name in ax.get_legend_handles_labels()[1]
-                        ax.plot(x[bad, 0], x[bad, 1], style, ms=4, mfc="none", color="k",
+                        ax.plot(x[bad, 0], x[bad, 1], linestyle="none", mfc="none", **style,
                                 label=None if seen else name)
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)

@@ -4,8 +4,8 @@
 ``figures/data/design.json`` (cached by hash), ``figures/data/montecarlo.json``,
 ``figures/data/trajectories.npz`` (the arrays the Fig. 2/3 notebooks plot),
 ``figures/data/worst_case.json`` (the falsifier on both rules, cached by hash;
-:mod:`softland.study.worst_case`) and ``figures/closed_loop.rrd``. (The one-factor sensitivity sweep is the claim atlas's
-named rows, :func:`softland.study.atlas.named_rows`.)
+:mod:`softland.study.worst_case`) and ``figures/closed_loop.rrd``. (The one-factor
+sensitivity sweep is the claim atlas's named rows, :func:`softland.study.atlas.named_rows`.)
 
 ``--case paper_like`` (or ``SOFTLAND_CASE=paper_like``; see :mod:`softland.study.cases`)
 runs the claim atlas's paper-like configuration, read from ``figures/data/atlas.json``,

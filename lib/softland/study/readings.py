@@ -315,4 +315,27 @@ READINGS: tuple[dict[str, str], ...] = (
                   "applied input; the tie bands are differences no user of the vehicle would "
                   "notice, and timing noise on a shared 2-core host",
     },
+    {
+        "kind": "ambiguity",
+        "passage": "Sec. 4: 'For every trajectory simulated using this rounding rule, the "
+                   "closed-loop trajectory violated the constraints' (and Fig. 2(a)'s 'was "
+                   "able to keep the state ... inside the state constraints')",
+        "reading": "besides the Monte Carlo's random plants, a worst-case reading "
+                   "(softland.study.worst_case): from the first 40 of the Monte Carlo's starts, "
+                   "the falsifier searches the plants (one per trial in the box: its 16 corners "
+                   "then differential evolution, 32 trials; one per step among the corners: "
+                   "greedy and a beam of width 4; one per step among the cover's 44 vertex "
+                   "systems: the same) for a trajectory that leaves X; 'W = I violates' is "
+                   "reproduced when a plant of the fixed reading drives it out of X from every "
+                   "start of both tunings, partly from some; 'W* keeps X' when the certificate "
+                   "holds and no search leaves C; a state is outside when its margin is below "
+                   "-1e-7 (tolerances.falsify_exit); the recording shows the plant of W = I's "
+                   "(fast) per-step witness with the earliest exit",
+        "reason": "'every trajectory' is a claim about all plants the model allows, and random "
+                  "draws of a box find a region of a fraction of a percent of it rarely; the "
+                  "designed rule's guarantee is worst-case, so the naive rule's evidence must "
+                  "be too. The fixed reading is the Monte Carlo's own (one plant per trial); "
+                  "the starts and budgets are what CI can recompute in about five minutes, "
+                  "fixed before any result was read",
+    },
 )

@@ -45,7 +45,7 @@ PAPER_CAPTIONS = {
 }
 
 FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case",
-         "worst_case")
+         "worst_case", "search_bench")
 
 
 def load(data: Path = DATA) -> dict[str, dict | None]:
@@ -249,6 +249,25 @@ def _unlanded(unlanded: list[dict] | None) -> list[str]:
     return ["", *out]
 
 
+def _search_bench(sb: dict | None) -> str:
+    """The searches against uniform sampling and psy-taliro (``search_bench.json``)."""
+    if sb is None:
+        return ("(`figures/data/search_bench.json` not written yet: `nox -s bench -- search`)")
+    rows = [[name, _num(v["median_trials_to_first_witness"]) if
+             v["median_trials_to_first_witness"] is not None else f"> {sb['budget_trials']}",
+             f"{v['seeds_without_witness']}/{sb['seeds']}",
+             f"{v['witnesses_per_1000_trials']:.1f}", f"{v['witnesses_per_second']:.2f}"]
+            for name, v in sb["summary"].items()]
+    des = sb["designed"]
+    return "\n\n".join([
+        _table(["search", "median trials to the first witness", "seeds without one",
+                "witnesses per 1,000 trials", "witnesses per second"], rows),
+        f"W = I ({sb['tuning']} tuning), {sb['budget_trials']:,} trials per search and seed, "
+        f"{sb['seeds']} seeds; psy-taliro's specification `{sb['spec']}`. W*: "
+        + "; ".join(f"{t}: {v['witnesses']} witnesses in {v['trials']:,} trials of the "
+                    f"fixed search from {v['starts']} starts" for t, v in des.items()) + "."])
+
+
 def _worst_case(wc: dict | None, d: dict, mc: dict) -> str:
     """The worst-case table, the plants of W = I's witnesses, their share of the box."""
     if wc is None:
@@ -260,22 +279,27 @@ def _worst_case(wc: dict | None, d: dict, mc: dict) -> str:
                   is not None else "–")
         far = (f"{_num(r['worst_position_m'])} m / {_num(r['worst_velocity_m_per_s'])} m/s"
                if r["witness_X"] else "–")
+        by = ", ".join(f"{name} {n}" for name, n in r.get("witness_X_by_search", {}).items())
         rows.append([_RULE_NAMES[r["controller"]], r["tuning"],
                      claims.WORST_READINGS[r["reading"]], f"{r['witness_X']}/{r['starts']}",
-                     f"{r['witness_C']}/{r['starts']}", exit_s, far,
+                     by or "–", f"{r['witness_C']}/{r['starts']}", exit_s, far,
                      f"{r['min_margin_C']:.2g}", f"{r['steps']:,}"])
     out = [_table(["rule", "tuning", "reading", "starts with a witness outside X",
-                   "outside C", "earliest exit [s]", "farthest outside X at the exit",
-                   "least margin to C", "steps simulated"], rows)]
+                   "found by", "outside C", "earliest exit [s]",
+                   "farthest outside X at the exit", "least margin to C", "steps simulated"],
+                  rows)]
     fixed = [r for r in wc["rows"] if r["controller"] == "naive" and r["reading"] == "fixed"]
     plants = [w["parameters"][0] for r in fixed for w in r["witnesses"]
               if w is not None and w["exit_X_step"] is not None]
     if plants:
         lo = [iv[0] for iv in wc["box"]]
         hi = [iv[1] for iv in wc["box"]]
-        at = [f"{n} at its {'upper' if sum(p[i] == hi[i] for p in plants) >= len(plants) / 2 else 'lower'}"
-              f" bound in {max(sum(p[i] == hi[i] for p in plants), sum(p[i] == lo[i] for p in plants))}"
-              for i, n in enumerate(names)]
+        at = []
+        for i, n in enumerate(names):
+            up, down = (sum(p[i] == bound[i] for p in plants) for bound in (hi, lo))
+            side = "upper" if up >= down else "lower"
+            at.append(f"{n} at its {side} bound ({_PLANT_WORDS[(n, side)]}) in "
+                      f"{max(up, down)}")
         out.append(f"The {len(plants)} plants of W = I's fixed-reading witnesses: "
                    + ", ".join(at) + f" (box: {_box(wc['box'])}).")
     shares = wc.get("shares")
@@ -294,6 +318,13 @@ def _worst_case(wc: dict | None, d: dict, mc: dict) -> str:
 
 
 _RULE_NAMES = {"designed": "W*", "naive": "W = I"}
+#: What a parameter at a bound of Sec. 4's box is, physically.
+_PLANT_WORDS = {("m", "upper"): "a heavy vehicle", ("m", "lower"): "a light vehicle",
+                ("b", "upper"): "high friction", ("b", "lower"): "low friction",
+                ("k_a", "upper"): "a strong pneumatic actuator",
+                ("k_a", "lower"): "a weak pneumatic actuator",
+                ("k_e", "upper"): "a strong electric actuator",
+                ("k_e", "lower"): "a weak electric actuator"}
 
 
 def _num(v) -> str:
@@ -1101,6 +1132,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "closed_loop": _closed_loop(mc, files.get("unlanded")),
         "fig3": _fig3(d, mc, files.get("case")),
         "worst_case": _worst_case(files.get("worst_case"), d, mc),
+        "search_bench": _search_bench(files.get("search_bench")),
         "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),

@@ -142,8 +142,8 @@ def falsifier(loop: Loop, budget: int, seed: int) -> dict[str, object]:
     t0, costs, steps = time.perf_counter(), [], 0
     for x0 in starts:
         for p in f.family.candidates:
-            A, B = f.family.model(p)
-            tr = simulate(loop.ctrl, x0, lambda k: (A, B), case.max_steps, X=case.X,
+            AB = f.family.model(p)
+            tr = simulate(loop.ctrl, x0, lambda k, AB=AB: AB, case.max_steps, X=case.X,
                           stop=f._ends)
             costs.append(float(tr.margin_X.min()))
             steps += tr.steps
@@ -187,9 +187,11 @@ def run(design: Design, case: CaseStudy, budget: int, seeds: int,
     for name in ("uniform", "psy-taliro", "falsifier"):
         mine = [r for r in rows if r["method"] == name]
         firsts = [r["trials_to_first_witness"] for r in mine]
+        # A seed without a witness took more than the budget: censored at infinity, so the
+        # median is None when more than half the seeds found none.
+        median = float(np.median([np.inf if f is None else f for f in firsts]))
         summary[name] = {
-            "median_trials_to_first_witness": (float(np.median(firsts))
-                                               if None not in firsts else None),
+            "median_trials_to_first_witness": median if np.isfinite(median) else None,
             "seeds_without_witness": firsts.count(None),
             "witnesses_per_1000_trials": float(np.mean([r["witnesses_per_1000_trials"]
                                                         for r in mine])),
@@ -203,8 +205,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--budget", type=int, default=1000, help="trials per method and seed")
     parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--designed-trials", type=int, default=20000,
-                        help="W*'s trials per tuning")
+    parser.add_argument("--designed-trials", type=int, default=10000,
+                        help="W*'s trials per tuning (both tunings: twice this)")
     parser.add_argument("--out", type=Path, default=paths.DATA / "search_bench.json")
     args = parser.parse_args(argv)
     case = CaseStudy()

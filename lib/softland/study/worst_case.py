@@ -37,14 +37,18 @@ from softland.study.trials import RULES, TUNINGS, tunings
 from softland.study.vehicle import discrete_model, nominal_model
 
 #: The searches of each reading and their budgets: differential evolution's generations
-#: and population factor (4 parameters: 16 per generation), the beam's width. Chosen as
-#: the budget a whole baseline run can afford in a few minutes on two cores.
+#: after the first and population factor (4 parameters: 8 per generation, 32 trials), the
+#: beam's width. With :data:`STARTS`, what one core does in about five minutes at the
+#: baseline (a trial is ~100-600 MPC steps of ~0.3 ms, a soft fallback step ~10x more),
+#: so that CI can recompute it; the bench searches longer.
 SEARCH = {
-    "fixed": {"maxiter": 4, "popsize": 4, "seed": 0},
+    "fixed": {"maxiter": 3, "popsize": 2, "seed": 0},
     "varying": ({"width": 1, "depth": 0}, {"width": 4, "depth": 0}),
     "cover": ({"width": 1, "depth": 0}, {"width": 4, "depth": 0}),
 }
 READINGS = tuple(SEARCH)
+#: The starts searched from: the first of the Monte Carlo's initial states (its seed).
+STARTS = 40
 #: How the share of the box that breaks W = I is estimated: at the first ``starts``
 #: starts, the fraction of ``points`` scrambled Sobol points whose fixed plant leaves X.
 SHARE = {"starts": 10, "points": 256, "seed": 0}
@@ -76,22 +80,33 @@ def search_start(f: dict[str, Falsifier], x0: np.ndarray) -> dict[str, SearchRes
     furthest (an exit of X before one of C only), the steps of all its searches summed."""
     out = {}
     fixed = f["fixed"].fixed(x0, **SEARCH["fixed"])
+    fixed.methods = {"fixed": _found(fixed)}
     out["fixed"] = fixed
     for reading in ("varying", "cover"):
-        own = [f[reading].varying(x0, **opts) for opts in SEARCH[reading]]
+        own = {_label(opts): f[reading].varying(x0, **opts) for opts in SEARCH[reading]}
         # A constant sequence is a time-varying one: the fixed search's witness counts
         # (its steps are the fixed reading's, not counted again).
-        results = own + [fixed] if reading == "varying" else own
-        best = min(results, key=_rank)
-        steps = sum(r.steps for r in own)
-        out[reading] = SearchResult(best.start, reading, best.witness, steps,
-                                    sum(r.trials for r in own),
-                                    min(r.min_margin_X for r in results),
-                                    min(r.min_margin_C for r in results), best.found_at_step,
-                                    {r.witness.method if r.witness else f"search {i}": r.steps
-                                     for i, r in enumerate(results)}, best.parameters,
-                                    best.path)
+        results = {**own, "fixed": fixed} if reading == "varying" else own
+        best = min(results.values(), key=_rank)
+        out[reading] = SearchResult(best.start, reading, best.witness,
+                                    sum(r.steps for r in own.values()),
+                                    sum(r.trials for r in own.values()),
+                                    min(r.min_margin_X for r in results.values()),
+                                    min(r.min_margin_C for r in results.values()),
+                                    best.found_at_step,
+                                    {name: _found(r) for name, r in results.items()},
+                                    best.parameters, best.path)
     return out
+
+
+def _label(opts: dict) -> str:
+    return "greedy" if opts == {"width": 1, "depth": 0} else \
+        f"beam(width={opts['width']}, depth={opts['depth']})"
+
+
+def _found(r: SearchResult) -> bool:
+    """Whether a search found a witness that leaves X."""
+    return r.witness is not None and r.witness.exit_X_step is not None
 
 
 def _rank(r: SearchResult) -> tuple:
@@ -102,10 +117,10 @@ def _rank(r: SearchResult) -> tuple:
 
 
 def run(design: Design, case: CaseStudy, trials: int | None = None,
-        rules=RULES) -> dict[str, object]:
+        rules=RULES, shares: bool = True) -> dict[str, object]:
     """The worst case of every (rule, tuning, reading) from the first ``trials`` Monte
-    Carlo starts (default ``case.trials``), as ``worst_case.json``."""
-    trials = case.trials if trials is None else trials
+    Carlo starts (default :data:`STARTS`), as ``worst_case.json``."""
+    trials = STARTS if trials is None else trials
     x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
     rows = []
     for rule in rules:
@@ -116,20 +131,20 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
             seconds = time.perf_counter() - t0
             for reading in READINGS:
                 results = [s[reading] for s in per_start]
-                rows.append(summary(rule, tuning, reading, results, case, design,
-                                    seconds / len(READINGS)))
-    shares = {}
-    if "naive" in rules:
+                rows.append(summary(rule, tuning, reading, results, case, design, seconds))
+    box_share = {}
+    if shares and "naive" in rules:
         for tuning in TUNINGS:
             f = falsifiers(design, case, "naive", tuning)["fixed"]
             got = [f.share(x0, SHARE["points"], SHARE["seed"]) for x0 in x0s[:SHARE["starts"]]]
-            shares[tuning] = {"points": SHARE["points"], "share": [g[0] for g in got],
-                              "steps": sum(g[1] for g in got)}
+            box_share[tuning] = {"points": SHARE["points"], "share": [g[0] for g in got],
+                                 "steps": sum(g[1] for g in got)}
     return {"seed": case.seed, "starts": trials, "max_steps": case.max_steps,
             "box": [list(v) for v in case.intervals.values()],
             "search": {k: v if isinstance(v, dict) else list(v) for k, v in SEARCH.items()},
-            "share_settings": SHARE, "exit_tolerance": f.eps if shares else None,
-            "rows": rows, "shares": shares}
+            "share_settings": SHARE,
+            "exit_tolerance": falsifiers(design, case, rules[0], TUNINGS[0])["fixed"].eps,
+            "rows": rows, "shares": box_share}
 
 
 def _closest(r: SearchResult, reading: str) -> dict[str, object]:
@@ -146,9 +161,11 @@ def _closest(r: SearchResult, reading: str) -> dict[str, object]:
 
 def summary(rule: str, tuning: str, reading: str, results: list[SearchResult],
             case: CaseStudy, design: Design, seconds: float) -> dict[str, object]:
-    """One row of ``worst_case.json``: the counts, the earliest exit, the farthest distance
-    outside X in m and m/s (:func:`softland.study.violations.components`), the cost, and
-    per start the witness or None."""
+    """One row of ``worst_case.json``: the counts (in all, and per search of the reading),
+    the earliest exit, the distance outside X in m and m/s of the witnesses' first states
+    outside X (:func:`softland.study.violations.components`), the steps simulated, the
+    seconds of the (rule, tuning)'s three readings together, and per start the witness or
+    None and the adversary's closest approach."""
     wit = [r.witness for r in results if r.witness is not None]
     out_X = [w for w in wit if w.exit_X_step is not None]
     states = np.vstack([w.trajectory.x for w in out_X]) if out_X else np.zeros((0, 3))
@@ -162,6 +179,8 @@ def summary(rule: str, tuning: str, reading: str, results: list[SearchResult],
         "worst_velocity_m_per_s": violations.finite(velocity),
         "min_margin_X": min(r.min_margin_X for r in results),
         "min_margin_C": min(r.min_margin_C for r in results),
+        "witness_X_by_search": {name: sum(r.methods.get(name, False) for r in results)
+                                for name in results[0].methods},
         "steps": sum(r.steps for r in results), "seconds": seconds,
         "steps_to_first_witness": _to_first(results),
         "witnesses": [r.witness.to_json() if r.witness is not None else None
@@ -183,13 +202,17 @@ def _to_first(results: list[SearchResult]) -> int | None:
 
 log = logging.getLogger(__name__)
 
+#: Imported for documentation or for the recording only: not inputs of the file.
+NOT_CODE = ("softland.study.readings", "softland.study.recording")
+
 
 def input_hash(design: Design, case: CaseStudy) -> str:
     """Hash of what ``worst_case.json`` depends on: the design's own input hash, the case's
     parameters (online ones too: tunings, starts, step limit), the budgets and the code."""
     return provenance.digest({"design": design.raw["input_hash"], "case": case.parameters(),
-                              "search": SEARCH, "share": SHARE,
-                              "code": provenance.code_version([__name__])})[:16]
+                              "search": SEARCH, "share": SHARE, "starts": STARTS,
+                              "code": provenance.code_version([__name__], exclude=NOT_CODE)
+                              })[:16]
 
 
 def write(path: Path, design: Design, case: CaseStudy, force: bool = False) -> dict:
