@@ -130,9 +130,10 @@ def _merge_timings() -> None:
 
 @nox.session(python=PYTHON[0])
 def tests(session: nox.Session) -> None:
-    """Unit, property and doctest suite (hypothesis profile 'ci')."""
+    """Unit, property and doctest suite (hypothesis profile 'ci'); the bench's lock too, so
+    the declared imports of softland.study.search_bench resolve."""
     t0 = time.perf_counter()
-    install_s = _install(session)
+    install_s = _install(session, BENCH_LOCK)
     session.run("pytest", "lib/softland", "tests", *session.posargs,
                 env={**ENV, "HYPOTHESIS_PROFILE": "ci"})
     if not session.posargs:  # a full run, not a selection of tests

@@ -50,6 +50,7 @@ from softland import (
     reduce_cover,
     simulate,
 )
+from softland.falsify import Falsifier, PlantFamily
 from softland.plotting import draw_alpha_curve, draw_histogram, draw_polytope
 from softland.rounding import validate_input_set
 
@@ -239,6 +240,33 @@ try:
     strict.step(x)
 except InfeasibleStateError as err:
     print(f"with fallback='raise': {type(err).__name__}: {err}")
+
+# %% [markdown]
+# ## 7. Every trajectory, in the worst case
+#
+# The sampled plants of section 5 show typical behaviour; the certificate covers every
+# plant sequence of the cover. A claim about a loop that has no certificate (another rule,
+# a plant outside the cover) is checked by searching for a counterexample:
+# `softland.falsify.Falsifier` chooses the plant against the loop, once per trial
+# (`fixed`: every candidate, then differential evolution in a box) or at every step
+# (`varying`: greedy, or a beam of `width` paths), and returns a witness, re-simulated
+# through `simulate`, or none. Here the designed loop under its cover has none; the same
+# loop under gains down to 0 (outside the cover: the input may do nothing) has one.
+
+# %%
+starts = 0.95 * rci.C.vertices[:8]
+covered = Falsifier(controller, PlantFamily.cover(systems), X, rci.C, STEPS)
+found = [covered.varying(x0, width=3).witness for x0 in starts]
+print(f"the cover, a plant per step (beam of width 3) from {len(starts)} states near C's "
+      f"boundary: {sum(w is not None for w in found)} witnesses")
+assert not any(found), "a witness under the cover: the certificate is broken (please report)"
+weak = Falsifier(controller, PlantFamily.box([0.0], [1.1], lambda p: (A, p[0] * B)), X,
+                 rci.C, STEPS)
+result = weak.fixed(np.array([0.9, 0.9]))
+w = result.witness
+print(f"gains in [0, 1.1] from x0 = [0.9, 0.9]: witness with gain {w.parameters[0, 0]:g}, "
+      f"leaves X at step {w.exit_X_step} (margin {w.worst_margin_X:.3f}), re-simulated: "
+      f"{w.repeated}; {result.steps} steps simulated")
 
 # %% [markdown]
 # ## What to change for your plant

@@ -339,12 +339,13 @@ else:
     design = design_for(case, tol, paths.DESIGN)
     worst = worst_case.replay(design, case, wc, "varying")
     counts = fig2_counts(worst)
-    for r in (r for r in wc["rows"] if r["reading"] == "varying"):
-        got = counts[(r["controller"], r["tuning"])]
-        print(f"{r['controller']:>9} {r['tuning']:>5}: witnesses outside X "
-              f"{got['violated_X']}/{got['trials']} re-simulated, "
-              f"{r['witness_X']} in worst_case.json; outside C {got['left_C']}")
-        assert got["violated_X"] == r["witness_X"], "a witness did not re-simulate"
+    # (rule, tuning): (witnesses outside X re-simulated here, in worst_case.json)
+    both = {(r["controller"], r["tuning"]): (counts[(r["controller"], r["tuning"])]
+                                             ["violated_X"], r["witness_X"])
+            for r in wc["rows"] if r["reading"] == "varying"}
+    print("witnesses outside X, re-simulated here and in worst_case.json, of "
+          f"{wc['starts']} starts:", both)
+    assert all(here == there for here, there in both.values()), "a witness did not re-simulate"
     fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
     fig.suptitle("Fig. 2 in the worst case: the plant per step chosen against each rule "
                  "(box corners), from the Monte Carlo's starts", fontsize=10)

@@ -76,7 +76,8 @@ def test_every_third_party_import_is_declared():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     base = _requirement_names(project["dependencies"])
     extras = {k: _requirement_names(v) for k, v in project["optional-dependencies"].items()}
-    allowed = {"plotting.py": base | extras["plot"]}
+    allowed = {"plotting.py": base | extras["plot"],
+               "study/search_bench.py": base | extras["study"] | extras["bench"]}
     distributions = importlib.metadata.packages_distributions()
     package = Path(softland.__file__).parent
     missing = []
