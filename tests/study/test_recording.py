@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import NamedTuple
+
 import numpy as np
 import pytest
 
@@ -10,14 +13,111 @@ from softland.polyhedra import polygon
 from softland.study import paths
 from softland.study.design import load_design
 from softland.study.montecarlo import run
-from softland.study.recording import (
-    APPLICATION_ID,
-    VELOCITY_SCALE,
-    read_blueprint,
-    read_series,
-    read_static,
-    write_recording,
-)
+from softland.study.recording import APPLICATION_ID, TIMELINE, VELOCITY_SCALE, write_recording
+
+
+# -- readers of an .rrd file: rerun's chunk API, for these tests only ---------------------
+def _chunks(path: Path, kind: str):
+    """The chunks of the first store of ``kind`` ('recording' or 'blueprint') in a file."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(str(path))
+    stores = reader.recordings() if kind == "recording" else reader.blueprints()
+    if not stores:
+        raise ValueError(f"{path} holds no {kind} store")
+    return stores[0], reader.stream(store=stores[0]).to_chunks()
+
+
+class Series(NamedTuple):
+    """One scalar series read back: ``step`` k, ``time`` in seconds, ``values``.
+
+    ``values`` is an array for a series of one instance, else a list (one row per
+    sample) of arrays of instances.
+    """
+
+    step: np.ndarray
+    time: np.ndarray
+    values: np.ndarray | list[np.ndarray]
+
+
+def read_series(path: Path) -> dict[str, Series]:
+    """Read the scalar series of a recording back: entity path -> series ordered by step."""
+    out: dict[str, list[tuple[int, int, list[float]]]] = {}
+    for chunk in _chunks(path, "recording")[1]:
+        if chunk.is_static or "step" not in chunk.timeline_names:
+            continue
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" not in batch.schema.names:
+            continue
+        steps = batch.column("step").to_pylist()
+        ns = batch.column(TIMELINE).cast("int64").to_pylist()  # durations are stored in ns
+        rows = batch.column("Scalars:scalars").to_pylist()
+        out.setdefault(chunk.entity_path.lstrip("/"), []).extend(zip(steps, ns, rows))
+    series = {}
+    for entity, rows in out.items():
+        rows.sort(key=lambda r: r[0])
+        k, ns = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        values = [np.array(r[2], dtype=float) for r in rows]
+        single = all(len(v) == 1 for v in values)
+        series[entity] = Series(k, ns * 1e-9, np.concatenate(values) if single else values)
+    return series
+
+
+def read_static(path: Path, entity: str, component: str) -> list:
+    """The static values of ``component`` (e.g. ``"LineStrips2D:strips"``) of an entity."""
+    for chunk in _chunks(path, "recording")[1]:
+        if chunk.is_static and chunk.entity_path.lstrip("/") == entity:
+            batch = chunk.to_record_batch()
+            if component in batch.schema.names:
+                return batch.column(component).to_pylist()[-1]
+    raise KeyError(f"{entity} has no static {component}")
+
+
+_KINDS = {1: "tabs", 2: "horizontal", 3: "vertical", 4: "grid"}
+
+
+def read_blueprint(path: Path) -> dict:
+    """Read the blueprint stored in an .rrd file back as a tree of plain dicts.
+
+    Returns
+    -------
+    dict
+        ``application_id`` of the blueprint store, ``root`` (containers as ``{"kind",
+        "name", "shares", "children"}``, views as ``{"class", "name", "origin",
+        "contents", "properties"}``) and ``panels`` (panel name -> its fields, e.g. the
+        time panel's ``timeline``). Fields are rerun's component columns without the
+        archetype prefix.
+    """
+    store, chunks = _chunks(path, "blueprint")
+    fields: dict[str, dict[str, object]] = {}
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        entry = fields.setdefault(chunk.entity_path.lstrip("/"), {})
+        for name in batch.schema.names:
+            if ":" in name:  # component columns are "Archetype:field"
+                entry[name.split(":", 1)[1]] = batch.column(name).to_pylist()[-1]
+
+    def node(key: str) -> dict:
+        f = fields[key]
+        if key.startswith("container/"):
+            return {"kind": _KINDS[f["container_kind"][0]],
+                    "name": (f.get("display_name") or [None])[0],
+                    "shares": f.get("col_shares") or f.get("row_shares"),
+                    "children": [node(c) for c in f.get("contents") or []]}
+        props = {k.removeprefix(f"{key}/"): v for k, v in fields.items()
+                 if k.startswith(f"{key}/") and k != f"{key}/ViewContents"}
+        return {"class": f["class_identifier"][0], "name": (f.get("display_name") or [None])[0],
+                "origin": f["space_origin"][0],
+                "contents": fields.get(f"{key}/ViewContents", {}).get("query"),
+                "properties": props}
+
+    import uuid
+
+    root = fields["viewport"]["root_container"][0]
+    return {"application_id": store.application_id,
+            "root": node(f"container/{uuid.UUID(bytes=bytes(root))}"),
+            "panels": {k: v for k, v in fields.items() if k.endswith("_panel")}}
+
 
 # Not the ledger's trial: the recording must show the trial it is given.
 SELECTED = ("naive", "fast", 2)

@@ -57,7 +57,6 @@ from softland.study.atlas.runner import (
                                            row_key,
                                            run_atlas,
                                            stored,
-                                           stored_versions,
 )
 from softland.study.atlas.space import (
                                            BASELINE,
@@ -92,6 +91,6 @@ __all__ = [
     "figure_choice", "holds_fraction", "is_baseline", "is_sobol", "load", "main",
     "measurement", "naive_crossings_and_flips", "named_rows", "nearest_reproducing",
     "paper_like", "read_row",
-    "refreshed", "row_key", "run_atlas", "sobol_points", "stored", "stored_versions",
+    "refreshed", "row_key", "run_atlas", "sobol_points", "stored",
     "tasks_for", "verdicts", "version", "versions",
 ]

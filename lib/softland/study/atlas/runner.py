@@ -277,18 +277,6 @@ def stored(cache_dir: Path | None = None, configurations: int = CONFIGURATIONS,
     return _stored_of(tasks_for(configurations, seed), trials, cache_dir)
 
 
-def stored_versions(cache_dir: Path | None = None, configurations: int = CONFIGURATIONS,
-                    trials: int = TRIALS, seed: int = SEED) -> dict[str, int]:
-    """How many of the full run's stored rows each code version computed."""
-    cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
-    out: dict[str, int] = {}
-    for _, v in tasks_for(configurations, seed):
-        row = read_row(cache_dir / f"{row_key(v, trials)}.json")
-        if row is not None:
-            out[str(row.get("version"))] = out.get(str(row.get("version")), 0) + 1
-    return out
-
-
 def _stored_of(tasks: list[tuple[str, dict]], trials: int, cache_dir: Path | None = None,
                current: str | None = None) -> tuple[int, int]:
     """(rows stored, of any version or of ``current``, tasks)."""
