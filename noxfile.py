@@ -42,6 +42,7 @@ ATLAS_JSON = Path("figures/data/atlas.json")
 ATLAS_CASES = ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 BENCH_LOCK = "requirements/bench.lock"
+VIEWER_LOCK = "requirements/viewer.lock"
 NOTEBOOK_HTML = Path("figures/notebooks")
 # In the kernel, figures are shown inline (into the HTML); savefig writes the same files as
 # with Agg (matplotlib-inline overrides no rc values).
@@ -130,10 +131,10 @@ def _merge_timings() -> None:
 
 @nox.session(python=PYTHON[0])
 def tests(session: nox.Session) -> None:
-    """Unit, property and doctest suite (hypothesis profile 'ci'); the bench's lock too, so
-    the declared imports of softland.study.search_bench resolve."""
+    """Unit, property and doctest suite (hypothesis profile 'ci'); the bench's and the
+    viewer's locks too, so the declared imports of search_bench and viewer resolve."""
     t0 = time.perf_counter()
-    install_s = _install(session, BENCH_LOCK)
+    install_s = _install(session, BENCH_LOCK, VIEWER_LOCK)
     session.run("pytest", "lib/softland", "tests", *session.posargs,
                 env={**ENV, "HYPOTHESIS_PROFILE": "ci"})
     if not session.posargs:  # a full run, not a selection of tests
@@ -214,9 +215,10 @@ def lint(session: nox.Session) -> None:
 def viewer(session: nox.Session) -> None:
     """Serve figures/closed_loop.rrd in rerun's web viewer; screenshot it to figures/viewer.png.
 
-    Not in CI: it needs Debian's ``chromium`` (software rendering) and a few minutes. A
+    Not in CI: it needs Debian's ``chromium`` and ``chromium-driver`` (software rendering;
+    Selenium from requirements/viewer.lock drives them) and a few minutes. A
     missing recording is written first from the committed design (the Monte Carlo of
     ``nox -s figures``, only the .rrd); ``-- --make`` rewrites it.
     """
-    _install(session)
+    _install(session, VIEWER_LOCK)
     session.run("python", "-m", "softland.study.viewer", *session.posargs, env=ENV)

@@ -77,7 +77,8 @@ def test_every_third_party_import_is_declared():
     base = _requirement_names(project["dependencies"])
     extras = {k: _requirement_names(v) for k, v in project["optional-dependencies"].items()}
     allowed = {"plotting.py": base | extras["plot"],
-               "study/search_bench.py": base | extras["study"] | extras["bench"]}
+               "study/search_bench.py": base | extras["study"] | extras["bench"],
+               "study/viewer.py": base | extras["study"] | extras["viewer"]}
     distributions = importlib.metadata.packages_distributions()
     package = Path(softland.__file__).parent
     missing = []

@@ -3,10 +3,10 @@
 ``python -m softland.study.viewer [recording.rrd] [-o figures/viewer.png]`` (the nox
 session ``viewer``). Both servers of ``rerun --serve-web`` (the web viewer over HTTP and
 the gRPC server holding the recording) listen on 127.0.0.1 only, on free ports. Chromium
-(Debian's ``chromium``) runs headless with software rendering (SwiftShader) and is driven
-over the DevTools protocol on a pipe (``--remote-debugging-pipe``: no port, no
-third-party client), because the viewer is a WebAssembly app that draws only after it
-has compiled and loaded the data, which ``chromium --screenshot`` does not wait for.
+(Debian's ``chromium``) runs headless with software rendering (SwiftShader), driven by
+Selenium through Debian's ``chromedriver`` (which listens on 127.0.0.1), because the
+viewer is a WebAssembly app that draws only after it has compiled and loaded the data,
+which ``chromium --screenshot`` does not wait for.
 Every process started here is stopped on the way out, also on error.
 """
 
@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import base64
 import contextlib
-import fcntl
 import json
 import os
 import shutil
@@ -121,54 +120,16 @@ def _print_tail(log) -> None:
     sys.stderr.write(log.read().decode(errors="replace")[-4000:])
 
 
-class _DevTools:
-    """The DevTools protocol over Chromium's pipe: NUL-terminated JSON messages."""
-
-    def __init__(self, write_fd: int, read_fd: int) -> None:
-        self._w, self._r = write_fd, read_fd
-        self._buf = b""
-        self._id = 0
-
-    def call(self, method: str, session: str | None = None, **params) -> dict:
-        self._id += 1
-        msg = {"id": self._id, "method": method, "params": params}
-        if session:
-            msg["sessionId"] = session
-        os.write(self._w, json.dumps(msg).encode() + b"\0")
-        while True:  # events arrive in between; the reply carries our id
-            reply = self._next()
-            if reply.get("id") == self._id:
-                if "error" in reply:
-                    raise RuntimeError(f"{method}: {reply['error']}")
-                return reply["result"]
-
-    def _next(self) -> dict:
-        while b"\0" not in self._buf:
-            data = os.read(self._r, 1 << 16)
-            if not data:
-                raise RuntimeError("chromium closed the DevTools pipe")
-            self._buf += data
-        msg, self._buf = self._buf.split(b"\0", 1)
-        return json.loads(msg)
-
-
-def _find_chromium() -> str:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
+def _find(names: tuple[str, ...], what: str) -> str:
+    for name in names:
         if found := shutil.which(name):
             return found
-    raise FileNotFoundError("no chromium on PATH (Debian: apt-get install -y chromium)")
-
-
-# Put the pipe ends given as argv[1:3] on fds 3 and 4, then become the command argv[3:]
-# (dash, Debian's sh, cannot redirect from fds above 9).
-_EXEC_ON_FDS_3_4 = """import os, sys
-r, w = int(sys.argv[1]), int(sys.argv[2])
-os.dup2(r, 3); os.dup2(w, 4); os.close(r); os.close(w)
-os.execv(sys.argv[3], sys.argv[3:])"""
+    raise FileNotFoundError(f"no {what} on PATH (Debian: apt-get install -y chromium "
+                            "chromium-driver)")
 
 
 # True once the viewer's canvas is up and its loading screen gone.
-_READY_JS = """(() => {
+_READY_JS = """return (() => {
   const c = document.querySelector('canvas');
   const busy = [...document.querySelectorAll('body *')].some(e =>
       e.offsetParent !== null && e.children.length == 0 && /Loading/.test(e.textContent || ''));
@@ -177,25 +138,26 @@ _READY_JS = """(() => {
 
 
 class Page:
-    """A page of headless Chromium, driven over the DevTools pipe."""
+    """A page of headless Chromium, driven by Selenium's WebDriver (Debian's chromedriver)."""
 
-    def __init__(self, cdp: _DevTools, session: str) -> None:
-        self._cdp, self._session = cdp, session
-
-    def call(self, method: str, **params) -> dict:
-        return self._cdp.call(method, self._session, **params)
-
-    def evaluate(self, expression: str):
-        return self.call("Runtime.evaluate", expression=expression,
-                         returnByValue=True)["result"].get("value")
+    def __init__(self, driver) -> None:
+        self.driver = driver
 
     def wait_ready(self, timeout: float = 180.0) -> None:
         """Wait until the viewer's canvas is up and no loading screen is shown."""
-        deadline = time.monotonic() + timeout
-        while not self.evaluate(_READY_JS):
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"the viewer did not start in {timeout} s")
-            time.sleep(0.5)
+        from selenium.common.exceptions import TimeoutException
+        from selenium.webdriver.support.ui import WebDriverWait
+
+        try:
+            WebDriverWait(self.driver, timeout, poll_frequency=0.5).until(
+                lambda d: d.execute_script(_READY_JS))
+        except TimeoutException as err:
+            raise TimeoutError(f"the viewer did not start in {timeout} s") from err
+
+    def _capture(self, scale: float = 1.0) -> str:
+        clip = {"x": 0, "y": 0, "width": WINDOW[0], "height": WINDOW[1], "scale": scale}
+        return self.driver.execute_cdp_cmd("Page.captureScreenshot",
+                                           {"format": "png", "clip": clip})["data"]
 
     def wait_still(self, poll_s: float = 5.0, timeout: float = 600.0) -> None:
         """Wait until the views stop changing: the recording is loaded and drawn.
@@ -204,11 +166,10 @@ class Page:
         to ask (it draws into one canvas), so compare captures of the whole page: while
         data arrives, the top bar also shows a latency that changes from look to look.
         """
-        clip = {"x": 0, "y": 0, "width": WINDOW[0], "height": WINDOW[1], "scale": 0.5}
         deadline, last = time.monotonic() + timeout, None
         while True:
             time.sleep(poll_s)
-            now = self.call("Page.captureScreenshot", format="png", clip=clip)["data"]
+            now = self._capture(0.5)
             if now == last:
                 return
             if time.monotonic() > deadline:
@@ -219,58 +180,41 @@ class Page:
         """Save a PNG of the page to ``out``."""
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        png = self.call("Page.captureScreenshot", format="png")["data"]
-        out.write_bytes(base64.b64decode(png))
+        out.write_bytes(base64.b64decode(self._capture()))
         return out
 
 
 @contextlib.contextmanager
 def chromium(url: str) -> Iterator[Page]:
-    """Open ``url`` in headless Chromium (a fresh profile); stop it on the way out."""
-    to_chrome_r, to_chrome_w = os.pipe()
-    from_chrome_r, from_chrome_w = os.pipe()
+    """Open ``url`` in headless Chromium (a fresh profile); stop it on the way out.
+
+    Selenium starts Debian's ``chromedriver`` (on a local port it chooses) with the
+    browser given explicitly, so Selenium Manager downloads nothing; ``quit`` stops both.
+    """
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = _find(("chromium", "chromium-browser"), "chromium")
+    for flag in (*CHROMIUM_FLAGS, f"--window-size={WINDOW[0]},{WINDOW[1]}"):
+        options.add_argument(flag)
     with tempfile.TemporaryDirectory(prefix="softland-chromium-") as profile:
-        cmd = [_find_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-               f"--window-size={WINDOW[0]},{WINDOW[1]}", "--remote-debugging-pipe",
-               "about:blank"]
-        # --remote-debugging-pipe reads fd 3 and writes fd 4 of the child; the pipe ends
-        # are first moved above 9 so that the redirections cannot overwrite each other.
-        r, w = (fcntl.fcntl(fd, fcntl.F_DUPFD, 10) for fd in (to_chrome_r, from_chrome_w))
-        for fd in (to_chrome_r, from_chrome_w):
-            os.close(fd)
-        log = tempfile.TemporaryFile()
-        proc = subprocess.Popen([sys.executable, "-c", _EXEC_ON_FDS_3_4, str(r), str(w), *cmd],
-                                start_new_session=True,
-                                pass_fds=(r, w), stdin=subprocess.DEVNULL, stdout=log,
-                                stderr=subprocess.STDOUT)
-        os.close(r)
-        os.close(w)
+        options.add_argument(f"--user-data-dir={profile}")
+        service = Service(executable_path=_find(("chromedriver",), "chromedriver"))
+        driver = webdriver.Chrome(options=options, service=service)
         try:
-            cdp = _DevTools(to_chrome_w, from_chrome_r)
-            target = cdp.call("Target.createTarget", url="about:blank")["targetId"]
-            page = Page(cdp, cdp.call("Target.attachToTarget", targetId=target,
-                                      flatten=True)["sessionId"])
-            page.call("Emulation.setDeviceMetricsOverride", width=WINDOW[0],
-                      height=WINDOW[1], deviceScaleFactor=1, mobile=False)
+            driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {
+                "width": WINDOW[0], "height": WINDOW[1], "deviceScaleFactor": 1,
+                "mobile": False})
             # The viewer's own (dark) theme, which the recording's colours are chosen for;
             # headless Chromium would otherwise ask for the light one.
-            page.call("Emulation.setEmulatedMedia",
-                      features=[{"name": "prefers-color-scheme", "value": "dark"}])
-            page.call("Emulation.setFocusEmulationEnabled", enabled=True)
-            page.call("Page.enable")
-            page.call("Page.bringToFront")
-            page.call("Page.navigate", url=url)
-            yield page
-            with contextlib.suppress(RuntimeError, OSError):
-                cdp.call("Browser.close")
-        except BaseException:
-            _print_tail(log)
-            raise
+            driver.execute_cdp_cmd("Emulation.setEmulatedMedia", {
+                "features": [{"name": "prefers-color-scheme", "value": "dark"}]})
+            driver.execute_cdp_cmd("Emulation.setFocusEmulationEnabled", {"enabled": True})
+            driver.get(url)
+            yield Page(driver)
         finally:
-            _stop(proc)
-            log.close()
-            os.close(to_chrome_w)
-            os.close(from_chrome_r)
+            driver.quit()
 
 
 def screenshot(url: str, out: Path, settle_s: float = 8.0) -> Path:
@@ -296,10 +240,12 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
     """Write the recording of the fixed-realization Monte Carlo to ``path``, and nothing else.
 
     The trials are those of the figures pipeline (the committed design, the ledger's seed
-    and trial count), so the file equals the one ``nox -s figures`` writes, without
-    touching ``figures/data``.
+    and trial count) and the worst case is the committed ``worst_case.json`` replayed, so
+    the file equals the one ``nox -s figures`` writes, without touching ``figures/data``.
     """
+
     from softland.invariance import phase_plane
+    from softland.study import worst_case
     from softland.study.case_study import CaseStudy
     from softland.study.cases import selected
     from softland.study.design import load_design
@@ -308,8 +254,12 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
 
     case, design = CaseStudy(), load_design(paths.DESIGN)
     runs = run(design, case)
+    wc_path = paths.DATA / "worst_case.json"
+    wc = json.loads(wc_path.read_text()) if wc_path.exists() else None
+    worst = worst_case.replay(design, case, wc, "varying") if wc else None
     write_recording(path, runs, *phase_plane(design.X_rci, design.C),
-                    selected=selected("baseline").fig3_trial(runs))
+                    selected=selected("baseline").fig3_trial(runs), worst=worst,
+                    witness=worst_case.shown_witness(wc, worst) if wc else None)
     return path
 
 
