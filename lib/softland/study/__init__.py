@@ -11,6 +11,12 @@ Built on the core :mod:`softland` and never imported by it:
 - :mod:`~softland.study.closed_loop`, :mod:`~softland.study.trials`,
   :mod:`~softland.study.montecarlo`: trials on sampled true plants, the one paired-trial
   runner and run summary, the Monte Carlo;
+- :mod:`~softland.study.worst_case`, :mod:`~softland.study.search_bench`: the falsifier on
+  both rules (the worst case of Fig. 2's claims), and the search against uniform sampling
+  and psy-taliro;
+- :mod:`~softland.study.baselines`, :mod:`~softland.study.atlas`,
+  :mod:`~softland.study.cases`: four controllers side by side, the claim atlas on dask,
+  the atlas's case studies;
 - :mod:`~softland.study.claims`: the verdict rules for the paper's claims;
 - :mod:`~softland.study.figures`, :mod:`~softland.study.recording`,
   :mod:`~softland.study.report`, :mod:`~softland.study.benchmark`: Fig. 1-3, the rerun
@@ -18,6 +24,6 @@ Built on the core :mod:`softland` and never imported by it:
 - :mod:`~softland.study.paths`, :mod:`~softland.study.cache`: where files live; the
   input-hash cache of expensive calls.
 
-One command line: ``python -m softland.study {design,figures,report,bench,...}``. Needs
-the ``study`` extra (matplotlib, rerun-sdk).
+One command line: ``python -m softland.study {design,pipeline,report,bench,search-bench,
+baselines,atlas}``. Needs the ``study`` extra (matplotlib, rerun-sdk).
 """

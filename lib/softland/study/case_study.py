@@ -68,7 +68,7 @@ class CaseStudy:
         "look-ahead cap of Algorithm 2 (iterations = rci_horizon / dt): Omega_k is the set "
         "kept in X for k dt seconds, and it stops changing once k dt exceeds the slowest "
         "landing the cone allows (measured: 13.5 s at the baseline, 11.4 s at dt = 0.11 s); "
-        "50 s is over three times that, and the former cap of 100 iterations at dt = 0.5 s")
+        "50 s is over three times that (100 iterations at dt = 0.5 s)")
     gamma_min: float = _p(0.15, "1/s", "(4)", "slowest allowed approach: speed 0.15 m/s per "
                           "metre to go; " + _FEASIBLE)
     gamma_max: float = _p(0.6, "1/s", "(4)", "fastest allowed approach: 0.6 m/s per metre "

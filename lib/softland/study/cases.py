@@ -27,9 +27,9 @@ paper-like figures once the atlas has written ``figures/data/atlas.json``::
         --output figures/notebooks/paper_like/fig1_rounding.ipynb notebooks/fig1_rounding.py
     # ... and the same for fig2_closed_loop.py, fig3_inputs.py (in this order)
 
-(``SOFTLAND_CASE=paper_like nox -s notebooks`` runs the pipeline and every notebook for
-the paper-like case, but writes the executed notebooks over the baseline's HTML in
-``figures/notebooks/``.)
+(``nox -s notebooks`` draws the baseline only: the noxfile sets ``SOFTLAND_CASE=baseline``
+whatever the shell exports; ``nox -s figures`` draws each of the atlas's cases as a step
+of its own.)
 """
 
 from __future__ import annotations

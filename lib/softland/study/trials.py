@@ -12,8 +12,7 @@ their numbers are comparable by construction, and the claims' rules
 The vocabulary: ``controller`` names what runs (the designed rule (7) with W*, the naive
 rule, the Hessian metric, the MIQP: not all of them are rounding rules), and
 ``sign_flip_fraction`` is a fraction of steps (Fig. 3's observation, on the electric
-channel). These replaced ``rule`` and ``electric_sign_flips`` (``montecarlo.json``, atlas
-rows) in a format migration with no recomputation.
+channel).
 
 Pairing: trial i of every (controller, tuning) starts at the i-th state of
 :func:`softland.study.closed_loop.initial_states` drawn with

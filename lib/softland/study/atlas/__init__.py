@@ -1,7 +1,7 @@
 """The claim atlas: where the paper's claims hold, over every choice the paper leaves open.
 
 The paper prints no parameters, so each verdict of the report holds for one point of a
-large space. The atlas samples that space and is four modules, one per concept:
+large space. The atlas samples that space, one module per concept:
 
 - :mod:`~softland.study.atlas.space`: the dimensions (every choice we vary, with its
   range, scale and why), the seeded Sobol points and the named rows;
@@ -12,6 +12,10 @@ large space. The atlas samples that space and is four modules, one per concept:
   configuration in ``figures/data/atlas_rows/``, progress, ``--refresh``;
 - :mod:`~softland.study.atlas.analysis`: verdicts, fractions of the space, effects, the
   nearest configurations, ``atlas.json``;
+- :mod:`~softland.study.atlas.figure_cases`: the rules that pick the configurations the
+  report draws as cases;
+- :mod:`~softland.study.atlas.readings_map`: the verdict of every configuration under every
+  reading of the paper's words;
 
 :mod:`~softland.study.atlas.row` is a row's schema (:class:`AtlasRow`: the outcome, the
 error type, the runs as :class:`softland.study.trials.RunSummary`), and
@@ -19,8 +23,7 @@ error type, the runs as :class:`softland.study.trials.RunSummary`), and
 (the tolerances a new code version's rows are held to).
 
 ``python -m softland.study atlas`` runs it (``nox -s atlas``). This package re-exports
-the names its users read, so ``from softland.study import atlas; atlas.verdicts(row)``
-works as before the split.
+the names its users read: ``from softland.study import atlas; atlas.verdicts(row)``.
 """
 
 from softland.study.atlas.agreement import AGREEMENT, RowAgreement, borderline, differences
