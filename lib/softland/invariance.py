@@ -37,6 +37,8 @@ from scipy.optimize import linprog
 from softland.polyhedra import (
     GeometryError,
     Polytope,
+    distinct_index,
+    distinct_points,
     distinct_rows,
     hull_of_points,
     intersect_halfspaces,
@@ -131,40 +133,50 @@ def _error_support(H: np.ndarray, B: np.ndarray, W: Polytope | None) -> np.ndarr
     return np.max(-(H @ B) @ W.vertices.T, axis=1)
 
 
-def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
-                       margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Rows of {(x, u) : x in Omega, u in U, successors in Omega - margin} in R^{n+m}.
-
-    Pre(Omega) ∩ Omega (12) is the projection of this set onto x.
-    """
-    H, K = Omega.A, Omega.b
-    n, m = model.systems.n, model.systems.m
+def _lift(H: np.ndarray, K: np.ndarray, model: ReducedModel, W: Polytope | None,
+          margin: float, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows in (x, u) of the state rows H x <= K and of their successors (12)."""
     hD = np.abs(H) @ model.D
     rows, rhs = [], []
     for A, B in zip(model.systems.A, model.systems.B):
         rows.append(np.hstack([H @ A, H @ B]))
         rhs.append(K - _error_support(H, B, W) - hD - margin)
-    rows += [np.hstack([np.zeros((len(U.b), n)), U.A]), np.hstack([H, np.zeros((len(K), m))])]
-    rhs += [U.b, K]
+    rows.append(np.hstack([H, np.zeros((len(K), m))]))
+    rhs.append(K)
     Al, bl = np.vstack(rows), np.concatenate(rhs)
     norms = np.linalg.norm(Al, axis=1)
     return Al / norms[:, None], bl / norms
 
 
-def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
-                X: Polytope, tol: Tolerances = DEFAULT, margin: float | None = None) -> Polytope:
-    """One step of Algorithm 2: Pre(Omega) ∩ Omega with the rows of X kept exactly.
+def _lift_U(U: Polytope, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of u in U in (x, u) (unit rows)."""
+    Al = np.hstack([np.zeros((len(U.b), n)), U.A])
+    norms = np.linalg.norm(Al, axis=1)
+    return Al / norms[:, None], U.b / norms
 
-    The lifted polytope's vertices (Qhull halfspace intersection) are projected onto x
-    and their hull taken with facet merging ``tol.rci_merge``; the rows of X are then
-    appended exactly, so the result lies in X whatever the merging did (a hull facet
-    that reproduces a row of X is then there twice; :func:`algorithm2` keeps one).
+
+def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
+                       margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of {(x, u) : x in Omega, u in U, successors in Omega - margin} in R^{n+m}.
+
+    Pre(Omega) ∩ Omega (12) is the projection of this set onto x. The successor rows of
+    every vertex system come first, then U's rows, then Omega's.
     """
-    margin = tol.rci_margin if margin is None else margin
-    n = model.systems.n
-    Al, bl = predecessor_lifted(Omega, model, U, W, margin)
-    # Bounded by construction: the lifted rows include those of Omega and of U.
-    V, _ = intersect_halfspaces(Al, bl, tol, rows=False, check_bounded=False)
+    n, m = model.systems.n, model.systems.m
+    Al, bl = _lift(Omega.A, Omega.b, model, W, margin, m)
+    k = len(Omega.b)
+    Au, bu = _lift_U(U, n)
+    return np.vstack([Al[:-k], Au, Al[-k:]]), np.r_[bl[:-k], bu, bl[-k:]]
+
+
+def _project(V: np.ndarray, X: Polytope, tol: Tolerances) -> Polytope:
+    """The hull of the lifted vertices' x-parts (merged), with the rows of X kept exactly.
+
+    The hull is taken with facet merging ``tol.rci_merge``; the rows of X are appended
+    exactly, so the result lies in X whatever the merging did (a hull facet that
+    reproduces a row of X is then there twice; :func:`algorithm2` keeps one).
+    """
+    n = X.dim
     A, b = hull_of_points(V[:, :n], merge=tol.rci_merge, tol=tol)
     A, b = np.vstack([A, X.A]), np.r_[b, X.b]
     # A bounded X (X_rci in Algorithm 2) bounds the result: skip the recession test.
@@ -173,6 +185,199 @@ def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope |
     # merged facet nearly coincides with it: then C lies in X exactly.
     rows = np.union1d(rows, np.arange(len(b) - len(X.b), len(b)))
     return Polytope(A[rows], b[rows], V)
+
+
+def predecessor(Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
+                X: Polytope, tol: Tolerances = DEFAULT, margin: float | None = None) -> Polytope:
+    """One step of Algorithm 2: Pre(Omega) ∩ Omega with the rows of X kept exactly.
+
+    The lifted polytope's vertices (Qhull halfspace intersection of all its rows) are
+    projected onto x and their hull taken with facet merging ``tol.rci_merge``
+    (:func:`_project`). :class:`LiftedPolytope` computes the same vertices from the
+    previous iterate's; this full intersection is its fallback and its reference.
+    """
+    margin = tol.rci_margin if margin is None else margin
+    Al, bl = predecessor_lifted(Omega, model, U, W, margin)
+    # Bounded by construction: the lifted rows include those of Omega and of U.
+    V, _ = intersect_halfspaces(Al, bl, tol, rows=False, check_bounded=False)
+    return _project(V, X, tol)
+
+
+def _grid(M: np.ndarray, tol: Tolerances) -> np.ndarray:
+    """The rows [a, b] of M rounded to a grid of ``tol.duplicate_row`` (as int64)."""
+    return np.round(M / tol.duplicate_row).astype(np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class LiftedPolytope:
+    """The lifted polytope P of an iterate of Algorithm 2, carried to the next iterate.
+
+    P = {(x, u) : x in Omega, u in U, A_i x + B_i u - B_i w + d in Omega - margin for all
+    i, w, d} (:func:`predecessor_lifted`) in R^{n+m}, as its rows ``A, b`` (unit rows; the
+    first ``bounding`` are U's and X_rci's, which keep every local step bounded), its
+    distinct vertices ``V`` and the rows ``[H, K]`` of the Omega rows lifted so far.
+
+    **The update** (:meth:`cut`). If Omega' ⊆ Omega, the set {(x, u) : successors in
+    Omega' - margin} lies in the one for Omega (each row is A_i x + B_i u + E ⊆ a halfspace
+    of Omega', with E = -B_i W ⊕ D ⊕ margin-ball, a statement about the set Omega' alone,
+    monotone in it). So P' = P ∩ S, where S are the rows lifted from the facets of Omega'
+    that P does not carry yet: the lifted rows of Omega's other facets are implied.
+
+    The vertices of P ∩ S: a vertex of P that satisfies every row of S stays a vertex
+    (its active rows only grow). A new vertex w lies in the relative interior of a face F
+    of P with dim F >= 1 (w is not a vertex of P). The rows of S active at w pin w inside
+    F, so one of them, s, is not constant on F; s(w) = b_s with w inside F, so s > b_s
+    at some point of F, hence at a vertex v of F, which S therefore cuts off. F is cut
+    out of P by rows active at v. So w's active rows all lie among: the rows of P active
+    at a cut vertex, and S. The polytope L of those rows (with the bounding rows) contains
+    P ∩ S, and w is a vertex of L; a vertex of L that satisfies every row of P ∩ S and has
+    a row of S active is a vertex of P ∩ S. One halfspace intersection of L (usually a
+    few hundred rows about the cut) therefore finds every new vertex; the surviving
+    vertices need none.
+
+    Tolerances (``tol.rci_cut``, relative to the vertices' scale): a vertex is cut if a
+    row of S exceeds it by more than the tolerance, a row is active at a vertex within
+    100 times it (a looser test only adds rows to L, which cannot lose a vertex), and a
+    candidate must satisfy every row within it. A face that S cuts by less than the
+    tolerance keeps its old vertex: the vertex set's hull contains P ∩ S and lies within
+    the tolerance of it.
+
+    Omega' ⊆ Omega holds only up to Qhull's facet merging (``tol.rci_merge``): a facet
+    of Omega that merging replaced by one slightly outside it keeps its lifted rows, so
+    P ∩ S is then slightly smaller than the full intersection of Omega''s lifted rows
+    (about the merge radius), never larger. The certificate decides on the final C.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    V: np.ndarray
+    lifted: np.ndarray
+    bounding: int
+    #: Per row, the vertices it is active at (within the activity tolerance). A row
+    #: (beyond the bounding ones) active at none is redundant, since every facet of a
+    #: bounded polytope holds vertices, and is dropped.
+    count: np.ndarray
+
+    @classmethod
+    def full(cls, Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
+             X: Polytope, margin: float, tol: Tolerances = DEFAULT) -> LiftedPolytope:
+        """P of ``Omega`` by one halfspace intersection of all its rows (the reference)."""
+        n, m = model.systems.n, model.systems.m
+        Au, bu = _lift_U(U, n)
+        Ax, bx = _lift(X.A, X.b, model, W, margin, m)
+        Ao, bo = _lift(Omega.A, Omega.b, model, W, margin, m)
+        A, b = np.vstack([Au, Ax[-len(X.b):], Ao]), np.r_[bu, bx[-len(X.b):], bo]
+        # Omega carries X's rows bit for bit (_project appends them): one copy of each.
+        _, first = np.unique(np.c_[A, b], axis=0, return_index=True)
+        first = np.sort(first)
+        A, b = A[first], b[first]
+        # Bounded by construction: the rows include those of X and of U.
+        V, _ = intersect_halfspaces(A, b, tol, rows=False, check_bounded=False)
+        V = distinct_points(V, tol)
+        _, count = _scan(V, A, b, np.inf, _activity(tol, V))
+        return cls(A, b, V, np.c_[Omega.A, Omega.b], len(bu) + len(X.b), count)._tidy()
+
+    def _tidy(self) -> LiftedPolytope:
+        """Without the redundant rows (beyond the bounding ones): those active at no vertex."""
+        keep = (self.count > 0) | (np.arange(len(self.b)) < self.bounding)
+        if np.all(keep):
+            return self
+        return dataclasses.replace(self, A=self.A[keep], b=self.b[keep],
+                                   count=self.count[keep])
+
+    def new_rows(self, Omega: Polytope, tol: Tolerances = DEFAULT) -> np.ndarray:
+        """Indices of Omega's rows that P has not lifted (equal on a grid of
+        ``tol.duplicate_row``; a copy that falls into the next cell is lifted twice, which
+        adds rows that cut nothing)."""
+        lifted = {row.tobytes() for row in _grid(self.lifted, tol)}
+        keys = _grid(np.c_[Omega.A, Omega.b], tol)
+        return np.asarray([i for i, row in enumerate(keys) if row.tobytes() not in lifted],
+                          dtype=int)
+
+    def cut(self, Omega: Polytope, model: ReducedModel, W: Polytope | None, margin: float,
+            tol: Tolerances = DEFAULT) -> tuple[LiftedPolytope | None, dict[str, object]]:
+        """P' of ``Omega`` (⊆ the Omega P was lifted from) as P ∩ S (see the class).
+
+        Returns P' and what the step did (``method``: "kept" or "cut"), or None and
+        ``method`` "full" with the reason where the caller is to intersect all rows
+        afresh: more than ``tol.rci_cut_fraction`` of the vertices are cut (the full
+        intersection is then cheaper), or the local intersection fails (Qhull is not
+        joggled here: a joggled step can lose vertices).
+        """
+        new = self.new_rows(Omega, tol)
+        m = self.V.shape[1] - Omega.dim
+        if len(new) == 0:
+            return self, {"method": "kept", "new_rows": 0, "cut_vertices": 0}
+        SA, Sb = _lift(Omega.A[new], Omega.b[new], model, W, margin, m)
+        eps, act = tol.rci_cut * _scale(self.V), _activity(tol, self.V)
+        info = {"new_rows": len(new)}
+        # A share estimated on every k-th vertex first: a step bound to fall back then
+        # skips the full scan (a third of a full intersection's time).
+        k = max(1, len(self.V) // _SAMPLE)
+        if k > 1:
+            share = float(np.mean(_scan(self.V[::k], SA, Sb, eps, act)[0] > eps))
+            if share > tol.rci_cut_fraction + 0.1:
+                return None, {**info, "method": "full", "cut_share": share,
+                              "why": "most vertices cut (estimated on a sample)"}
+        over, count_S = _scan(self.V, SA, Sb, eps, act)
+        cut = over > eps
+        info["cut_vertices"] = int(cut.sum())
+        lifted = np.vstack([self.lifted, np.c_[Omega.A[new], Omega.b[new]]])
+        A, b = np.vstack([self.A, SA]), np.r_[self.b, Sb]
+        if not cut.any():
+            P = LiftedPolytope(A, b, self.V, lifted, self.bounding, np.r_[self.count, count_S])
+            return P._tidy(), {**info, "method": "kept"}
+        if cut.sum() > tol.rci_cut_fraction * len(self.V):
+            return None, {**info, "method": "full", "why": "most vertices cut"}
+        _, on_cut = _scan(self.V[cut], self.A, self.b, np.inf, act)
+        local = np.union1d(np.arange(self.bounding), np.flatnonzero(on_cut))
+        LA, Lb = np.vstack([self.A[local], SA]), np.r_[self.b[local], Sb]
+        try:
+            C, _ = intersect_halfspaces(LA, Lb, tol, rows=False, check_bounded=False,
+                                        joggle=False)
+        except GeometryError as err:
+            return None, {**info, "method": "full", "why": f"local intersection: {err}"}
+        C = distinct_points(C, tol)
+        C = C[np.max(C @ SA.T - Sb, axis=1) >= -eps]  # some row of S active
+        kept = self.V[~cut]
+        idx = distinct_index(np.vstack([kept, C]), tol)
+        C = C[idx[idx >= len(kept)] - len(kept)]  # not a copy of a kept vertex
+        worst, count_C = _scan(C, A, b, eps, act)
+        C = C[worst <= eps]  # in P ∩ S (count_C counts these only)
+        count = np.r_[self.count - on_cut, count_S] + count_C
+        P = LiftedPolytope(A, b, np.vstack([kept, C]), lifted, self.bounding, count)
+        info.update(method="cut", local_rows=len(Lb), new_vertices=len(C))
+        return P._tidy(), info
+
+
+#: Vertices per block of :func:`_scan` (a block's row values stay in the cache: 5x
+#: faster than one product over 30,000 vertices and 1,000 rows) and the sample size of
+#: :meth:`LiftedPolytope.cut`'s estimate.
+_BLOCK, _SAMPLE = 256, 2048
+
+
+def _scan(V: np.ndarray, A: np.ndarray, b: np.ndarray, eps: float, act: float
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Per point of V the largest row value max(A v - b), and per row the points with
+    that value at most ``eps`` at which the row is active (A v - b >= -act)."""
+    worst, count = np.empty(len(V)), np.zeros(len(b), dtype=int)
+    for i in range(0, len(V), _BLOCK):
+        M = V[i:i + _BLOCK] @ A.T
+        M -= b
+        mx = M.max(axis=1)
+        worst[i:i + _BLOCK] = mx
+        count += np.count_nonzero((M >= -act) & (mx <= eps)[:, None], axis=0)
+    return worst, count
+
+
+def _scale(V: np.ndarray) -> float:
+    return max(1.0, float(np.max(np.abs(V))))
+
+
+def _activity(tol: Tolerances, V: np.ndarray) -> float:
+    """The distance within which a row counts as active at a vertex of V (see
+    :class:`LiftedPolytope`)."""
+    return 100.0 * tol.rci_cut * _scale(V)
 
 
 @dataclass(frozen=True, eq=False)
@@ -414,20 +619,38 @@ class _OutgrownError(Exception):
 
 def _iterate(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
              tol: Tolerances, margin: float, max_iterations: int, max_facets: int,
-             dt: float | None) -> tuple[Polytope, list[dict[str, float]]]:
-    """Omega_{k+1} = Pre(Omega_k) ∩ Omega_k from X_rci until the gap is within ``tol.rci_stop``."""
-    Omega, iterations, gap = X_rci, [], np.inf
+             dt: float | None, incremental: bool = True
+             ) -> tuple[Polytope, list[dict[str, float]]]:
+    """Omega_{k+1} = Pre(Omega_k) ∩ Omega_k from X_rci until the gap is within ``tol.rci_stop``.
+
+    The lifted polytope of Omega_k is the previous one cut by Omega_k's new rows
+    (:meth:`LiftedPolytope.cut`), or, with ``incremental`` false, at the first step and
+    where the cut falls back, one intersection of all its rows.
+    """
+    Omega, iterations, gap, P = X_rci, [], np.inf, None
     for k in range(max_iterations):
         t = time.perf_counter()
         try:
-            new = predecessor(Omega, model, U, W, X_rci, tol, margin)
+            step = {"method": "full"}
+            if not incremental:
+                new = predecessor(Omega, model, U, W, X_rci, tol, margin)
+            else:
+                if P is not None:
+                    P, step = P.cut(Omega, model, W, margin, tol)
+                    if P is None:
+                        log.debug("Algorithm 2, iteration %d: full intersection (%s)", k + 1,
+                                  step["why"])
+                if P is None:
+                    P = LiftedPolytope.full(Omega, model, U, W, X_rci, margin, tol)
+                new = _project(P.V, X_rci, tol)
         except GeometryError as err:
             raise InvarianceError(
                 f"Algorithm 2, iteration {k + 1}: Pre(Omega) ∩ Omega is empty or "
                 f"degenerate ({err}); no robust control invariant set inside X_rci") from err
         gap = float(max(0.0, np.max(Omega.vertices @ new.A.T - new.b)))
         iterations.append({"k": k + 1, "facets": len(new.b), "vertices": len(new.vertices),
-                           "gap": gap, "seconds": time.perf_counter() - t})
+                           "gap": gap, "seconds": time.perf_counter() - t,
+                           **step})
         Omega = new
         if gap <= tol.rci_stop:
             return Omega, iterations
@@ -448,7 +671,7 @@ def _iterate(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | No
 
 def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
                tol: Tolerances = DEFAULT, *, max_iterations: int | None = None,
-               dt: float | None = None) -> RCISet:
+               dt: float | None = None, incremental: bool = True) -> RCISet:
     """Algorithm 2 from Omega_0 = X_rci, stopped at a certified fixed point.
 
     Stops when every vertex of Omega_k satisfies the rows of Omega_{k+1} to within
@@ -483,6 +706,10 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         ``tol.rci_max_iterations`` (the case study passes a horizon in seconds over dt).
     dt : float, optional
         The sample period, only to state the look-ahead in seconds in a failure.
+    incremental : bool
+        Carry the lifted polytope from one iterate to the next (:class:`LiftedPolytope`,
+        exact for nested iterates); false intersects all its rows at every iteration
+        (:func:`predecessor`, the reference).
 
     Returns
     -------
@@ -509,7 +736,7 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
         try:
             for attempt in range(2):
                 Omega, iterations = _iterate(model, X_rci, U, W, run, margin,
-                                             int(max_iterations), max_facets, dt)
+                                             int(max_iterations), max_facets, dt, incremental)
                 # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside
                 # the copy predecessor() appends; C carries each row once (the iterates are
                 # left as they were, so C is the same set with the same vertices).

@@ -95,15 +95,17 @@ def chebyshev_center(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT,
-                         rows: bool = True, check_bounded: bool = True
+                         rows: bool = True, check_bounded: bool = True, joggle: bool = True
                          ) -> tuple[np.ndarray, np.ndarray | None]:
     """Vertices of the bounded ``{x : A x <= b}`` and the indices of its irredundant rows.
 
     Qhull's halfspace intersection around the Chebyshev centre; the irredundant rows
     (a second hull, of the dual points) only when ``rows`` is true. ``check_bounded``
     (a hull of the normals, :func:`_bounded`) may be switched off by callers whose rows
-    include a bounded set's. Raises :class:`GeometryError` if the set is empty, flat or
-    unbounded.
+    include a bounded set's. Where Qhull fails, the input is joggled ('QJ') and the
+    intersection retried, unless ``joggle`` is false (a caller with a fallback of its own:
+    a joggled intersection can lose vertices). Raises :class:`GeometryError` if the set
+    is empty, flat or unbounded, or Qhull fails.
     """
     center, radius = chebyshev_center(A, b)
     if not np.isfinite(radius):
@@ -117,7 +119,9 @@ def intersect_halfspaces(A: np.ndarray, b: np.ndarray, tol: Tolerances = DEFAULT
     halfspaces = np.hstack([A, -b[:, None]])
     try:
         hs = HalfspaceIntersection(halfspaces, center)
-    except QhullError:
+    except QhullError as err:
+        if not joggle:
+            raise GeometryError(f"Qhull halfspace intersection failed: {err}") from err
         # Nearly coincident halfspaces can make Qhull's merging fail ("dupridge",
         # seen in Algorithm 2 in 5-D). Joggling the input ('QJ', ~1e-11 relative)
         # removes the degeneracy; callers carry margins far above that.
@@ -155,7 +159,7 @@ def _bounded(A: np.ndarray, tol: Tolerances = DEFAULT) -> bool:
     return bool(np.all(hull.equations[:, -1] < -tol.geometry))
 
 
-def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
+def distinct_points(V: np.ndarray, tol: Tolerances = DEFAULT) -> np.ndarray:
     """Rows of V with exact-up-to-round-off duplicates removed.
 
     Qhull reports a degenerate vertex once per simplicial facet around it; the copies
@@ -163,10 +167,16 @@ def _distinct(V: np.ndarray, tol: Tolerances) -> np.ndarray:
     the set's scale) are kept: merging at 1e-6 was seen to break the tiling of Voronoi
     cells for a nearly diagonal W.
     """
+    return V[distinct_index(V, tol)]
+
+
+def distinct_index(V: np.ndarray, tol: Tolerances = DEFAULT) -> np.ndarray:
+    """Indices (sorted) of the rows :func:`distinct_points` keeps: the first of each group
+    of copies."""
     scale = max(1.0, float(np.max(np.abs(V))))
     key = np.round(V / (tol.duplicate * scale))
     _, idx = np.unique(key, axis=0, return_index=True)
-    return V[np.sort(idx)]
+    return np.sort(idx)
 
 
 def distinct_rows(A: np.ndarray, b: np.ndarray, order=None,
@@ -257,7 +267,7 @@ class Polytope:
         if not bounded:
             return cls(*_normalize(*irredundant(A, b)))
         V, rows = intersect_halfspaces(A, b, tol)
-        return cls(A[rows], b[rows], _distinct(V, tol))
+        return cls(A[rows], b[rows], distinct_points(V, tol))
 
     @classmethod
     def from_vertices(cls, V, tol: Tolerances = DEFAULT) -> Polytope:

@@ -121,6 +121,18 @@ class Tolerances:
     rci_stop: float = _offline(
         5e-4,
         "Algorithm 2 stops when Omega_k lies within this of Omega_{k+1}.")
+    rci_cut: float = _offline(
+        1e-9,
+        "Algorithm 2's incremental step (LiftedPolytope.cut), relative to the lifted "
+        "vertices' scale: a vertex is cut off by a new row that exceeds it by more, a "
+        "candidate vertex must satisfy every row to it, and a row counts as active at a "
+        "vertex within 100 times it (looser only adds rows to the local intersection). "
+        "Qhull's lifted vertices satisfy their rows to ~1e-12 relative; a face cut by "
+        "less keeps its old vertex, a hull error far below rci_merge.")
+    rci_cut_fraction: float = _offline(
+        0.5,
+        "Share of the lifted vertices cut off past which Algorithm 2 intersects all rows "
+        "afresh instead of locally (the local intersection then has most of the rows).")
     rci_max_iterations: int = _offline(
         100,
         "Default cap on Algorithm 2's iterations for a caller that gives none; the case "

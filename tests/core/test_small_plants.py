@@ -130,9 +130,12 @@ def test_admissible_inputs_at_the_origin_and_at_a_vertex(decoupled):
         half = (C_REF[j] - B[j, j] * W_MAX[j]) / B[j, j]
         hi, lo = u_range(np.zeros(2), j)
         assert hi == pytest.approx(half, abs=1e-7) and lo == pytest.approx(-half, abs=1e-7)
-    # u1 <= (c1* (1 - a_hi) - b w) / b = -u_max + margin / b, and u1 >= -u_max.
+    # u1 <= (c1* (1 - a_hi) - b w) / b = -u_max + margin / b, and u1 >= -u_max. C's
+    # side is c1* to the fixed point's gap (rci_stop) and the incremental step's cut
+    # tolerance (rci_cut, a face cut by less keeps its vertex), each 1e-9 here.
     hi, lo = u_range(np.array([C_REF[0], 0.0]), 0)
-    assert hi == pytest.approx(-U_MAX[0] + TOL.rci_margin / B[0, 0], abs=1e-9)
+    assert hi == pytest.approx(-U_MAX[0] + TOL.rci_margin / B[0, 0],
+                               abs=(TOL.rci_stop + TOL.rci_cut) / B[0, 0])
     assert lo == pytest.approx(-U_MAX[0], abs=1e-9)
 
 

@@ -324,3 +324,20 @@ def test_a_threshold_that_is_not_positive_and_finite_is_refused_by_name():
     with pytest.raises(ValueError, match="alpha_bounds"):
         dataclasses.replace(DEFAULT, alpha_bounds=(0.6, 0.4))
     assert dataclasses.replace(DEFAULT, rci_merge=0.0).rci_merge == 0.0  # no merging
+
+
+def test_the_incremental_iteration_agrees_with_the_full_one_at_the_case_study(offline, case):
+    """Algorithm 2 on the case study's inputs with the lifted polytope carried from one
+    iterate to the next (the default) and intersected afresh (the reference): the same
+    number of iterations, both certified, each C within a few merge radii of the other
+    (the iterates are nested only to about the merge radius; measured ~1e-7)."""
+    inc = offline.rci
+    full = algorithm2(offline.reduced, offline.X_rci, offline.U, offline.error_set, DEFAULT,
+                      max_iterations=case.rci_iterations, dt=case.dt, incremental=False)
+    assert inc.certificate.holds and full.certificate.holds
+    assert len(inc.iterations) == len(full.iterations)
+    assert sum(it["method"] == "cut" for it in inc.iterations) >= len(inc.iterations) // 2
+    bound = 5 * DEFAULT.rci_merge
+    assert np.max(inc.C.vertices @ full.C.A.T - full.C.b) <= bound
+    assert np.max(full.C.vertices @ inc.C.A.T - inc.C.b) <= bound
+    assert abs(inc.certificate.min_slack - full.certificate.min_slack) <= bound

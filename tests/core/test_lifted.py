@@ -1,0 +1,154 @@
+"""Algorithm 2's incremental step (LiftedPolytope.cut) against a full intersection.
+
+The cut is exact: its vertices are those of one Qhull intersection of all its rows. The
+references here are that intersection (the same rows) and, where the iterates are
+nested exactly (no facet merging), the lifted polytope of the next iterate computed
+afresh (:meth:`LiftedPolytope.full`, today's method).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from softland import DEFAULT, Polytope, PolytopicSystem, ReducedModel, algorithm2, certify
+from softland.invariance import LiftedPolytope, _lift, predecessor
+from softland.polyhedra import distinct_points, intersect_halfspaces
+
+# Without merging, Omega_{k+1} is inside Omega_k to round-off: the cut is then exact.
+EXACT = dataclasses.replace(DEFAULT, rci_merge=0.0)
+# Vertices of two computations of one polytope agree to Qhull's precision (~1e-12 on
+# these unit-scale sets); 1e-7 leaves room for near-degenerate vertices.
+MATCH = 1e-7
+
+
+def box(*half_widths) -> Polytope:
+    d = len(half_widths)
+    return Polytope.from_halfspaces(np.vstack([np.eye(d), -np.eye(d)]),
+                                    np.r_[half_widths, half_widths])
+
+
+def same_points(P: np.ndarray, Q: np.ndarray, tol: float = MATCH) -> tuple[float, float]:
+    """The farthest point of P from Q and of Q from P (max-norm)."""
+    d = np.max(np.abs(P[:, None, :] - Q[None, :, :]), axis=2)
+    return float(np.max(np.min(d, axis=1))), float(np.max(np.min(d, axis=0)))
+
+
+def plant(seed: int) -> tuple[ReducedModel, Polytope, Polytope, Polytope]:
+    """A double integrator (dt = 0.2) whose input gain is one of two random values, with
+    |x| <= 1, |u| <= 1 and a rounding error up to a random fraction of the input."""
+    rng = np.random.default_rng(seed)
+    A = np.array([[1.0, 0.2], [0.0, 1.0]]) + rng.uniform(-0.05, 0.05, (2, 2))
+    gains = rng.uniform(0.6, 1.4, 2)
+    B = np.array([[0.02], [0.2]])
+    systems = PolytopicSystem(np.stack([A, A]), np.stack([g * B for g in gains]))
+    return ReducedModel.exact(systems), box(1.0, 1.0), box(1.0), box(rng.uniform(0.0, 0.2))
+
+
+def iterates(model, X, U, W, k: int, margin: float = 0.0) -> list[Polytope]:
+    """Omega_0 = X, ..., Omega_k by today's full step (no merging)."""
+    out = [X]
+    for _ in range(k):
+        out.append(predecessor(out[-1], model, U, W, X, EXACT, margin))
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_cut_has_the_vertices_of_a_full_intersection_of_its_rows(seed):
+    model, X, U, W = plant(seed)
+    Omegas = iterates(model, X, U, W, 5)
+    P = LiftedPolytope.full(Omegas[0], model, U, W, X, 0.0, EXACT)
+    cuts = 0
+    for k, Omega in enumerate(Omegas[1:], start=1):
+        rows_before = np.vstack([P.A, _lift(Omega.A, Omega.b, model, W, 0.0, 1)[0]])
+        rhs_before = np.r_[P.b, _lift(Omega.A, Omega.b, model, W, 0.0, 1)[1]]
+        cut, info = P.cut(Omega, model, W, 0.0, EXACT)
+        if cut is None:  # the fallback: the caller intersects afresh, as today
+            assert info["method"] == "full"
+            P = LiftedPolytope.full(Omega, model, U, W, X, 0.0, EXACT)
+            continue
+        # The same rows, one Qhull intersection: the same vertices, both directions.
+        V, _ = intersect_halfspaces(rows_before, rhs_before, EXACT, rows=False,
+                                    check_bounded=False)
+        assert max(same_points(cut.V, distinct_points(V))) <= MATCH, (k, info)
+        # Nested iterates: the next iterate's own lifted polytope, computed afresh.
+        ref = LiftedPolytope.full(Omega, model, U, W, X, 0.0, EXACT)
+        assert max(same_points(cut.V, ref.V)) <= MATCH, (k, info)
+        # The rows it dropped were redundant: every vertex satisfies the rows it keeps,
+        # and those rows cut off nothing of the reference.
+        assert np.max(ref.V @ cut.A.T - cut.b) <= MATCH
+        P, cuts = cut, cuts + (info["method"] == "cut")
+    assert cuts >= 1  # the local step ran (these plants cut 6-10 of 20-48 vertices)
+
+
+def _prism() -> tuple[ReducedModel, Polytope, Polytope]:
+    """B = 0: the lifted polytope of Omega is Omega x U (its successor rows are Omega's)."""
+    systems = PolytopicSystem(np.eye(2)[None], np.zeros((1, 2, 1)))
+    return ReducedModel.exact(systems), box(1.0, 1.0), box(1.0)
+
+
+def test_a_cut_through_vertices_keeps_them_and_adds_none_twice():
+    """Omega = the square cut along its diagonal x1 + x2 <= 0: the new row passes through
+    the vertices (1, -1, +-1) and (-1, 1, +-1), where four rows are then active (a
+    degenerate vertex in R^3); the triangular prism has 6 vertices."""
+    model, X, U = _prism()
+    P = LiftedPolytope.full(X, model, U, None, X, 0.0, EXACT)
+    assert len(P.V) == 8
+    s = np.sqrt(0.5)
+    Omega = Polytope.from_halfspaces(np.vstack([X.A, [s, s]]), np.r_[X.b, 0.0])
+    cut, info = P.cut(Omega, model, None, 0.0, EXACT)
+    assert info["method"] == "cut" and info["cut_vertices"] == 2
+    expected = np.array([[x1, x2, u] for x1, x2 in [(1, -1), (-1, 1), (-1, -1)]
+                         for u in (-1, 1)], dtype=float)
+    assert len(cut.V) == 6 and max(same_points(cut.V, expected)) <= MATCH
+    # The rows of x1 <= 1 and x2 <= 1 now hold one edge each: kept; none is lost.
+    assert np.max(expected @ cut.A.T - cut.b) <= MATCH
+
+
+def test_a_row_that_only_touches_a_vertex_cuts_nothing():
+    model, X, U = _prism()
+    P = LiftedPolytope.full(X, model, U, None, X, 0.0, EXACT)
+    s = np.sqrt(0.5)
+    # Built as is: from_halfspaces would drop the row (it is redundant).
+    Omega = Polytope(np.vstack([X.A, [s, s]]), np.r_[X.b, 2 * s], X.vertices)
+    cut, info = P.cut(Omega, model, None, 0.0, EXACT)
+    assert info == {"new_rows": 1, "cut_vertices": 0, "method": "kept"}
+    assert max(same_points(cut.V, P.V)) == 0.0
+
+
+def test_a_cut_of_most_vertices_falls_back_to_the_full_intersection():
+    """x1 <= -0.5 cuts 4 of the prism's 8 vertices (half, not more: a local step), and
+    x1 + x2 <= -1.5 cuts 6 of 8 (past tol.rci_cut_fraction: the full intersection)."""
+    model, X, U = _prism()
+    P = LiftedPolytope.full(X, model, U, None, X, 0.0, EXACT)
+    half = Polytope.from_halfspaces(np.vstack([X.A, [1.0, 0.0]]), np.r_[X.b, -0.5])
+    cut, info = P.cut(half, model, None, 0.0, EXACT)
+    assert info["method"] == "cut" and info["cut_vertices"] == 4 and len(cut.V) == 8
+    s = np.sqrt(0.5)
+    most = Polytope.from_halfspaces(np.vstack([X.A, [s, s]]), np.r_[X.b, -1.5 * s])
+    cut, info = P.cut(most, model, None, 0.0, EXACT)
+    assert cut is None and info["method"] == "full" and info["cut_vertices"] == 6
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_algorithm2_incremental_and_full_return_the_same_certified_set(seed):
+    """With the ledger's merging the iterates are nested only to ~the merge radius, so
+    the two sets agree to a few merge radii (measured: 1e-7 at the case study), and
+    both carry a certificate that holds (re-checked here)."""
+    model, X, U, W = plant(seed)
+    runs = [algorithm2(model, X, U, W, DEFAULT, incremental=inc) for inc in (True, False)]
+    for r in runs:
+        assert r.certificate.holds
+        assert certify(r.C, model, U, W, X, DEFAULT).holds
+    inc, full = runs
+    # Each set's vertices lie within 5 merge radii of the other set (unit rows).
+    bound = 5 * DEFAULT.rci_merge
+    assert np.max(inc.C.vertices @ full.C.A.T - full.C.b) <= bound
+    assert np.max(full.C.vertices @ inc.C.A.T - inc.C.b) <= bound
+    assert abs(len(inc.iterations) - len(full.iterations)) <= 1
+    assert any(it["method"] == "cut" for it in inc.iterations)
