@@ -336,7 +336,9 @@ class LiftedPolytope:
             C, _ = intersect_halfspaces(LA, Lb, tol, rows=False, check_bounded=False,
                                         joggle=False)
         except GeometryError as err:
-            return None, {**info, "method": "full", "why": f"local intersection: {err}"}
+            # Qhull's first line names the error; the rest is its diagnostic dump.
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            return None, {**info, "method": "full", "why": f"local intersection: {first}"}
         C = distinct_points(C, tol)
         C = C[np.max(C @ SA.T - Sb, axis=1) >= -eps]  # some row of S active
         kept = self.V[~cut]

@@ -479,6 +479,10 @@ def test_a_committed_atlas_row_agrees_with_this_code(kind):
     row = min(rows, key=lambda r: (r.get("seconds", math.inf), r["id"]))
     again = atlas.evaluate(row["id"], row["values"], atlas.TRIALS)
     assert again.version == atlas.version()
+    if again.runs:  # the worst case searched per (rule, tuning, reading), as stored
+        from softland.study.worst_case import ATLAS_KEYS, READINGS
+        assert len(again.worst_case) == 4 * len(READINGS)
+        assert all(set(w) == set(ATLAS_KEYS) for w in again.worst_case)
     assert atlas.differences(row, again) == [], row["id"]
     # A borderline verdict (a count within its tolerance across a threshold) is allowed
     # but must be recorded: the committed row then says so, or a refresh will.
@@ -753,3 +757,83 @@ def test_a_rewrite_from_stored_rows_keeps_the_last_computing_run(tmp_path):
     assert runner._last_computing_run(path) == run
     path.write_text("{not json")
     assert runner._last_computing_run(path) is None
+
+
+def _worst(witness: dict[tuple[str, str], int], starts: int = 6) -> list[dict]:
+    """Worst-case rows as softland.study.worst_case.atlas_rows writes them, with
+    ``witness[(rule, reading)]`` starts with a witness outside X (0 where not given)."""
+    from softland.study.worst_case import ATLAS_KEYS, READINGS
+
+    out = []
+    for rule in ("designed", "naive"):
+        for tuning in ("fast", "slow"):
+            for reading in READINGS:
+                w = witness.get((rule, reading), 0)
+                row = dict.fromkeys(ATLAS_KEYS)
+                row.update(controller=rule, tuning=tuning, reading=reading, starts=starts,
+                           witness_X=w, witness_C=w, repeated=w, steps=100, seconds=0.1)
+                out.append(row)
+    return out
+
+
+def test_a_row_keeps_its_worst_case_through_its_json():
+    """A row with its worst-case search reads back equal from its JSON; a row written
+    before the search existed has no such key and reads back with none (LATER)."""
+    runs = [_run(r, t, 50) for t in ("fast", "slow") for r in ("designed", "naive")]
+    base = {"id": "x", "values": dict(atlas.BASELINE), "design": "ok", "runs": runs,
+            "claims": {c: claims.REPRODUCED for c in atlas.PAPER_CLAIMS}}
+    searched = atlas.AtlasRow.of({**base, "worst_case": _worst({("naive", "fixed"): 2})})
+    again = atlas.AtlasRow.of(json.loads(json.dumps(searched.to_json())))
+    assert again == searched and len(again.worst_case) == 12
+    older = atlas.AtlasRow.of(base)
+    assert older.worst_case is None and "worst_case" not in older.to_json()
+
+
+def test_the_worst_case_measurements_count_the_starts_with_a_witness():
+    """Per reading, the naive rule's measurement is its starts with a witness outside X
+    over all its starts (both tunings); the designed rule's, the share of its searches
+    (every tuning and reading) without one; a row without a search measures nothing."""
+    runs = [_run(r, t, 50) for t in ("fast", "slow") for r in ("designed", "naive")]
+    row = {"id": "x", "values": dict(atlas.BASELINE), "design": "ok", "runs": runs,
+           "claims": {"naive_violates_X_worst": claims.PARTLY},
+           "worst_case": _worst({("naive", "fixed"): 3, ("naive", "varying"): 6,
+                                 ("designed", "cover"): 1})}
+    assert atlas.measurement(row, "naive_violates_X_worst") == pytest.approx(6 / 12)
+    assert atlas.measurement(row, "naive_violates_X_worst_varying") == pytest.approx(1.0)
+    assert atlas.measurement(row, "naive_violates_X_worst_cover") == 0.0
+    assert atlas.measurement(row, "designed_keeps_X_worst") == pytest.approx(1 - 2 / 6)
+    with pytest.raises(ValueError, match="no worst-case search"):
+        atlas.measurement({**row, "worst_case": None}, "naive_violates_X_worst")
+
+
+def test_a_row_before_the_worst_case_differs_only_in_what_both_decide():
+    """The refresh compares a row of the older version (no search) with its recomputation:
+    the worst-case verdicts only one of them has are not differences; between two searched
+    rows a worst-case verdict that moves is one."""
+    runs = [_run(r, t, 50) for t in ("fast", "slow") for r in ("designed", "naive")]
+    claims_ = {c: claims.REPRODUCED for c in atlas.PAPER_CLAIMS}
+    old = {"id": "x", "values": dict(atlas.BASELINE), "design": "ok", "algorithm1_k": 3,
+           "certificate_min_slack": 8.5e-4, "max_wWw": 0.86, "runs": runs, "claims": claims_}
+    worst = {"naive_violates_X_worst": claims.PARTLY}
+    new = {**old, "claims": {**claims_, **worst},
+           "worst_case": _worst({("naive", "fixed"): 3})}
+    assert atlas.differences(old, new) == []
+    moved = {**new, "claims": {**claims_, "naive_violates_X_worst": claims.REPRODUCED}}
+    assert atlas.differences(new, moved) == [
+        "verdict naive_violates_X_worst: 'partly' -> 'reproduced'"]
+
+
+def test_no_certified_configuration_has_a_worst_case_witness_for_the_designed_rule():
+    """Soundness over the atlas: where C's certificate holds, C is invariant for W* under
+    every realization sequence of the cover (Prop. 4), so no search of a committed row
+    (corners, per-step greedy in the box and over the cover) may leave C; a witness here
+    is a bug in the certificate or in the falsifier."""
+    rows = [r for r in _committed_rows() if r.get("worst_case")]
+    if not rows:
+        pytest.skip("no committed atlas row has its worst-case search yet")
+    certified = [r for r in rows if (r.get("certificate_min_slack") or -1) >= 0]
+    assert certified
+    for r in certified:
+        left = [(w["tuning"], w["reading"]) for w in r["worst_case"]
+                if w["controller"] == "designed" and w["witness_C"]]
+        assert left == [], r["id"]

@@ -134,7 +134,13 @@ CLAIM_TITLES = {"weight_exists": r"$\mathcal{W} \subseteq \mathcal{E}(W^*)$",
                 "naive_violates_X": r"$W = I$ violates $\mathcal{X}$",
                 "naive_violates_X_visibly": r"$W = I$ violates $\mathcal{X}$ visibly",
                 "naive_leaves_C": r"$W = I$ leaves $\mathcal{C}$",
-                "sign_flips_often": r"$q_e$ flips often"}
+                "sign_flips_often": r"$q_e$ flips often",
+                "designed_keeps_X_worst": r"$W^*$ keeps $\mathcal{X}$ (worst case)",
+                "naive_violates_X_worst": r"$W = I$ violates $\mathcal{X}$ (worst case)",
+                "naive_violates_X_worst_varying":
+                    r"$W = I$ violates $\mathcal{X}$ (worst case, plant per step)",
+                "naive_violates_X_worst_cover":
+                    r"$W = I$ violates $\mathcal{X}$ (worst case, cover)"}
 
 
 def figure_atlas(atlas: dict, claims_shown: tuple[str, ...], dims: dict[str, list[str]],
@@ -226,7 +232,13 @@ MEASUREMENT_LABELS = {"naive_violates_X": "fraction of W = I trials leaving X",
                       "naive_leaves_C": "fraction of W = I trials leaving C",
                       "designed_keeps_X": "fraction of W* trials keeping X",
                       "designed_stays_in_C": "fraction of W* trials staying in C",
-                      "sign_flips_often": "flip fraction / 'often' (capped at 1)"}
+                      "sign_flips_often": "flip fraction / 'often' (capped at 1)",
+                      "designed_keeps_X_worst": "fraction of W* searches without a witness",
+                      "naive_violates_X_worst": "fraction of W = I starts with a witness",
+                      "naive_violates_X_worst_varying":
+                          "fraction of W = I starts with a witness (plant per step)",
+                      "naive_violates_X_worst_cover":
+                          "fraction of W = I starts with a witness (cover)"}
 
 
 def _minor_log_label(v: float, _pos=None) -> str:

@@ -330,12 +330,20 @@ READINGS: tuple[dict[str, str], ...] = (
                    "start of both tunings, partly from some; 'W* keeps X' when the certificate "
                    "holds and no search leaves C; a state is outside when its margin is below "
                    "-1e-7 (tolerances.falsify_exit); the recording shows the plant of W = I's "
-                   "(fast) per-step witness with the earliest exit",
+                   "(fast) per-step witness with the earliest exit. In the claim atlas, per "
+                   "configuration, the cheap searches only (softland.study.worst_case.ATLAS): "
+                   "the first 6 starts, one plant per trial among the box's corners (no "
+                   "optimizer), per step the greedy adversary over the corners and over the "
+                   "cover; the same rules decide",
         "reason": "'every trajectory' is a claim about all plants the model allows, and random "
                   "draws of a box find a region of a fraction of a percent of it rarely; the "
                   "designed rule's guarantee is worst-case, so the naive rule's evidence must "
                   "be too. The fixed reading is the Monte Carlo's own (one plant per trial); "
                   "the starts and budgets are what CI can recompute in about five minutes, "
-                  "fixed before any result was read",
+                  "fixed before any result was read; the atlas's budget (seconds a row at the "
+                  "baseline, against minutes for the full search) was fixed before any atlas "
+                  "row was searched: 266 rows must refresh in the background of one session, "
+                  "and a cheap search that finds a witness settles the naive claim as surely "
+                  "as an expensive one (a missed witness can only understate it)",
     },
 )

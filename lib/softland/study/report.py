@@ -781,7 +781,11 @@ CLAIM_NAMES = {"weight_exists": "W in E(W*)", "invariant_set_certified": "C cert
                "designed_keeps_X": "W* keeps X", "designed_stays_in_C": "W* stays in C",
                "naive_violates_X": "W = I violates X (at all)",
                "naive_violates_X_visibly": "W = I violates X (visibly)",
-               "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often"}
+               "naive_leaves_C": "W = I leaves C", "sign_flips_often": "q_e flips often",
+               "designed_keeps_X_worst": "W* keeps X (worst case)",
+               "naive_violates_X_worst": "W = I violates X (worst case, fixed plant)",
+               "naive_violates_X_worst_varying": "W = I violates X (worst case, plant per step)",
+               "naive_violates_X_worst_cover": "W = I violates X (worst case, cover)"}
 
 
 def _atlas_summary(atlas: dict | None, link: str = "#the-claim-atlas") -> str:

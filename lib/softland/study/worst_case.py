@@ -52,6 +52,19 @@ STARTS = 40
 #: How the share of the box that breaks W = I is estimated: at the first ``starts``
 #: starts, the fraction of ``points`` scrambled Sobol points whose fixed plant leaves X.
 SHARE = {"starts": 10, "points": 256, "seed": 0}
+#: The atlas's budget per configuration (fixed before any atlas row was searched): the
+#: first ``starts`` Monte Carlo starts; one plant per trial among the box's 16 corners
+#: (no optimizer); per step the greedy adversary over the corners and over the cover.
+#: These are the cheap searches of :data:`SEARCH` (at the baseline the fixed search's 48
+#: trials per start took 12 times the steps of both per-step searches together), so that
+#: the atlas can afford a search per row; the baseline's own verdict uses :data:`SEARCH`.
+ATLAS = {"starts": 6, "search": {"fixed": {"optimize": False},
+                                 "varying": ({"width": 1, "depth": 0},),
+                                 "cover": ({"width": 1, "depth": 0},)}}
+#: What an atlas row keeps of a :func:`summary` row (no per-start witnesses).
+ATLAS_KEYS = ("controller", "tuning", "reading", "starts", "witness_X", "witness_C",
+              "repeated", "earliest_exit_X_step", "worst_position_m",
+              "worst_velocity_m_per_s", "min_margin_X", "min_margin_C", "steps", "seconds")
 
 
 def box_family(case: CaseStudy) -> PlantFamily:
@@ -75,15 +88,18 @@ def falsifiers(design: Design, case: CaseStudy, rule: str, tuning: str
                                case.max_steps, stop=stop) for reading in READINGS}
 
 
-def search_start(f: dict[str, Falsifier], x0: np.ndarray) -> dict[str, SearchResult]:
-    """Every reading's search from one start; per reading the result whose witness goes
-    furthest (an exit of X before one of C only), the steps of all its searches summed."""
+def search_start(f: dict[str, Falsifier], x0: np.ndarray, search: dict | None = None
+                 ) -> dict[str, SearchResult]:
+    """Every reading's search from one start (budgets ``search``, default :data:`SEARCH`);
+    per reading the result whose witness goes furthest (an exit of X before one of C
+    only), the steps of all its searches summed."""
+    search = SEARCH if search is None else search
     out = {}
-    fixed = f["fixed"].fixed(x0, **SEARCH["fixed"])
+    fixed = f["fixed"].fixed(x0, **search["fixed"])
     fixed.methods = {"fixed": _found(fixed)}
     out["fixed"] = fixed
     for reading in ("varying", "cover"):
-        own = {_label(opts): f[reading].varying(x0, **opts) for opts in SEARCH[reading]}
+        own = {_label(opts): f[reading].varying(x0, **opts) for opts in search[reading]}
         # A constant sequence is a time-varying one: the fixed search's witness counts
         # (its steps are the fixed reading's, not counted again).
         results = {**own, "fixed": fixed} if reading == "varying" else own
@@ -117,17 +133,19 @@ def _rank(r: SearchResult) -> tuple:
 
 
 def run(design: Design, case: CaseStudy, trials: int | None = None,
-        rules=RULES, shares: bool = True) -> dict[str, object]:
+        rules=RULES, shares: bool = True, search: dict | None = None) -> dict[str, object]:
     """The worst case of every (rule, tuning, reading) from the first ``trials`` Monte
-    Carlo starts (default :data:`STARTS`), as ``worst_case.json``."""
+    Carlo starts (default :data:`STARTS`) with the budgets ``search`` (default
+    :data:`SEARCH`), as ``worst_case.json``."""
     trials = STARTS if trials is None else trials
+    search = SEARCH if search is None else search
     x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
     rows = []
     for rule in rules:
         for tuning in TUNINGS:
             t0 = time.perf_counter()
             f = falsifiers(design, case, rule, tuning)
-            per_start = [search_start(f, x0) for x0 in x0s]
+            per_start = [search_start(f, x0, search) for x0 in x0s]
             seconds = time.perf_counter() - t0
             for reading in READINGS:
                 results = [s[reading] for s in per_start]
@@ -141,10 +159,17 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
                                  "steps": sum(g[1] for g in got)}
     return {"seed": case.seed, "starts": trials, "max_steps": case.max_steps,
             "box": [list(v) for v in case.intervals.values()],
-            "search": {k: v if isinstance(v, dict) else list(v) for k, v in SEARCH.items()},
+            "search": {k: v if isinstance(v, dict) else list(v) for k, v in search.items()},
             "share_settings": SHARE,
             "exit_tolerance": falsifiers(design, case, rules[0], TUNINGS[0])["fixed"].eps,
             "rows": rows, "shares": box_share}
+
+
+def atlas_rows(design: Design, case: CaseStudy) -> list[dict[str, object]]:
+    """The worst case of an atlas configuration: :func:`run` on :data:`ATLAS`'s budget,
+    each row cut to :data:`ATLAS_KEYS`."""
+    wc = run(design, case, ATLAS["starts"], shares=False, search=ATLAS["search"])
+    return [{k: r[k] for k in ATLAS_KEYS} for r in wc["rows"]]
 
 
 def _closest(r: SearchResult, reading: str) -> dict[str, object]:

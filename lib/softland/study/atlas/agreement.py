@@ -118,7 +118,11 @@ def differences(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = 
         out.append(f"algorithm1_k: {old.algorithm1_k} -> {new.algorithm1_k}")
     va, vb = analysis.verdicts(old), analysis.verdicts(new)
     soft = borderline(old, new, tol)
-    for c in sorted(set(va) | set(vb)):
+    # A row written before the worst case was searched decides none of its claims: their
+    # absence is the older version's, not a difference (AtlasRow.LATER).
+    unsearched = set(analysis.WORST_MEASURED) if None in (old.worst_case, new.worst_case) \
+        else set()
+    for c in sorted((set(va) | set(vb)) - unsearched):
         if va.get(c) != vb.get(c) and c not in soft:
             out.append(f"verdict {c}: {va.get(c)!r} -> {vb.get(c)!r}")
     sa, sb = old.certificate_min_slack, new.certificate_min_slack

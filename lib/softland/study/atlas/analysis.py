@@ -167,7 +167,10 @@ def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
     # verdicts, not the stored `decided`: the atlas notebook checks atlas.json's fractions
     # by recomputing them from the rows.
     by_row = [verdicts(r) for r in sobol]
-    names = next((list(v) for r, v in zip(sobol, by_row) if r.get("claims")), [])
+    # Every claim any row decides, in first-seen order: rows of an older version lack the
+    # worst-case claims, and each claim is counted over the rows that decide it.
+    names = list(dict.fromkeys(c for r, v in zip(sobol, by_row) if r.get("claims")
+                               for c in v))
     out = {}
     for c in names:
         vs = [v[c] for v in by_row if c in v]
@@ -184,6 +187,12 @@ MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
              "naive_violates_X": ("naive", "violated_X"),
              "naive_violates_X_visibly": ("naive", "violated_X_visible"),
              "naive_leaves_C": ("naive", "left_C")}
+#: The worst-case search's field each worst-case claim counts, and whose searches under
+#: which reading of 'every trajectory' (softland.study.worst_case.ATLAS_KEYS).
+WORST_MEASURED = {"designed_keeps_X_worst": ("designed", "fixed", "witness_X"),
+                  "naive_violates_X_worst": ("naive", "fixed", "witness_X"),
+                  "naive_violates_X_worst_varying": ("naive", "varying", "witness_X"),
+                  "naive_violates_X_worst_cover": ("naive", "cover", "witness_X")}
 
 
 def measurement(row: AtlasRow | dict, claim: str) -> float:
@@ -191,9 +200,13 @@ def measurement(row: AtlasRow | dict, claim: str) -> float:
 
     The fraction of trials (both tunings) behind a Monte Carlo claim (for "the designed
     rule keeps X": the fraction that keep it); for "q_e flips often" the larger of the two
-    tunings' flip fractions over the ledger's ``often_fraction`` (capped at 1); for the
-    design claims, 1 if reproduced else 0.
+    tunings' flip fractions over the ledger's ``often_fraction`` (capped at 1); for a
+    worst-case claim the fraction of starts (both tunings) from which the search found a
+    witness outside X (for the designed rule under every reading: the fraction without);
+    for the design claims, 1 if reproduced else 0.
     """
+    if claim in WORST_MEASURED:
+        return _worst_measurement(AtlasRow.of(row), claim)
     if claim not in MEASURED and claim != "sign_flips_often":
         return float(decided(row)[claim] == claims.REPRODUCED)
     row = AtlasRow.of(row)
@@ -207,6 +220,18 @@ def measurement(row: AtlasRow | dict, claim: str) -> float:
         return min(1.0, flips / configure(row.values).often_fraction)
     frac = sum(r.count(count) for r in mine) / sum(r.trials for r in mine)
     return 1.0 - frac if claim.startswith("designed_") else frac
+
+
+def _worst_measurement(row: AtlasRow, claim: str) -> float:
+    rule, reading, count = WORST_MEASURED[claim]
+    mine = [w for w in row.worst_case or () if w["controller"] == rule
+            and (rule == "designed" or w["reading"] == reading)]
+    if not mine:
+        raise ValueError(f"row {row.id!r} has no worst-case search of the {rule} rule to "
+                         f"measure {claim!r}")
+    if rule == "designed":  # a witness under any reading counts against it
+        return 1.0 - sum(w[count] > 0 for w in mine) / len(mine)
+    return sum(w[count] for w in mine) / sum(w["starts"] for w in mine)
 
 
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:

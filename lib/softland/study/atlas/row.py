@@ -80,6 +80,11 @@ class AtlasRow:
     replaced : mapping or None
         For a row recomputed over one of another version: that version and the verdicts
         that changed (:func:`softland.study.atlas.runner.replaced`).
+    worst_case : tuple of mapping or None
+        The worst-case search per (rule, tuning, reading) on the atlas's budget
+        (:func:`softland.study.worst_case.atlas_rows`: starts with a witness outside X
+        and outside C, the earliest exit, the farthest distance outside X in m and m/s,
+        the steps and seconds it cost); None for a row written before it was recorded.
     """
 
     id: str
@@ -103,6 +108,7 @@ class AtlasRow:
     claims: Mapping[str, str] = field(default_factory=dict)
     seconds: float | None = None
     replaced: Mapping[str, object] | None = None
+    worst_case: tuple[Mapping[str, object], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.design not in (OK, FAILED):
@@ -110,6 +116,8 @@ class AtlasRow:
         if self.design == FAILED and not self.error:
             raise ValueError(f"row {self.id!r}: a failed row names its error type")
         object.__setattr__(self, "runs", tuple(self.runs))
+        if self.worst_case is not None:
+            object.__setattr__(self, "worst_case", tuple(self.worst_case))
 
     @property
     def error_type(self) -> str | None:
@@ -130,7 +138,7 @@ class AtlasRow:
 
     #: Fields a row of an older version lacks: left out of :meth:`to_json` while None, so
     #: such a row reads back unchanged.
-    LATER = ("design_cpu_s",)
+    LATER = ("design_cpu_s", "worst_case")
 
     def to_json(self) -> dict[str, object]:
         """The row as stored: every field (a :data:`LATER` one only if recorded), the runs
@@ -138,6 +146,8 @@ class AtlasRow:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                if f.name not in self.LATER or getattr(self, f.name) is not None}
         out["runs"] = [r.to_json() for r in self.runs]
+        if self.worst_case is not None:
+            out["worst_case"] = [dict(w) for w in self.worst_case]
         out["values"], out["claims"] = dict(self.values), dict(self.claims)
         return out
 

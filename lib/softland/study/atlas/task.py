@@ -32,9 +32,11 @@ from softland.tolerances import DEFAULT
 #: closed loop, the Monte Carlo, the claims' rules and the core modules they import.
 TASK_MODULES = ("softland.study.atlas.task",)
 #: Imported by the task, not hashed as code: the space, whose values the task reads are
-#: hashed as values (:data:`BASELINE`), and the readings, documentation only (data, no
-#: function or class; a test checks it).
-NOT_CODE = ("softland.study.atlas.space", "softland.study.readings")
+#: hashed as values (:data:`BASELINE`), the readings, documentation only (data, no
+#: function or class; a test checks it), and the recording, which the worst case imports
+#: for the figures pipeline's witness only.
+NOT_CODE = ("softland.study.atlas.space", "softland.study.readings",
+            "softland.study.recording")
 
 
 @functools.cache
@@ -92,9 +94,18 @@ def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseS
 
 
 
-def _verdicts(design: dict, runs: claims.Runs) -> dict[str, str]:
+def _verdicts(design: dict, runs: claims.Runs, worst: list[dict] | None = None
+              ) -> dict[str, str]:
     """Each claim's verdict by the report's rules, under the three readings of 'violate'
-    (the count each reading names)."""
+    (the count each reading names), and the two claims about every trajectory in the
+    worst case (``worst``: the search's rows), the naive rule's under each reading of
+    'every trajectory'."""
+    wc = {"rows": worst} if worst else None
+    in_the_worst_case = {} if wc is None else {
+        "designed_keeps_X_worst": claims.designed_rule_worst_case(design, wc).verdict,
+        **{f"naive_violates_X_worst{'' if reading == 'fixed' else '_' + reading}":
+           claims.naive_rule_worst_case(wc, reading).verdict
+           for reading in claims.WORST_READINGS}}
     return {
         "weight_exists": claims.weight_exists(design).verdict,
         "invariant_set_certified": claims.invariant_set_certified(design).verdict,
@@ -104,6 +115,7 @@ def _verdicts(design: dict, runs: claims.Runs) -> dict[str, str]:
             runs, "violated_X_visible").verdict,
         "naive_leaves_C": claims.naive_rule_violates(runs, "left_C").verdict,
         "sign_flips_often": claims.sign_flips_often(design, runs).verdict,
+        **in_the_worst_case,
     }
 
 
@@ -115,8 +127,10 @@ PAPER_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X",
 def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
     """One configuration: the design with its certificate, the paired Monte Carlo
     (:func:`softland.study.montecarlo.run`, one
-    :class:`~softland.study.trials.RunSummary` per (rule, tuning)), the claims. Never
-    raises: a failure is a row with ``design == "failed"`` and its error type."""
+    :class:`~softland.study.trials.RunSummary` per (rule, tuning)), the worst-case search
+    (:func:`softland.study.worst_case.atlas_rows`), the claims. Never raises: a failure
+    is a row with ``design == "failed"`` and its error type."""
+    from softland.study import worst_case
     from softland.study.design import compute_design
     from softland.study.montecarlo import run
 
@@ -143,7 +157,9 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
         trajs = run(design, mc_case, trials, time_varying=bool(values.get(
             "time_varying", False)))
         runs = summarize(trajs, case.visible_violation, case.X)
-        found.update(runs=tuple(runs), claims=_verdicts(raw, by_key(runs)))
+        found.update(runs=tuple(runs))
+        worst = worst_case.atlas_rows(design, case)
+        found.update(worst_case=tuple(worst), claims=_verdicts(raw, by_key(runs), worst))
     except Exception as err:  # every failure is recorded, none is fatal
         found.update(error=type(err).__name__,  # what the analysis reads: the type
                      reason=f"{type(err).__name__}: {err}")  # what a reader reads
