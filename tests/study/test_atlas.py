@@ -837,3 +837,21 @@ def test_no_certified_configuration_has_a_worst_case_witness_for_the_designed_ru
         left = [(w["tuning"], w["reading"]) for w in r["worst_case"]
                 if w["controller"] == "designed" and w["witness_C"]]
         assert left == [], r["id"]
+
+
+def test_a_refresh_counts_claims_the_older_row_did_not_decide_as_added():
+    """A verdict that moved is a change; a claim the older version did not decide (old
+    verdict None, such as the worst case's) is an addition, not a change."""
+    from softland.study.atlas.analysis import refreshed
+
+    rows = [{"id": "a", "replaced": {"version": "old", "verdicts_changed": {
+                "naive_violates_X": [claims.PARTLY, claims.REPRODUCED],
+                "naive_violates_X_worst": [None, claims.REPRODUCED]}}},
+            {"id": "b", "replaced": {"version": "old", "verdicts_changed": {
+                "designed_keeps_X_worst": [None, claims.REPRODUCED]}}},
+            {"id": "c"}]
+    r = refreshed(rows)
+    assert r["rows"] == 2 and r["verdicts_changed"] == 1 and r["rows_with_changed_verdicts"] == 1
+    assert r["changes"] == {"a": {"naive_violates_X": [claims.PARTLY, claims.REPRODUCED]}}
+    assert r["claims_added"] == ["designed_keeps_X_worst", "naive_violates_X_worst"]
+    assert r["rows_with_added_claims"] == 2

@@ -42,17 +42,16 @@ def test_verdicts_follow_the_data(tmp_path):
     assert row.endswith("| partly |")
 
 
-def test_template_placeholders_must_match():
-    import pytest
+def test_a_value_the_template_names_but_the_data_lacks_is_an_error(tmp_path):
+    """The template is rendered with StrictUndefined: a missing fact raises, naming it,
+    instead of leaving a blank in the report."""
+    import jinja2
 
-    from softland.study.report import fill
+    from softland.study.report import environment, load
 
-    assert fill("a {{x}} b", {"x": "1"}) == "a 1 b"
-    with pytest.raises(KeyError, match="without a value"):
-        fill("{{x}} {{y}}", {"x": "1"})
-    with pytest.raises(KeyError, match="without a placeholder"):
-        fill("{{x}}", {"x": "1", "z": "2"})
-
+    (tmp_path / "t.md").write_text("C has {{ d.algorithm2.facets }} facets, {{ d.nothing }}.")
+    with pytest.raises(jinja2.UndefinedError, match="nothing"):
+        environment(tmp_path).get_template("t.md").render(d=load()["design"])
 
 
 def test_sign_flip_verdict_follows_the_ledger(tmp_path):

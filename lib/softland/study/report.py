@@ -1,8 +1,8 @@
 """The reproduction report ``paper/report.md`` and the README's timings, from the data.
 
 Every number in the report is read from a file the pipeline writes
-(``figures/data/*.json``); the prose is ``paper/report.template.md``, whose
-``{{name}}`` placeholders this module fills; the verdicts come from
+(``figures/data/*.json``); the prose is ``paper/report.template.md``, a Jinja2 template
+that reads the facts of :mod:`softland.study.report_context`; the verdicts come from
 :mod:`softland.study.claims`. ``python -m softland.study.report`` (the last
 step of ``nox -s figures``) rewrites the report and the generated block of the README;
 the tests regenerate both from the committed data and compare.
@@ -13,15 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 from pathlib import Path
 
-import numpy as np
+import jinja2
 
-from softland.study import claims, paths
+from softland.study import claims, paths, report_context
 from softland.study.atlas import readings_map
 from softland.study.paths import CASES as CASE_NAMES
-from softland.study.readings import READING_KINDS
 
 DATA = paths.DATA
 TEMPLATE = paths.REPORT_TEMPLATE
@@ -29,20 +27,6 @@ OUT = paths.REPORT
 README = paths.README
 #: Blocks of the README that this module writes: name -> what fills it.
 README_BLOCKS = ("claims", "session timings")
-
-#: The paper's captions, quoted with its LaTeX written out.
-PAPER_CAPTIONS = {
-    "fig1": "Fig. 1. (a) Rounding rule used by the controller. (b) Naive rounding rule which "
-            "rounds control input to the nearest discrete value. Circles are the elements of "
-            "the finite input set Q and polytopes are the Voronoi cells V(q, Q) of the inputs "
-            "q ∈ Q. (c) Ellipsoidal error set E(W*) enclosing the rounding error sets "
-            "V(q, Q) − q and their convex-hull 𝒲 = conv{V(q, Q) − q : q ∈ Q}.",
-    "fig2": "Fig. 2. Closed-loop position versus velocity of the transportation vehicle "
-            "plotted on top of the projected state constraint set X and the projected "
-            "maximal robust control invariant set C.",
-    "fig3": "Fig. 3. An example of the requested input and implemented input for the "
-            "pneumatic and electric actuators.",
-}
 
 FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case",
          "worst_case", "search_bench")
@@ -84,279 +68,18 @@ def _run(runs: list[dict], rule: str, tuning: str) -> dict:
     return next(r for r in runs if r["controller"] == rule and r["tuning"] == tuning)
 
 
-def fill(template: str, values: dict[str, str]) -> str:
-    """Replace every ``{{name}}`` of the template; a missing or an unused value is an error."""
-    names = set(re.findall(r"\{\{(\w+)\}\}", template))
-    if names - values.keys() or values.keys() - names:
-        raise KeyError(f"template placeholders without a value: {sorted(names - values.keys())}"
-                       f"; values without a placeholder: {sorted(values.keys() - names)}")
-    return re.sub(r"\{\{(\w+)\}\}", lambda m: values[m.group(1)], template)
+def environment(directory: Path) -> jinja2.Environment:
+    """The report's Jinja2 environment: a value the template names but the context lacks
+    is an error (``StrictUndefined``), block tags take their own line's newline, and the
+    context's number formats are filters (:data:`report_context.FILTERS`)."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(directory),
+                             undefined=jinja2.StrictUndefined, trim_blocks=True,
+                             lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+    env.filters.update(report_context.FILTERS)
+    return env
 
 
 # -- sections ----------------------------------------------------------------------------
-def _design(d: dict) -> str:
-    W = d["W_star"]
-    return "\n".join([
-        f"Problem (10) with the {len(d['vertex_systems'])} vertex systems of the cover gives "
-        f"W* = [[{W[0][0]:.4f}, {W[0][1]:.4f}], [{W[1][0]:.4f}, {W[1][1]:.4f}]] at "
-        f"alpha* = {d['alpha']:.4f} (log det W*^-1 = {d['logdet_Y']:.4f}). Algorithm 1 "
-        f"stopped with `{d['algorithm1_stop_reason']}` and returned U_k for "
-        f"k = {d['algorithm1_chosen_k']}, the last iteration whose error set lies in E(W_k*):",
-        "",
-        _table(["k", "alpha*", "log det W_k*^-1", "max w'W_k*w over 𝒲_k", "𝒲_k ⊆ E(W_k*)"],
-               [[it["k"], f"{it['alpha']:.4f}", f"{it['logdet_Y']:.4f}", f"{it['max_wWw']:.4f}",
-                 "yes" if it["contained"] else "no"] for it in d["algorithm1"]]),
-    ])
-
-
-def _invariant_set(d: dict) -> str:
-    a2, red = d["algorithm2"], d["pre_model"]
-    cert = a2["certificate"]
-    enum = cert.get("vertex_enumeration")
-    if enum:  # the certificate's vertices: an exact enumeration of C's rows
-        size = f"{a2['facets']} facets"
-        where = (f" It is solved at all {enum['vertices']} vertices of C, enumerated from C's "
-                 "rows in exact rational arithmetic by adjacency pivots, a list that cannot "
-                 f"miss one{_listing(cert.get('listed_vertices'))}.")
-    else:  # a design.json from before the exact enumeration: Qhull's list
-        size, where = f"{a2['facets']} facets and {a2['vertices']} vertices", ""
-    return (
-        f"Algorithm 2 converged in {a2['iterations']} iterations to a set C with {size} "
-        f"(Pre tightened by {a2['margin']:g}, stopping tolerance {a2['tolerance']:g}). The "
-        "certificate is one LP per vertex of C: find u ∈ U that keeps the successor in C for "
-        f"each of the {red['n_systems']} corner systems of the cover (the other "
-        f"{len(d['vertex_systems']) - red['n_systems']} are bounded by the additive box "
-        f"D = ({', '.join(f'{x:.1e}' for x in red['D'])})) and the worst rounding error in "
-        f"𝒲, with the largest slack.{where} Its smallest slack is "
-        f"{cert['min_slack']:.2e} (positive: C is robust control invariant, "
-        "since the vertices' inputs combine convexly for every state of C); "
-        f"C_xu (13) has {len(d['C_xu']['b'])} rows." + _exact(d.get("exact_certificate")))
-
-
-def _listing(listing: dict | None) -> str:
-    """How Qhull's vertex list compares with the exact enumeration (not a verdict)."""
-    if not listing:
-        return ""
-    if listing["complete"]:
-        return f" (Qhull's floating-point list has the same {listing['listed']})"
-    near = listing["missed"] - listing["missed_apart"]
-    parts = [f"{n} {what}" for n, what in (
-        (near, "nearly coincide with a listed vertex"),
-        (listing["missed_apart"], "lie away from every listed one")) if n]
-    extra = "".join(f"; {listing[k]} {what}" for k, what in (
-        ("merged", "listed points repeat a vertex"),
-        ("not_vertices", "listed points are no vertex")) if listing[k])
-    return (f" (Qhull's floating-point list, which the certificate checked before, has "
-            f"{listing['listed']} and misses {listing['missed']}: {', '.join(parts)}{extra})")
-
-
-def _exact(e: dict | None) -> str:
-    """The exact rational recheck of the certificate (``softland.exact``), plainly.
-
-    One sentence gives the verdict (``invariant``); the float certificate's own data (its
-    vertex list, its inputs) are stated after it, apart.
-    """
-    if not e:
-        return " (The exact recheck has not been run on this design.)"
-    head = (f"\n\n**Exact recheck** (`softland.exact`, rational arithmetic, "
-            f"{e['seconds']:.0f} s): C's rows, the {e['systems']} kept vertex systems, D, U, "
-            f"the {e['error_vertices']} vertices of the error set and the certificate's inputs "
-            "were converted exactly to rationals and the vertex set of C enumerated exactly by "
-            "adjacency pivots. ")
-    if not e["invariant"]:
-        verdict = ("**Verdict: C is not shown robust control invariant in exact "
-                   f"arithmetic**: {e['reason']}. ")
-    else:
-        scope = (f"for the {e['systems']} kept vertex systems plus the box D (D itself comes "
-                 "from floating-point LPs in `reduce_cover`; that the cover (6) contains the "
-                 "plant and that 𝒲 contains the rounding errors are not rechecked)")
-        verdict = (f"**Verdict: C is robust control invariant in exact arithmetic** {scope}: "
-                   f"all {e['vertices']} exact vertices have an input in U whose successors, "
-                   "for every kept vertex system and error vertex, satisfy every row of C "
-                   f"exactly (least slack {e['min_slack']:.3e})"
-                   + (f", and C lies in X exactly: {e['in_X']}. " if e.get("in_X") is not None
-                      else ". "))
-    missing, listed = e["missing_vertices"], e["listed_vertices"]
-    complete = e.get("listed_complete",  # design.json from before the field: its counts
-                     missing == e["unmatched_listed"] == e["merged_listed"] == 0)
-    data = ("Apart from the verdict, the float certificate's own data: its vertex list "
-            + (f"is C's exact vertex set ({listed} vertices)" if complete else
-               f"is not C's exact vertex set ({listed} listed, {missing} exact vertices not "
-               "listed: for each the vertex LP was solved here and its input checked exactly)"))
-    pulled = e["inputs_pulled_into_U"]
-    data += (f"; {pulled} of its LP inputs lay outside U by HiGHS's feasibility tolerance and "
-             "were moved exactly into U first." if pulled else "; its inputs lie in U exactly.")
-    return head + verdict + data
-
-
-def _mc_table(runs: list[dict]) -> str:
-    return _table(["rule", "tuning", "violated X", "left C", "fallback steps", "corrected steps",
-                   "reached target", "mean time to target [s]"],
-                  [[r["controller"], r["tuning"], _frac(r, "violated_X"), _frac(r, "left_C"),
-                    r["fallback_steps"], r["corrected_steps"], _frac(r, "reached_target"),
-                    f"{r['mean_time_to_target']:.1f}" if r["mean_time_to_target"] else "-"]
-                   for r in runs])
-
-
-def _closed_loop(mc: dict, unlanded: list[dict] | None = None) -> str:
-    s = mc["settings"]
-    return "\n".join([
-        f"{s['trials']} seeded trials per rule and tuning (seed {mc['seed']}), starting "
-        f"between {s['start_positions'][0]:g} and {s['start_positions'][1]:g} m with a "
-        "velocity drawn from the middle half of C's velocity interval there and x_q = 0 "
-        f"(`closed_loop.initial_states`), horizon N = {s['horizon']}, QP solver "
-        f"{s['backend']}. Each trial draws "
-        "the true mass, friction and gains uniformly from the intervals and keeps them fixed; "
-        "both rules see the same trials. *Violated X* counts trials that left the cone at any "
-        "step, *left C* those that left the invariant set, *fallback* the steps at which the "
-        "MPC was infeasible and solved its soft version, *corrected* the steps whose u0 was "
-        "projected back into C_xu.",
-        "",
-        _mc_table(mc["runs"]),
-        "",
-        "With the parameters redrawn at every step (the time-varying xi of (6)):",
-        "",
-        _mc_table(mc["runs_time_varying"]),
-        *_unlanded(unlanded),
-    ])
-
-
-def _unlanded(unlanded: list[dict] | None) -> list[str]:
-    """Where each trial that never landed ended (``unlanded.json``): a limit cycle inside
-    the target's positions, or away from it."""
-    if not unlanded:
-        return []
-    out = []
-    for u in unlanded:
-        inside = u["outside_T_positions"] == 0.0
-        where = ("inside the target's positions" if inside else
-                 f"{u['outside_T_positions']:.2f} m outside the target's positions")
-        swings = u["y_dot"][0] < 0.0 < u["y_dot"][1]
-        cycle = inside and swings
-        # Inside T's positions a sample within the velocity tolerance would have landed.
-        never = (f", never within the landing tolerance of +-{u['target_velocity_tol']:g} "
-                 "m/s at a sample" if inside else "")
-        out.append(
-            f"The {u['controller']} {u['tuning']} trial {u['trial']} never lands (of the "
-            "fixed-parameter trials above): it runs its "
-            f"{u['seconds']:.0f} s, and over its last {u['tail_steps']} samples y stays in "
-            f"[{u['y'][0]:+.3f}, {u['y'][1]:+.3f}] m, {where}, while y' "
-            + ("swings over" if swings else "stays in")
-            + f" [{u['y_dot'][0]:+.3f}, {u['y_dot'][1]:+.3f}] m/s{never}, and q_e changes "
-            f"sign {u['q_e_sign_changes']} times"
-            + (": a limit cycle of the rounding around the target, not a departure from it; "
-               "its missing landing is what the landed counts compare." if cycle else "."))
-    return ["", *out]
-
-
-def _search_bench(sb: dict | None) -> str:
-    """The searches against uniform sampling and psy-taliro (``search_bench.json``)."""
-    if sb is None:
-        return ("(`figures/data/search_bench.json` not written yet: `nox -s bench -- search`)")
-    rows = [[name, _num(v["median_trials_to_first_witness"]) if
-             v["median_trials_to_first_witness"] is not None else f"> {sb['budget_trials']}",
-             f"{v['seeds_without_witness']}/{sb['seeds']}",
-             f"{v['witnesses_per_1000_trials']:.1f}", f"{v['witnesses_per_second']:.2f}"]
-            for name, v in sb["summary"].items()]
-    des = sb["designed"]
-    return "\n\n".join([
-        _table(["search", "median trials to the first witness", "seeds without one",
-                "witnesses per 1,000 trials", "witnesses per second"], rows),
-        f"W = I ({sb['tuning']} tuning), {sb['budget_trials']:,} trials per search and seed, "
-        f"{sb['seeds']} seeds; psy-taliro's specification `{sb['spec']}`. W*: "
-        + "; ".join(f"{t}: {v['witnesses']} witnesses in {v['trials']:,} trials of the "
-                    f"fixed search from {v['starts']} starts" for t, v in des.items()) + "."])
-
-
-def _worst_case(wc: dict | None, d: dict, mc: dict) -> str:
-    """The worst-case table, the plants of W = I's witnesses, their share of the box."""
-    if wc is None:
-        return "(`figures/data/worst_case.json` not written yet: run `nox -s figures`)"
-    dt, names = d["parameters"]["dt"], ("m", "b", "k_a", "k_e")
-    rows = []
-    for r in wc["rows"]:
-        exit_s = (f"{r['earliest_exit_X_step'] * dt:g}" if r["earliest_exit_X_step"]
-                  is not None else "–")
-        far = (f"{_num(r['worst_position_m'])} m / {_num(r['worst_velocity_m_per_s'])} m/s"
-               if r["witness_X"] else "–")
-        by = ", ".join(f"{name} {n}" for name, n in r.get("witness_X_by_search", {}).items())
-        rows.append([_RULE_NAMES[r["controller"]], r["tuning"],
-                     claims.WORST_READINGS[r["reading"]], f"{r['witness_X']}/{r['starts']}",
-                     by or "–", f"{r['witness_C']}/{r['starts']}", exit_s, far,
-                     f"{r['min_margin_C']:.2g}", f"{r['steps']:,}"])
-    out = [_table(["rule", "tuning", "reading", "starts with a witness outside X",
-                   "found by", "outside C", "earliest exit [s]",
-                   "farthest outside X at the exit", "least margin to C", "steps simulated"],
-                  rows)]
-    fixed = [r for r in wc["rows"] if r["controller"] == "naive" and r["reading"] == "fixed"]
-    plants = [w["parameters"][0] for r in fixed for w in r["witnesses"]
-              if w is not None and w["exit_X_step"] is not None]
-    if plants:
-        lo = [iv[0] for iv in wc["box"]]
-        hi = [iv[1] for iv in wc["box"]]
-        at = []
-        for i, n in enumerate(names):
-            up, down = (sum(p[i] == bound[i] for p in plants) for bound in (hi, lo))
-            side = "upper" if up >= down else "lower"
-            at.append(f"{n} at its {side} bound ({_PLANT_WORDS[(n, side)]}) in "
-                      f"{max(up, down)}")
-        out.append(f"The {len(plants)} plants of W = I's fixed-reading witnesses: "
-                   + ", ".join(at) + f" (box: {_box(wc['box'])}).")
-    shares = wc.get("shares")
-    if shares:
-        for tuning, sh in shares.items():
-            vals = [x for x in sh["share"]]
-            mc_row = _run(mc["runs"], "naive", tuning)
-            out.append(
-                f"Share of the box whose fixed plant drives W = I ({tuning}) out of X, from "
-                f"the first {len(vals)} starts ({sh['points']} Sobol points each): median "
-                f"{np.median(vals):.1%}, largest {max(vals):.1%}; a uniform draw per trial "
-                f"therefore expects about {np.mean(vals) * mc_row['trials']:.1f} violations "
-                f"in the Monte Carlo's {mc_row['trials']} trials, which saw "
-                f"{mc_row['violated_X']}.")
-    return "\n\n".join(out)
-
-
-_RULE_NAMES = {"designed": "W*", "naive": "W = I"}
-#: What a parameter at a bound of Sec. 4's box is, physically.
-_PLANT_WORDS = {("m", "upper"): "a heavy vehicle", ("m", "lower"): "a light vehicle",
-                ("b", "upper"): "high friction", ("b", "lower"): "low friction",
-                ("k_a", "upper"): "a strong pneumatic actuator",
-                ("k_a", "lower"): "a weak pneumatic actuator",
-                ("k_e", "upper"): "a strong electric actuator",
-                ("k_e", "lower"): "a weak electric actuator"}
-
-
-def _num(v) -> str:
-    return "–" if v is None else f"{v:.3g}"
-
-
-def _box(box) -> str:
-    return ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, (lo, hi) in zip(("m", "b", "k_a", "k_e"),
-                                                                       box))
-
-
-def _fig3(d: dict, mc: dict, case: dict | None = None) -> str:
-    des = {t: _run(mc["runs"], "designed", t) for t in ("fast", "slow")}
-    case = case or {}
-    if "fig3_trial" not in case:
-        raise FileNotFoundError("figures/data/case.json (Fig. 3's trial) is missing: run the "
-                                "pipeline (`python -m softland.study.pipeline`)")
-    rule, tuning, trial = case["fig3_trial"]
-    typical = ("" if "fig3_flip_fraction" not in case else
-               f" Its q_e has the opposite sign to u_e in {case['fig3_flip_fraction']:.1%} of "
-               f"its steps; {case['fig3_trials_with_flips']} of the {case['trials']} "
-               f"{rule}-rule {tuning}-tuning trials have any such step.")
-    return (
-        f"Our Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning: the "
-        "trial the ledger's fig3_rule picks (the designed-rule trial of the fast tuning "
-        "with the median sign-flip fraction), as for every case; the paper does not say "
-        f"which trial or tuning it shows.{typical} Over all designed trials, q_e had the "
-        f"opposite sign of a nonzero request u_e in {des['fast']['sign_flip_fraction']:.1%} "
-        f"of the steps with the fast tuning and {des['slow']['sign_flip_fraction']:.1%} with "
-        "the slow one.")
-
-
 def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> str:
     nai = {t: _run(mc["runs"], "naive", t) for t in ("fast", "slow")}
     nai_tv = {t: _run(mc["runs_time_varying"], "naive", t) for t in ("fast", "slow")}
@@ -620,7 +343,10 @@ def _atlas_versions(atlas: dict) -> str:
                 + (": " + "; ".join(f"`{i}` " + ", ".join(f"{c} {a} -> {b}"
                                                          for c, (a, b) in ch.items())
                                     for i, ch in list(r["changes"].items())[:10])
-                   if r["changes"] else "") + ".")
+                   if r["changes"] else "") + "."
+                + (f" {r['rows_with_added_claims']} row(s) decide claims their older version "
+                   f"did not: {', '.join(r['claims_added'])}." if r.get("claims_added")
+                   else ""))
     run = atlas["engine"] if atlas["engine"].get("computed", 1) else \
         atlas["engine"].get("last_computing_run")
     if run and run.get("seconds"):
@@ -1039,46 +765,6 @@ def _not_decided(row: dict) -> str:
         else "not simulated"
 
 
-def _baselines(bl: dict | None) -> str:
-    """The four controllers side by side: guarantee, violations, cost, time to target, step
-    time; then where the paper's rule wins and loses (``baselines.verdicts``)."""
-    if not bl:
-        return "(`python -m softland.study baselines` has not been run.)"
-    from softland.study.baselines import COST_TIE, SPEED_TIE, TIME_TIE, relative_cost, verdicts
-
-    rows = []
-    for r in bl["rows"]:
-        rc, se = relative_cost(bl, r["controller"], r["tuning"], r["time_varying"])
-        t = r["mean_time_to_target"]
-        rows.append([r["controller"], r["tuning"], "per step" if r["time_varying"] else "per trial",
-                     "yes" if r["covered_by_guarantee"] else "**no**", _frac(r, "violated_X"),
-                     _frac(r, "left_C"), _frac(r, "reached_target"),
-                     f"{r['cost_mean']:.1f} ({rc:+.2%} ± {se:.2%})",
-                     f"{t:.1f}" if t is not None else "-",
-                     f"{r['solve_us_median']:.0f} / {r['solve_us_p90']:.0f} / "
-                     f"{r.get('solve_us_max', float('nan')):.0f}"])
-    cov = bl["coverage"]
-    out = [_table(["controller", "tuning", "xi drawn", "covered by C's guarantee", "left X",
-                   "left C", "landed", "cost (paired, vs designed ± s.e.)", "time to target [s]",
-                   "step median / p90 / worst [µs]"], rows), "",
-           f"Step times: {bl['solve_times']}. Coverage (a sufficient test: does the "
-           "rule's error set lie in the designed error set, for which C was computed?): the "
-           + "; ".join(f"{k} rule's reaches {cov[k]['outside_error_set']:.3f} beyond it "
-                       f"({'covered' if cov[k]['covered'] else 'not covered'})"
-                       for k in ("naive/fast", "hessian/fast", "hessian/slow"))
-           + f"; the MIQP is covered by construction (C_xq has {bl['C_xq_rows']} rows). A rule "
-           "that is not covered may still stay in C; no invariant set was computed for it.",
-           "", "Verdict rules: a cost difference is a tie within two standard errors or "
-           f"{COST_TIE:.1%}, a time to target within {TIME_TIE:.0%}, a step time within a "
-           f"factor {SPEED_TIE:g}. Each verdict pools the two realizations the table shows "
-           "apart (parameters per trial and per step: twice the trials, the mean relative "
-           "cost), so its counts are the sums of two rows of the table. Where the paper's "
-           "rule wins and where it loses (each line read from the table by "
-           "`baselines.verdicts`):", ""]
-    out += [f"- {v}" for v in verdicts(bl)]
-    return "\n".join(out)
-
-
 #: The README's two commands; the report's timings list every session.
 README_SESSIONS = ("figures", "tests")
 
@@ -1092,51 +778,20 @@ def sessions_table(sessions: dict, only=None) -> str:
     return _table(["session", "install [min]", "run [min]", "measured", "machine"], rows)
 
 
-def _ledger(d: dict) -> str:
-    return _table(["value", "setting", "unit", "feeds", "reason"],
-                  [[r["name"], r["value"], r["unit"], r["equation"], r["reason"]]
-                   for r in d["ledger"]])
-
-
-def _tolerances(d: dict) -> str:
-    return _table(["tolerance", "value", "stage", "reason"],
-                  [[r["name"], r["value"], r["stage"], r["reason"]] for r in d["tolerances"]])
-
-
-def _readings(d: dict) -> str:
-    titles = {"typo": "Typos (wrong as printed)", "gap": "Gaps (a choice the paper leaves open)",
-              "ambiguity": "Ambiguities (several readings)"}
-    out = []
-    for kind in READING_KINDS:
-        rows = [[r["passage"], r["reading"], r["reason"]] for r in d["readings"]
-                if r["kind"] == kind]
-        out += [f"### {titles[kind]}", "", _table(["passage", "reading", "reason"], rows), ""]
-    return "\n".join(out).rstrip()
-
-
 def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     """The report: the template with every placeholder filled from the data files.
 
     ``data`` is the data directory or what :func:`load` read from it.
     """
     files = data if isinstance(data, dict) else load(data)
-    d, mc, bench, sessions, atlas, bl = (files.get(name) for name in (
-        "design", "montecarlo", "bench", "sessions", "atlas", "baselines"))
+    d, mc, bench, sessions, atlas = (files.get(name) for name in (
+        "design", "montecarlo", "bench", "sessions", "atlas"))
     if d is None or mc is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
                                 "`nox -s figures` (python -m softland.study.pipeline) first")
-    found = claims.all_claims(d, mc) + claims.worst_case_claims(d, files.get("worst_case"))
     values = {
-        "summary": claims.summary(found),
-        "cover_systems": str(len(d["vertex_systems"])),
-        "claims_table": _table(["claim", "paper's evidence", "our measurement", "verdict"],
-                               [c.row() for c in found]),
-        "design": _design(d),
-        "invariant_set": _invariant_set(d),
-        "closed_loop": _closed_loop(mc, files.get("unlanded")),
-        "fig3": _fig3(d, mc, files.get("case")),
-        "worst_case": _worst_case(files.get("worst_case"), d, mc),
-        "search_bench": _search_bench(files.get("search_bench")),
+        **report_context.context(files),
+        # Sections still written in Python (#29: to move into the template next).
         "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
@@ -1144,13 +799,8 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
         "readings_map": _readings_map(atlas, mc),
         "exclusion": _exclusion(atlas),
         "figure_cases": _figure_cases(atlas, files.get("cases")),
-        "baselines": _baselines(bl),
-        "ledger_table": _ledger(d),
-        "tolerance_table": _tolerances(d),
-        "readings_tables": _readings(d),
-        **{f"caption_{k}": v for k, v in PAPER_CAPTIONS.items()},
     }
-    return fill(Path(template).read_text(), values)
+    return environment(Path(template).parent).get_template(Path(template).name).render(values)
 
 
 def _marker(name: str) -> tuple[str, str]:
