@@ -80,101 +80,6 @@ def environment(directory: Path) -> jinja2.Environment:
 
 
 # -- sections ----------------------------------------------------------------------------
-def _discussion(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> str:
-    nai = {t: _run(mc["runs"], "naive", t) for t in ("fast", "slow")}
-    nai_tv = {t: _run(mc["runs_time_varying"], "naive", t) for t in ("fast", "slow")}
-    des = {t: _run(mc["runs"], "designed", t) for t in ("fast", "slow")}
-    des_tv = {t: _run(mc["runs_time_varying"], "designed", t) for t in ("fast", "slow")}
-    out = [
-        "**The naive rule W = I.** The paper says that every trajectory with the naive rule "
-        "violated the constraints. In our baseline Monte Carlo the naive rule violated X in "
-        f"{_frac(nai['fast'], 'violated_X')} trials with the fast tuning and "
-        f"{_frac(nai['slow'], 'violated_X')} with the slow one. It did lose the guarantee: "
-        f"with the fast tuning it left C in {_frac(nai['fast'], 'left_C')} trials "
-        f"({_frac(nai_tv['fast'], 'left_C')} with time-varying parameters) and the MPC fell "
-        f"back to its soft version at {nai['fast']['fallback_steps']} steps"
-        + (", but the cone itself held." if nai["fast"]["violated_X"] + nai["slow"]["violated_X"]
-           == 0 else "."),
-    ]
-    if "rules" in mc:
-        rs = mc["rules"]
-        out[-1] += (
-            " The guarantee does not cover the naive rule: its rounding errors reach "
-            f"w'W*w = {rs['naive']['max_wWw']:.2f} (the designed rule's "
-            f"{rs['designed']['max_wWw']:.2f}) and extend up to "
-            f"{rs['naive']['outside_error_set']:.2f} beyond the error set 𝒲 for which C and "
-            "C_xu were computed (`montecarlo.rule_error_sets`).")
-    out[-1] += (" The designed rule never left C." if all(
-        r["left_C"] == 0 for r in (*des.values(), *des_tv.values()))
-        else " The designed rule, too, left C in some trials (see the tables).")
-    named = [r for r in (atlas or {}).get("rows", [])
-             if not str(r["id"]).startswith("sobol_") and r.get("runs")]
-    if named:
-        holds = [f"`{r['id']}` with the {t} tuning ({v['violated_X']}/{v['trials']})"
-                 for r in named for t in ("fast", "slow")
-                 if (v := _run(r["runs"], "naive", t))["violated_X"]]
-        designed_safe = all(_run(r["runs"], "designed", t)["violated_X"] == 0
-                            for r in named for t in ("fast", "slow"))
-        out += ["", "The atlas's named rows (the baseline, the one-factor sensitivity "
-                "sweep, the questioned baseline values; each a full design and "
-                f"{atlas['engine']['trials']} seeded trials per rule and tuning) show where the "
-                "claim holds: the naive rule violated X in "
-                + ("; ".join(holds) if holds else "no named row") + ". "
-                + ("With W*, no trial of any named row violated X. " if designed_safe
-                   else "With W*, too, some trials violated X (see the atlas). ")
-                + "Without the guarantee the naive rule leaves C (the atlas's 'W = I leaves "
-                "C'); but C lies strictly inside X, and leaving C is not leaving X. "
-                "With our values the room between the two usually absorbed the errors. We did "
-                "not change the case study to make the claim hold; the paper's values, which "
-                "it does not print, may leave less room than ours."]
-    out += [
-        "",
-        "**Sign flips of the electric input.** The paper says that q_e often has a "
-        "different sign from u_e. We measured "
-        f"{des['fast']['sign_flip_fraction']:.1%} (fast) and "
-        f"{des['slow']['sign_flip_fraction']:.1%} (slow) of the steps with our W* "
-        f"(off-diagonal {d['W_star'][0][1]:.4f}). How often "
-        "they happen depends on W* and on how often the MPC requests small |u_e|, both of "
-        "which follow from values the paper does not give.",
-    ]
-    corrected = sum(r["corrected_steps"] for r in (*mc["runs"], *mc["runs_time_varying"]))
-    out += ["", "**The online step.** The MPC step solves (11) by exact "
-            "constraint generation on a working set of rows and accepts an answer only after "
-            "checking it against every row of the QP and its KKT conditions; an infeasible "
-            "state raises, whatever was solved before (`QuantizedMPC.step`). Steps whose u0 "
-            f"had to be projected back into C_xu ('corrected'): {corrected} in all "
-            f"{sum(r['steps'] for r in (*mc['runs'], *mc['runs_time_varying']))} steps of "
-            "both Monte Carlos. The restricted QP is kept in one persistent DAQP model (set "
-            "up again only when the working set changes), but its exit flag is never taken on "
-            "trust: a persistent model can report 'optimal' on a QP that is infeasible, so "
-            "every answer is checked, and such a step is a fallback."]
-    if bench:
-        be = bench["default_backend"]
-        step, target = bench["mpc_step"][be]["median_us"], bench["targets"]["mpc_step_median_us"]
-        rnd = bench.get("mpc_step_random", {}).get(be)
-        t_rnd = bench["targets"].get("mpc_step_random_median_us")
-        if step > target or (rnd and t_rnd and rnd["median_us"] > t_rnd):
-            out += ["", f"**Speed.** One MPC step (QP and rounding) takes {step:.0f} µs "
-                    f"(median, {be}) in closed loop against the {target:g} µs target"
-                    + (f", and {rnd['median_us']:.0f} µs on states of C in random order "
-                       f"against {t_rnd:g} µs" if rnd and t_rnd else "")
-                    + f"; the cvxpy + Clarabel reference takes "
-                    f"{bench['cvxpy_baseline']['median_us'] / 1000:.1f} ms on the same states. "
-                    "Constraint generation hands DAQP a few dozen of the "
-                    f"{len(d['C_xu']['b'])} rows of C_xu, and one persistent DAQP model keeps "
-                    "its factorization between steps; what remains is the DAQP call and the "
-                    "two dozen numpy calls that check the answer against every row and the "
-                    "KKT conditions, each a few microseconds in CPython"
-                    + (f" (in the same run one np.dot of a 20 x 20 matrix took "
-                       f"{bench['machine_floor']['numpy_dot_us']:.1f} µs and a 2-variable "
-                       f"daqp.solve {bench['machine_floor']['daqp_solve_us']:.0f} µs; both "
-                       "drift by 2-3x between runs on this VM)" if "machine_floor" in bench
-                       else "")
-                    + ". The target is missed; a compiled step (or an explicit, cached "
-                    "active-set law) is the next step."]
-    return "\n".join(out)
-
-
 def _slowest_and_reference(bench: dict) -> list[str]:
     """The bench's design of the slowest atlas configurations alone, and its side-by-side
     timing against a reference revision, in words (nothing if it did not run them)."""
@@ -792,7 +697,6 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     values = {
         **report_context.context(files),
         # Sections still written in Python (#29: to move into the template next).
-        "discussion": _discussion(d, mc, atlas, bench),
         "timings": _timings(bench, sessions),
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),

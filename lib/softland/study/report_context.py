@@ -85,7 +85,14 @@ def worst_case_facts(wc: dict | None, mc: dict) -> dict | None:
                        "median": float(np.median(sh["share"])), "largest": max(sh["share"]),
                        "expected": float(np.mean(sh["share"])) * mc_row["trials"],
                        "trials": mc_row["trials"], "seen": mc_row["violated_X"]})
+    naive = {g: [r for r in wc["rows"] if r["controller"] == "naive" and r["reading"] == g]
+             for g in claims.WORST_READINGS}
+    found, starts = (sum(r[k] for r in naive["fixed"]) for k in ("witness_X", "starts"))
     return {**wc, "witnesses": len(plants), "plants": at if plants else [],
+            "dominant": [p for p in at if 2 * p["count"] > len(plants)],
+            "naive": naive, "naive_fixed_every": found == starts, "naive_fixed_some": found > 0,
+            "designed_witnesses": sum(r["witness_C"] for r in wc["rows"]
+                                      if r["controller"] == "designed"),
             "box_named": list(zip(PARAMETERS, wc["box"])), "share_rows": shares}
 
 
@@ -105,13 +112,49 @@ def baselines_facts(bl: dict | None) -> dict | None:
             "speed_tie": SPEED_TIE, "verdicts": verdicts(bl)}
 
 
+def discussion_facts(d: dict, mc: dict, atlas: dict | None, bench: dict | None) -> dict:
+    """What the discussion of the claims that do not reproduce rests on: the designed
+    rule's trials that left C, the named atlas rows where the naive rule violated X
+    (``named_violations``: id, tuning, count, trials) and whether W* kept X in all of
+    them, the online step's corrected and total steps, and the step time against its
+    targets (``speed``: None when both are met)."""
+    both = (*mc["runs"], *mc["runs_time_varying"])
+    named = [r for r in (atlas or {}).get("rows", [])
+             if not str(r["id"]).startswith("sobol_") and r.get("runs")]
+    violations = [{"id": r["id"], "tuning": t, "count": v["violated_X"], "trials": v["trials"]}
+                  for r in named for t in TUNINGS
+                  if (v := _run(r["runs"], "naive", t))["violated_X"]]
+    speed = None
+    if bench:
+        be = bench["default_backend"]
+        step, target = bench["mpc_step"][be]["median_us"], bench["targets"]["mpc_step_median_us"]
+        rnd = (bench.get("mpc_step_random") or {}).get(be)
+        t_rnd = bench["targets"].get("mpc_step_random_median_us")
+        if step > target or (rnd and t_rnd and rnd["median_us"] > t_rnd):
+            speed = {"backend": be, "step_us": step, "target_us": target,
+                     "random_us": rnd["median_us"] if rnd and t_rnd else None,
+                     "random_target_us": t_rnd, "cvxpy_ms": bench["cvxpy_baseline"]["median_us"]
+                     / 1000, "floor": bench.get("machine_floor")}
+    return {
+        "designed_left_C": sum(r["left_C"] for r in both if r["controller"] == "designed"),
+        "naive_violated_X": sum(r["violated_X"] for r in mc["runs"]
+                                if r["controller"] == "naive"),
+        "named": bool(named), "named_violations": violations,
+        "named_designed_safe": all(_run(r["runs"], "designed", t)["violated_X"] == 0
+                                   for r in named for t in TUNINGS),
+        "atlas_trials": (atlas or {}).get("engine", {}).get("trials"),
+        "corrected": sum(r["corrected_steps"] for r in both),
+        "steps": sum(r["steps"] for r in both), "speed": speed}
+
+
 def context(files: dict) -> dict:
     """Everything the template reads, from :func:`softland.study.report.load`'s files."""
     d, mc = files["design"], files["montecarlo"]
     found = claims.all_claims(d, mc) + claims.worst_case_claims(d, files.get("worst_case"))
     return {
         "d": d, "mc": mc, "claims": found, "case": files.get("case") or {},
-        "runs": runs_by_key(mc["runs"]),
+        "runs": runs_by_key(mc["runs"]), "runs_tv": runs_by_key(mc["runs_time_varying"]),
+        "discussion": discussion_facts(d, mc, files.get("atlas"), files.get("bench")),
         "tunings": TUNINGS,
         "readings": claims.WORST_READINGS,
         "unlanded": unlanded_facts(files.get("unlanded")),
