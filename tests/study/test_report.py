@@ -95,37 +95,49 @@ def test_a_row_that_is_a_string_is_refused():
     assert _table(["a", "b"], [["x", "y|z"]]).splitlines()[-1] == "| x | y\\|z |"
 
 
+def _timings(files: dict) -> str:
+    """The report's Timings section rendered from ``files``."""
+    text = render(files)
+    return text[text.index("## Timings"):text.index("## Assumption ledger")]
+
+
 def test_the_solver_time_sentence_follows_the_bench():
     """The timings' sentence on the time inside the solvers says what bench.json says:
     above the target 'exceeds', at or below 'stays below', and nothing for a NaN (a
     comparison that is false both ways must not read as 'below')."""
     import copy
 
-    from softland.study.report import _timings, load
+    from softland.study.report import load
 
-    bench = load()["bench"]
-    target = bench["targets"]["offline_total_s"]
+    files = load()
+    target = files["bench"]["targets"]["offline_total_s"]
     for value, word in ((target + 1.0, "exceeds"), (target, "stays below"),
                         (float("nan"), None)):
-        b = copy.deepcopy(bench)
-        b["offline"]["inside_solvers"]["solvers_s"] = value
-        text = _timings(b, None)
-        assert ("exceeds" in text) == (word == "exceeds")
-        assert ("stays below" in text) == (word == "stays below")
+        f = copy.deepcopy(files)
+        f["bench"]["offline"]["inside_solvers"]["solvers_s"] = value
+        text = _timings(f)
+        assert ("exceeds the" in text) == (word == "exceeds")
+        assert ("stays below the" in text) == (word == "stays below")
 
 
 def test_the_timings_state_the_slowest_designs_and_the_reference_from_the_bench():
-    from softland.study import report
+    import copy
 
-    bench = {"slowest_atlas_designs": [
+    from softland.study.report import load
+
+    files = load()
+    f = copy.deepcopy(files)
+    f["bench"].update({"slowest_atlas_designs": [
         {"id": "sobol_1", "dt": 0.1, "design_s": 130.4, "atlas_design_s": 300.0},
         {"id": "sobol_2", "dt": 0.2, "design_s": 90.0, "atlas_design_s": 200.0}],
         "reference": {"reference": "v1", "commit": "0123456789abcdef", "pairs": 3,
                       "speedup": 1.24, "new": {"total_s": 10.9},
-                      "at_reference": {"total_s": 13.5}, "alpha_and_k_agree": False}}
-    text = " ".join(report._slowest_and_reference(bench))
+                      "at_reference": {"total_s": 13.5}, "alpha_and_k_agree": False}})
+    text = " ".join(_timings(f).split())
     assert "`sobol_1` (dt = 0.100 s) 130 s (300 s)" in text
     assert "1 of them take more than 120 s" in text
     assert "1.24x as fast" in text and "13.5 s against 10.9 s" in text
     assert "alpha* and k NOT equal" in text
-    assert report._slowest_and_reference({}) == []
+    f["bench"].pop("slowest_atlas_designs"), f["bench"].pop("reference")
+    text = _timings(f)
+    assert "slowest atlas configurations" not in text and "Against revision" not in text

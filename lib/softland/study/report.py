@@ -80,110 +80,6 @@ def environment(directory: Path) -> jinja2.Environment:
 
 
 # -- sections ----------------------------------------------------------------------------
-def _slowest_and_reference(bench: dict) -> list[str]:
-    """The bench's design of the slowest atlas configurations alone, and its side-by-side
-    timing against a reference revision, in words (nothing if it did not run them)."""
-    out = []
-    slow = bench.get("slowest_atlas_designs") or []
-    if slow:
-        out += ["", f"The offline design of the {len(slow)} slowest atlas configurations, "
-                "timed again alone on this machine (the atlas's own time, two workers "
-                "sharing two cores, in brackets): " + ", ".join(
-                    f"`{r['id']}` (dt = {r['dt']:.3f} s) {r['design_s']:.0f} s "
-                    f"({r['atlas_design_s']:.0f} s)" for r in slow)
-                + f"; {sum(r['design_s'] > 120 for r in slow)} of them take more than 120 s."]
-    ref = bench.get("reference")
-    if ref:
-        out += ["", f"Against revision `{ref['reference']}` (`{ref['commit'][:10]}`), timed "
-                f"side by side in {ref['pairs']} interleaved pairs of fresh processes, the "
-                f"offline design is {ref['speedup']:.2f}x as fast (median of the per-pair "
-                f"ratios; {ref['at_reference']['total_s']:.1f} s against "
-                f"{ref['new']['total_s']:.1f} s), alpha* and k "
-                + ("equal in every run." if ref["alpha_and_k_agree"] else "NOT equal.")]
-    return out
-
-
-def _timings(bench: dict | None, sessions: dict | None) -> str:
-    out = []
-    if bench:
-        o, t = bench["offline"], bench["targets"]
-        steps = bench["mpc_step"]
-
-        def met(value: float, target: float) -> str:
-            return "met" if value <= target else "missed"
-
-        rows = [["offline design [s]", f"{o['total_s']:.1f}", f"{t['offline_total_s']:g}",
-                 met(o["total_s"], t["offline_total_s"])]]
-        stages = {"cover_s": "the cover (6)", "algorithm1_s": "Algorithm 1",
-                  "algorithm2_s": "Algorithm 2", "certificate_s": "its certificate",
-                  "admissible_set_s": "C_xu (13)"}
-        rows += [[f"– {stages[k]} [s]", f"{v:.2f}", "", ""]
-                 for k, v in o.items() if k in stages]
-        inside = o.get("inside_solvers")
-        if inside:
-            rows += [["of the offline design, time inside the solvers [s]",
-                      f"{inside['solvers_s']:.1f}", f"{t['offline_total_s']:g}",
-                      met(inside["solvers_s"], t["offline_total_s"])]]
-            rows += [[f"– {label}, {inside[key + '_' + n]} {n} [s]",
-                      f"{inside[key + '_s']:.2f}", "", ""]
-                     for key, label, n in (("clarabel", "Clarabel (the SDPs (10))", "solves"),
-                                           ("qhull", "Qhull (Pre (12), hulls)", "calls"),
-                                           ("highs", "HiGHS (LPs)", "calls"))]
-        rows += [[f"MPC step, {name}{' (default)' if name == bench['default_backend'] else ''}, "
-                  "median / p90 [µs]", f"{s['median_us']:.0f} / {s['p90_us']:.0f}",
-                  f"{t['mpc_step_median_us']:g}" if name == bench["default_backend"] else "",
-                  met(s["median_us"], t["mpc_step_median_us"])
-                  if name == bench["default_backend"] else ""] for name, s in steps.items()]
-        b = bench["cvxpy_baseline"]
-        rows += [["MPC step, cvxpy + Clarabel (reference), median / p90 [µs]",
-                  f"{b['median_us']:.0f} / {b['p90_us']:.0f}", "", ""]]
-        t_rnd = t.get("mpc_step_random_median_us")
-        for name, s_ in bench.get("mpc_step_random", {}).items():
-            default = name == bench["default_backend"]
-            rows.append([f"MPC step on states of C in random order, {name}, median / p90 [µs]",
-                         f"{s_['median_us']:.0f} / {s_['p90_us']:.0f}",
-                         f"{t_rnd:g}" if default and t_rnd else "",
-                         met(s_["median_us"], t_rnd) if default and t_rnd else ""])
-        if "cvxpy_baseline_random" in bench:
-            br = bench["cvxpy_baseline_random"]
-            rows.append(["same states, cvxpy + Clarabel (reference), median / p90 [µs]",
-                         f"{br['median_us']:.0f} / {br['p90_us']:.0f}", "", ""])
-        if "speedup" in bench:
-            sp = bench["speedup"]
-            rows.append(["speed-up over the reference (closed loop / random order)",
-                         f"{sp['closed_loop']:.0f}x / {sp['random_order']:.0f}x", "", ""])
-        rows.append([f"Monte Carlo, {bench['montecarlo']['trials']} trials "
-                     f"({bench['montecarlo']['steps']} steps) [s]",
-                     f"{bench['montecarlo']['seconds']:.1f}", f"{t['montecarlo_s']:g}",
-                     met(bench["montecarlo"]["seconds"], t["montecarlo_s"])])
-        out += [f"Measured by `nox -s bench` (softland {bench['softland_version']}, Python "
-                f"{bench['python']}, {bench['machine']}); the targets:", "",
-                _table(["measure", "value", "target", ""], rows)]
-        # A NaN (no such run) compares false both ways: no sentence rather than a wrong one.
-        verdict = None if not inside else (
-            "exceeds" if inside["solvers_s"] > t["offline_total_s"] else
-            "stays below" if inside["solvers_s"] <= t["offline_total_s"] else None)
-        osqp, ref = steps.get("osqp"), bench["cvxpy_baseline"]["median_us"]
-        if osqp and osqp["median_us"] > ref:
-            out += ["", f"OSQP's step ({osqp['median_us'] / 1e3:.0f} ms) is slower than "
-                    f"re-solving the QP through cvxpy and Clarabel ({ref / 1e3:.0f} ms): it is "
-                    "a first-order method, and on the case study's degenerate QPs it needs "
-                    "thousands of iterations to reach osqp_eps (~3000, the reason of the "
-                    "tolerance osqp_max_iter in the ledger). It is kept as a second, "
-                    "independent solver of the same QP, whose answers are checked like "
-                    "DAQP's, not as a faster one."]
-        if verdict:
-            out += ["", f"The time inside Clarabel, Qhull and HiGHS alone "
-                    f"({inside['solvers_s']:.1f} s of {o['total_s']:.1f} s) {verdict} the "
-                    f"{t['offline_total_s']:g} s target of the offline design: a change to "
-                    "softland's own Python cannot remove it, only fewer or smaller solver "
-                    "calls can (Algorithm 1's SDPs, Algorithm 2's Pre in R^5)."]
-        out += _slowest_and_reference(bench)
-    if sessions:
-        out += ["", sessions_table(sessions)]
-    return "\n".join(out)
-
-
 #: A claim reproduced in at most this many atlas configurations is listed row by row.
 RARE = 10
 
@@ -697,7 +593,7 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     values = {
         **report_context.context(files),
         # Sections still written in Python (#29: to move into the template next).
-        "timings": _timings(bench, sessions),
+        "bench": bench, "sessions": sessions,
         "atlas": _atlas(atlas, files.get("atlas_progress"), files.get("paper_like_case")),
         "atlas_summary": _atlas_summary(atlas),
         "readings_map": _readings_map(atlas, mc),
