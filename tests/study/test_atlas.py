@@ -345,10 +345,28 @@ def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
     assert abs(np.corrcoef(*(xy - index).T)[0, 1]) < 0.5
 
 
-def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
-    """report._atlas on a written atlas: the fraction reproduced per claim as holds_fraction
-    gives it, no paper-like configuration, and the nearest row reproducing each claim."""
+def _report(atlas_json: dict, start: str, end: str) -> str:
+    """The report's section from heading ``start`` to ``end``, rendered with this atlas
+    (the committed data otherwise)."""
     from softland.study import report
+
+    text = report.render({**report.load(), "atlas": atlas_json})
+    return text[text.index(start):text.index(end)]
+
+
+def _atlas_section(atlas_json: dict) -> str:
+    return _report(atlas_json, "## The claim atlas", "### Why the claims exclude")
+
+
+def _flat(text: str) -> str:
+    """Prose with its line breaks read as spaces (a sentence may wrap in the template)."""
+    return " ".join(text.split())
+
+
+def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
+    """The report's atlas section on a written atlas: the fraction reproduced per claim as
+    holds_fraction gives it, no paper-like configuration, and the nearest row reproducing
+    each claim; the summary's atlas sentence."""
 
     rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
             _row("sobol_001", {"dt": 0.45}, missed=("sign_flips_often",)),
@@ -356,22 +374,25 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     for r in rows:
         r["runs"] = [_run(rule, t, 2) for rule in ("designed", "naive") for t in ("fast", "slow")]
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
-    text = report._atlas(atlas.atlas_json(rows, engine, 1))
+    text = _atlas_section(atlas.atlas_json(rows, engine, 1))
     # Of the Sobol points only: the named baseline row is listed, not counted.
     assert "| W = I violates X (at all) | 50% | 0% | 2 of 2 |" in text
     assert "| `baseline` | the ledger's values |" in text
-    assert "0 failed to design, 0 were designed but not simulated" in text
-    assert "**No configuration is paper-like**" in text and "`sobol_001`" in text
-    assert "The closest, `sobol_001` (distance 0.05), misses q_e flips often." in text
-    assert "baseline itself" not in text and "not drawn yet" in text
-    summary = report._atlas_summary(atlas.atlas_json(rows, engine, 1))
+    flat = _flat(text)
+    assert "0 failed to design, 0 were designed but not simulated" in flat
+    assert "**No configuration is paper-like**" in flat and "`sobol_001`" in flat
+    assert "The closest, `sobol_001` (distance 0.05), misses q_e flips often." in flat
+    assert "baseline itself" not in flat and "not drawn yet" in flat
+    summary = _flat(_report(atlas.atlas_json(rows, engine, 1), "## Summary",
+                            "## The verdict under every reading"))
     assert "W = I violates X in every trial at 1 of 2;" in summary
-    assert summary.endswith("no configuration reproduces every claim of the paper; the "
-                            "closest, `sobol_001`, misses q_e flips often.")
-    text = report._atlas(atlas.atlas_json(rows[:1], engine, 1))
-    assert "The closest, `sobol_000` (distance 0.00)" in text
-    assert "Not drawn as a second case study: the atlas's paper-like configuration" in text
-    assert "baseline itself" in text and "closest the atlas comes" in text
+    assert ("no configuration reproduces every claim of the paper; the closest, `sobol_001`, "
+            "misses q_e flips often.") in summary
+    text = _atlas_section(atlas.atlas_json(rows[:1], engine, 1))
+    flat = _flat(text)
+    assert "The closest, `sobol_000` (distance 0.00)" in flat
+    assert "Not drawn as a second case study: the atlas's paper-like configuration" in flat
+    assert "baseline itself" in flat and "closest the atlas comes" in flat
     assert "| q_e flips often | none | - | - |" in text
 
 
@@ -380,7 +401,6 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     level and the naive rule's trials outside X (from its runs): runaways apart from edge
     crossings, whose worst distances are in m and m/s apart; a row of a version that did
     not record them shows its mixed-unit violation and says so."""
-    from softland.study import report
 
     rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
             _row("sobol_001", {"dt": 0.45, "after_exit": "hold"}, missed=("sign_flips_often",))]
@@ -396,7 +416,7 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
 
     def cells_of(rows):
-        text = report._atlas(atlas.atlas_json(rows, engine, 1))
+        text = _atlas_section(atlas.atlas_json(rows, engine, 1))
         assert "W = I violates X (at all) holds at 1 Sobol points:" in text
         assert "q_e flips often holds in" not in text  # reproduced nowhere: no list
         line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))

@@ -63,7 +63,14 @@ def test_the_map_is_monotone_in_often_and_marks_the_ledger():
                       if (c["sign"], c["constraints"]) == (sign, constraints)]
             assert counts == sorted(counts, reverse=True)
     assert table["ledger"] == {"constraints": "X", "often": 0.25, "sign": "opposite"}
-    assert "**" in rm.markdown(table) and "(ledger)" in rm.markdown(table)
+    from softland.study import report
+
+    files = report.load()
+    text = report.render({**files, "atlas": {**files["atlas"], "readings": table}})
+    section = text[text.index("## The verdict under every reading"):
+                   text.index("## The paper and its method")]
+    ledger = [line for line in section.splitlines() if "(ledger)" in line]
+    assert len(ledger) == 1 and ledger[0].startswith("| X |") and "**" in ledger[0]
 
 
 def test_the_committed_atlas_map_agrees_with_its_verdicts():
@@ -135,7 +142,10 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
                  "runaways_recorded": True, "distances_recorded": True, "ran_away": 17,
                  "worst_position_m": 0.4, "worst_velocity_m_per_s": 0.02}
     assert not o["distances_recorded"] and o["worst_position_m"] is None
-    text = report._exclusion({"exclusion": e})
+    files = report.load()
+    text = report.render({**files, "atlas": {**files["atlas"], "exclusion": e}})
+    text = " ".join(text[text.index("### Why the claims exclude"):
+                         text.index("### The paper's figures where")].split())
     assert ("`sobol_x` (after leaving C: hold), 20 trials outside X, 17 of them ran away, "
             "3 crossed the edge by at most 0.4 m or 0.02 m/s") in text
     assert "`sobol_old` (after leaving C: hold), 20 trials outside X, 17 of them ran away, " \

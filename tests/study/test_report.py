@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from softland.study.report import _table, render
+from softland.study.report import render
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -85,14 +85,6 @@ def test_every_table_row_has_its_headers_cells():
                 assert _cells(lines[j]) == width, (line, lines[j])
                 j += 1
     assert tables >= 5
-
-
-def test_a_row_that_is_a_string_is_refused():
-    with pytest.raises(ValueError, match="header's 2 cells"):
-        _table(["a", "b"], ["xy"])
-    with pytest.raises(ValueError, match="header's 2 cells"):
-        _table(["a", "b"], [["x", "y", "z"]])
-    assert _table(["a", "b"], [["x", "y|z"]]).splitlines()[-1] == "| x | y\\|z |"
 
 
 def _timings(files: dict) -> str:

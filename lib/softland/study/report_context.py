@@ -36,8 +36,14 @@ def cell(value) -> str:
     return str(value).replace("|", "\\|")
 
 
-#: The template's number formats: ``{{ x|fmt(".4f") }}``, ``{{ x|num }}``, ``{{ s|cell }}``.
-FILTERS = {"fmt": fmt, "num": num, "cell": cell}
+def finite(value) -> bool:
+    """Whether a number is finite (a NaN correlation of too few points is not)."""
+    return value is not None and math.isfinite(value)
+
+
+#: The template's number formats: ``{{ x|fmt(".4f") }}``, ``{{ x|num }}``, ``{{ s|cell }}``,
+#: ``{% if r|finite %}``.
+FILTERS = {"fmt": fmt, "num": num, "cell": cell, "finite": finite}
 
 
 def _run(runs: list[dict], rule: str, tuning: str) -> dict:
@@ -161,4 +167,133 @@ def context(files: dict) -> dict:
         "wc": worst_case_facts(files.get("worst_case"), mc),
         "sb": files.get("search_bench"),
         "bl": baselines_facts(files.get("baselines")),
+        "bench": files.get("bench"), "sessions": files.get("sessions"),
+        "atlas": atlas_facts(files.get("atlas"), files.get("atlas_progress"),
+                             files.get("paper_like_case"), files.get("cases")),
     }
+
+
+# -- the claim atlas ---------------------------------------------------------------------
+#: A claim reproduced in at most this many atlas configurations is listed row by row.
+RARE = 10
+#: The claims a rare-claim table is drawn for.
+RARE_CLAIMS = ("naive_violates_X", "sign_flips_often")
+#: The claims the summary's atlas sentence counts (the paper's, and W* in C).
+SUMMARY_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X",
+                  "designed_stays_in_C", "naive_violates_X", "sign_flips_often")
+
+
+def naive_outside(row: dict) -> dict | None:
+    """W = I's trials outside X in a row's runs (both tunings):
+    :func:`softland.study.atlas.analysis.naive_outside_X` with the edge crossings apart
+    from the runaways (None if the row has no naive runs); a row of a version that did not
+    record the distances has its largest row violation (``worst``, m and m/s mixed)."""
+    from softland.study.atlas.analysis import naive_outside_X
+
+    if not any(x["controller"] == "naive" for x in row["runs"]):
+        return None
+    d = naive_outside_X(row)
+    worst = max(x["max_violation"] for x in row["runs"] if x["controller"] == "naive")
+    return {**d, "edge": d["violated_X"] - d["ran_away"], "worst": worst}
+
+
+def _not_decided(row: dict) -> str:
+    """Why a named row does not decide a claim: ``design`` (no design), ``start`` (no
+    start state in C) or ``simulated`` (not simulated)."""
+    if row.get("design") != "ok":
+        return "design"
+    return "start" if "does not reach the start" in str(row.get("reason")) else "simulated"
+
+
+def _is_drawn(entry: dict, drawn: dict | None) -> bool:
+    """Whether the pipeline's case files are of this pick (its row and its values: an id
+    of another run's Sobol design names other values)."""
+    case = (drawn or {}).get("case") or {}
+    return (entry.get("id") is not None and case.get("atlas_id") == entry["id"]
+            and case.get("values") == entry.get("values"))
+
+
+def atlas_facts(atlas: dict | None, progress: list[int] | None,
+                paper_like_case: dict | None, drawn: dict | None) -> dict:
+    """Everything the atlas sections state, from ``atlas.json`` and the drawn cases."""
+    if not atlas:
+        done, total = progress or (0, 0)
+        return {"present": False, "done": done, "total": total}
+    from softland.study import cases
+    from softland.study.atlas import is_baseline, is_sobol, named_rows, version
+
+    rows = atlas["rows"]
+    ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
+    points = sum(map(is_sobol, rows))
+    v = atlas.get("versions")
+    current = version()  # the code's version now, not the one atlas.json was written at
+    versions = None if not v else {
+        "rows": list(v["rows"].items()), "current": current,
+        "older": len(rows) - v["rows"].get(current, 0)}
+    run = atlas["engine"] if atlas["engine"].get("computed", 1) else \
+        atlas["engine"].get("last_computing_run")
+    plan = atlas.get("scale_out")
+    scale = None
+    if plan:
+        longest = max(rows, key=lambda r: r.get("seconds") or 0.0)
+        floor = (longest.get("seconds") or 0.0) / 3600.0
+        scale = {"plan": plan, "longest": longest["id"], "floor_h": floor,
+                 "dt": float(longest["values"].get("dt", math.nan)),
+                 "at_floor": next((p["workers"] for p in plan
+                                   if p["hours"] <= floor * (1 + 1e-9)), None)}
+    why = {row_id: text for row_id, _, text in named_rows()}
+    named = [{"id": r["id"], "why": why.get(r["id"], ""),
+              "cells": [r["decided"].get(c) or _not_decided(r) for c in atlas["holds"]]}
+             for r in rows if not is_sobol(r)]
+    pl = atlas["paper_like"]
+    why_not = None if pl.get("values") is None else cases.not_drawn(pl)
+    pl_row = next((r for r in rows if r["id"] == pl.get("id")), None)
+    pl_drawn = (why_not is None and paper_like_case is not None
+                and _is_drawn(pl, paper_like_case))
+    pl_case = None
+    if pl_drawn:
+        tv = paper_like_case["case"].get("time_varying")
+        mc = paper_like_case.get("montecarlo")
+        pl_case = {"time_varying": tv, "fig3_trial": paper_like_case["case"].get("fig3_trial"),
+                   "runs": (mc or {}).get("runs_time_varying" if tv else "runs")}
+    factors = [d["name"] for d in atlas.get("dimensions", []) if d.get("scale") == "factor"]
+    rare = []
+    for c in RARE_CLAIMS:
+        held = [r for r in ok if is_sobol(r) and r["claims"].get(c) == claims.REPRODUCED]
+        if 0 < len(held) <= RARE:
+            shared = [(f, held[0]["values"].get(f)) for f in factors
+                      if len({str(r["values"].get(f)) for r in held}) == 1]
+            rare.append({"claim": c, "rows": [
+                {"id": r["id"], "factors": [r["values"].get(f) for f in factors],
+                 "naive": naive_outside(r),
+                 "flips": [x["sign_flip_fraction"] for x in r["runs"]
+                           if x["controller"] == "designed"]} for r in held],
+                # From 3 points on: two points of a 2-3 level factor agree by chance.
+                "shared": shared if len(held) >= 3 else []})
+    figure_cases = []
+    for name in ("fig2_as_printed", "fig3_as_printed", "every_claim"):
+        e = (atlas.get("cases") or {}).get(name) or {}
+        case = (drawn or {}).get(name)
+        entry = {"name": name, **e, "drawn": bool(e.get("id") is not None
+                                                    and _is_drawn(e, case)),
+                 "stale": e.get("version") != (atlas.get("versions") or {}).get("current")}
+        if entry["drawn"]:
+            mc = case.get("montecarlo") or {}
+            key = "runs_time_varying" if case["case"].get("time_varying") else "runs"
+            far = {(x["controller"], x["tuning"]): x for x in case.get("violations") or []}
+            entry.update(fig3_trial=case["case"].get("fig3_trial"),
+                         trials=(mc.get("settings") or {}).get("trials"),
+                         runs=[{**r, "far": far.get((r["controller"], r["tuning"]))}
+                               for r in mc.get(key) or []])
+        figure_cases.append(entry)
+    return {"present": True, "atlas": atlas, "rows": len(rows), "points": points,
+            "ok": len(ok), "not_simulated": len(rows) - atlas["failed"] - len(ok),
+            "versions": versions, "refreshed": atlas.get("refreshed") or {},
+            "last_run": run if run and run.get("seconds") else None, "scale": scale,
+            "named": named, "pl": pl, "why_not": why_not,
+            "pl_is_baseline": is_baseline(pl.get("values")),
+            "pl_runs": (pl_row or {}).get("runs") if why_not else None,
+            "pl_case": pl_case, "pl_drawn": pl_drawn, "factors": factors, "rare": rare,
+            "summary_claims": [c for c in SUMMARY_CLAIMS if c in atlas["holds"]],
+            "summary_points": next(iter(atlas["holds"].values()), {}).get("points", 0),
+            "figure_cases": figure_cases if "cases" in atlas else None}

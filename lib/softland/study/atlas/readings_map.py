@@ -88,32 +88,3 @@ def readings_map(rows: list[dict]) -> dict[str, object]:
     return {"ledger": {"constraints": LEDGER[0], "often": LEDGER[1], "sign": LEDGER[2]},
             "constraints": list(CONSTRAINTS), "often": list(OFTEN), "signs": list(SIGNS),
             "rows": len(rows), "cells": cells}
-
-
-def markdown(table: dict, max_ids: int = 3) -> str:
-    """The map as one Markdown table per sign reading: rows the readings of "the
-    constraints", columns the 'often' thresholds; a cell is the count of configurations
-    and up to ``max_ids`` of their ids; the ledger's cell in bold."""
-    ledger = table["ledger"]
-    out = []
-    for sign in table["signs"]:
-        header = ["the constraints"] + [f"often >= {o:.0%}" for o in table["often"]]
-        lines = [f"*A different sign read as: {sign}.*", "",
-                 "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        for constraints in table["constraints"]:
-            cells = [c for c in table["cells"]
-                     if c["sign"] == sign and c["constraints"] == constraints]
-            text = []
-            for c in cells:
-                shown = ", ".join(f"`{i}`" for i in c["ids"][:max_ids])
-                more = f" +{c['count'] - max_ids}" if c["count"] > max_ids else ""
-                cell = f"{c['count']}" + (f" ({shown}{more})" if c["count"] else "")
-                if c["unrecorded"]:
-                    cell += f"; {c['unrecorded']} unrecorded"
-                if (constraints, c["often"], sign) == (ledger["constraints"], ledger["often"],
-                                                        ledger["sign"]):
-                    cell = f"**{cell}** (ledger)"
-                text.append(cell)
-            lines.append("| " + " | ".join([constraints, *text]) + " |")
-        out.append("\n".join(lines))
-    return "\n\n".join(out)
