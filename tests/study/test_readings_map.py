@@ -42,6 +42,46 @@ def test_a_row_reproduces_every_claim_only_under_the_readings_its_counts_meet():
                                          "opposite")
 
 
+def _worst(naive_X: dict[str, int], designed_X: int = 0, starts: int = 6) -> list[dict]:
+    """A row's worst-case search: W = I with a witness outside X from ``naive_X[reading]``
+    starts per tuning (and outside C from every start), W* from ``designed_X``."""
+    return [{"controller": rule, "tuning": t, "reading": g, "starts": starts,
+             "witness_X": naive_X.get(g, 0) if rule == "naive" else designed_X,
+             "witness_C": starts if rule == "naive" else designed_X}
+            for rule in ("designed", "naive") for t in ("fast", "slow")
+            for g in ("fixed", "varying", "cover")]
+
+
+def test_the_worst_case_readings_of_every_trajectory_read_the_search():
+    """W = I violates X in 3 of 10 sampled trials, but from every start in the worst case
+    with one plant per trial (not per step over the cover): every claim under ('X',
+    fixed), not under ('X', sampled) or ('X', cover); under 'C' in every reading; a
+    witness for W* voids every worst-case reading; a row without a search is unrecorded
+    under them, and the selection rule (c) reads the sampled cells only."""
+    row = {**_row(), "worst_case": _worst({"fixed": 6, "varying": 6, "cover": 2})}
+    assert not rm.reproduces_every_claim(row, "X", 0.10, "opposite")
+    assert rm.reproduces_every_claim(row, "X", 0.10, "opposite", "fixed")
+    assert rm.reproduces_every_claim(row, "X", 0.10, "opposite", "varying")
+    assert not rm.reproduces_every_claim(row, "X", 0.10, "opposite", "cover")
+    assert rm.reproduces_every_claim(row, "C", 0.10, "opposite", "cover")
+    assert not rm.reproduces_every_claim(row, "X", 0.15, "opposite", "fixed")  # flips 12 %
+    broken = {**row, "worst_case": _worst({"fixed": 6}, designed_X=1)}
+    assert not rm.reproduces_every_claim(broken, "X", 0.10, "opposite", "fixed")
+    assert rm.reproduces_every_claim(_row(), "X", 0.10, "opposite", "fixed") is None
+    table = rm.readings_map([row, {**_row(), "id": "sobol_y"}])
+    cell = next(c for c in table["cells"] if (c["trajectories"], c["constraints"], c["often"],
+                                              c["sign"]) == ("fixed", "X", 0.10, "opposite"))
+    assert cell["ids"] == ["sobol_x"] and cell["unrecorded"] == 1
+    assert not any(c["trajectories"] != "sampled" and c["constraints"] == "X visibly"
+                   for c in table["cells"])
+    from softland.study.atlas.figure_cases import every_claim
+
+    only_worst = {**_row(naive_left_C=3), "worst_case": _worst({"fixed": 6})}
+    table = rm.readings_map([only_worst])
+    assert any(c["count"] for c in table["cells"] if c["trajectories"] == "fixed")
+    assert every_claim([only_worst], table)["id"] is None
+
+
 def test_a_row_without_the_sign_reading_is_unrecorded_not_false():
     row = _row()
     for r in row["runs"]:
@@ -57,12 +97,13 @@ def test_the_map_is_monotone_in_often_and_marks_the_ledger():
     """Raising the 'often' threshold never adds a configuration; the ledger's cell is
     the claims' own reading (X, CaseStudy.often_fraction, opposite)."""
     table = rm.readings_map([_row(), _row(flips=0.3), _row(naive_X=10)])
-    for sign in table["signs"]:
-        for constraints in table["constraints"]:
-            counts = [c["count"] for c in table["cells"]
-                      if (c["sign"], c["constraints"]) == (sign, constraints)]
-            assert counts == sorted(counts, reverse=True)
-    assert table["ledger"] == {"constraints": "X", "often": 0.25, "sign": "opposite"}
+    groups = {(c["sign"], c["trajectories"], c["constraints"]) for c in table["cells"]}
+    for group in groups:
+        counts = [c["count"] for c in table["cells"]
+                  if (c["sign"], c["trajectories"], c["constraints"]) == group]
+        assert counts == sorted(counts, reverse=True) and len(counts) == len(rm.OFTEN)
+    assert table["ledger"] == {"constraints": "X", "often": 0.25, "sign": "opposite",
+                               "trajectories": "sampled"}
     from softland.study import report
 
     files = report.load()

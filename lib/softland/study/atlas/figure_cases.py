@@ -113,7 +113,10 @@ def every_claim(rows, readings: dict) -> dict[str, object]:
     order = list(CONSTRAINTS)
     ledger_first = [LEDGER[0]] + [c for c in order if c != LEDGER[0]]
     signs = list(SIGNS)
-    cells = [c for c in readings["cells"] if c["count"] > 0]
+    # The rule as written (2026-12-19) ranges over the Monte Carlo's readings; the
+    # worst-case readings of 'every trajectory', added after, do not enter the selection.
+    cells = [c for c in readings["cells"] if c["count"] > 0
+             and c.get("trajectories", "sampled") == "sampled"]
     by_id = {r.id: r for r in map(AtlasRow.of, rows)}
     if not cells:
         return _entry("every_claim", None, None, 0, 0,
