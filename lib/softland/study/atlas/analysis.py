@@ -297,11 +297,13 @@ def claims_table(rows: list[dict]) -> str:
 
 def figure_choice(rows: list[dict], count: int = 3) -> dict[str, list[str]]:
     """The claims the atlas figure shows (those of Fig. 2-3 that do not hold everywhere, in
-    the order naive violates X, naive leaves C, flips, designed keeps X) and, for each, its
-    two most effective dimensions."""
+    the order naive violates X, the same in the worst case with one plant per trial,
+    flips, naive leaves C, designed keeps X) and, for each, its two most effective
+    dimensions."""
     holds = holds_fraction(rows)
-    shown = [c for c in ("naive_violates_X", "naive_leaves_C", "sign_flips_often",
-                         "designed_keeps_X") if c in holds and holds[c]["reproduced"] < 1.0]
+    shown = [c for c in ("naive_violates_X", "naive_violates_X_worst", "sign_flips_often",
+                         "naive_leaves_C", "designed_keeps_X")
+             if c in holds and holds[c]["reproduced"] < 1.0]
     return {c: [e["dimension"] for e in dimension_effects(rows, c)[:2]]
             for c in shown[:count]}
 
