@@ -49,9 +49,11 @@ NOTEBOOK_HTML = Path("figures/notebooks")
 NOTEBOOK_ENV = {**ENV, "MPLBACKEND": "module://matplotlib_inline.backend_inline"}
 
 
-# Wall times of the sessions: each writes its own into TIMINGS (untracked); the figures
+# Wall times of the sessions: each writes its own into TIMINGS (untracked); the bench
 # session merges them into the committed figures/data/sessions.json, which the README's
-# timing table is generated from. Only the figures session touches a tracked file.
+# timing table is generated from, so that `nox -s figures` on an unchanged checkout leaves
+# `git status` clean (its results' own wall times go to the untracked
+# figures/data/timings.json: softland.study.timings).
 TIMINGS = Path(".nox/timings")
 SESSIONS_JSON = Path("figures/data/sessions.json")
 
@@ -152,8 +154,7 @@ def figures(session: nox.Session) -> None:
     _run_notebooks(session)
     _atlas_cases(session)
     _record(session, install_s, t0)
-    _merge_timings()
-    # Last: the report and the README's timing table read everything written above.
+    # Last: the report reads everything written above.
     session.run("python", "-m", "softland.study.report", env=ENV)
 
 
@@ -172,7 +173,8 @@ def notebooks(session: nox.Session) -> None:
 def bench(session: nox.Session) -> None:
     """Timings of the offline design into figures/data/bench.json, then the worst-case
     search against uniform sampling and psy-taliro into figures/data/search_bench.json
-    (not a test). ``nox -s bench -- search`` runs only the search comparison."""
+    (not a test), and the sessions' last wall times into figures/data/sessions.json.
+    ``nox -s bench -- search`` runs only the search comparison."""
     t0 = time.perf_counter()
     install_s = _install(session, BENCH_LOCK)
     args = list(session.posargs)
@@ -183,6 +185,7 @@ def bench(session: nox.Session) -> None:
     if not args:
         session.run("python", "-m", "softland.study", "search-bench", env=ENV)
     _record(session, install_s, t0)
+    _merge_timings()
 
 
 @nox.session(python=PYTHON[0], default=False)

@@ -39,7 +39,7 @@ from softland.mpc import QuantizedMPC, Tuning
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule, hessian_weight
 from softland.simulation import Trajectory
-from softland.study import paths
+from softland.study import paths, timings
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import controller
 from softland.study.design import Design
@@ -300,7 +300,7 @@ def main(argv: list[str] | None = None) -> None:
     data = (cached(baselines_json, design, case) if args.trials is None
             else baselines_json(design, case, args.trials))
     data = with_bench_times(data)
-    paths.BASELINES.write_text(json.dumps(data, indent=1) + "\n")
+    timings.write(paths.BASELINES, data)
     for r in data["rows"]:
         print(f"{r['controller']:>9} {r['tuning']:>5} tv={r['time_varying']!s:5}: X "
               f"{r['violated_X']}/{r['trials']}, left C {r['left_C']}, cost "

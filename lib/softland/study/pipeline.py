@@ -32,7 +32,7 @@ import numpy as np
 
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
-from softland.study import paths, violations, worst_case
+from softland.study import paths, timings, violations, worst_case
 from softland.study.cases import CaseNotAvailableError, flip_fractions, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
@@ -72,7 +72,7 @@ def unlanded(runs: dict[tuple[str, str], list[Trajectory]], case) -> list[dict[s
             y, v = tail[:, 0], tail[:, 1]
             out.append({
                 "controller": rule, "tuning": tuning, "trial": i, "steps": len(t.u),
-                "seconds": float(len(t.u) * case.dt), "tail_steps": len(tail),
+                "duration": float(len(t.u) * case.dt), "tail_steps": len(tail),
                 "y": [float(y.min()), float(y.max())], "y_dot": [float(v.min()), float(v.max())],
                 "outside_T_positions": float(max(0.0, case.x_min - y.min(), y.max() - case.x_max)),
                 # Between nonzero commands: 1 -> 0 -> -1 is one change of sign, not two.
@@ -108,9 +108,10 @@ def main(argv: list[str] | None = None) -> None:
     for folder in (files.DATA, files.FIGURES):  # the notebooks save the case's figures there
         folder.mkdir(parents=True, exist_ok=True)
     write_design(files.DESIGN, case, force=args.force)
+    timings.strip(files.DESIGN)  # the design's wall times go to the untracked timings.json
     design = load_design(files.DESIGN)
     data, fixed, varying = montecarlo_json(design, case)  # case.trials per (rule, tuning)
-    files.MONTECARLO.write_text(json.dumps(data, indent=1) + "\n")
+    timings.write(files.MONTECARLO, data)
     # The figures show the realization the atlas scored the case with.
     shown = varying if chosen.time_varying else fixed
     save_trajectories(files.TRAJECTORIES, shown)
@@ -121,6 +122,7 @@ def main(argv: list[str] | None = None) -> None:
     if chosen.name == "baseline":
         # The worst case at the baseline only (minutes; the atlas's cases do not draw it).
         wc = worst_case.write(files.DATA / "worst_case.json", design, case, force=args.force)
+        timings.strip(files.DATA / "worst_case.json")
         worst = worst_case.replay(design, case, wc, "varying")
         write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
                         selected=fig3, worst=worst,
