@@ -24,7 +24,7 @@ TEMPLATE = paths.REPORT_TEMPLATE
 OUT = paths.REPORT
 README = paths.README
 #: Blocks of the README that this module writes: name -> what fills it.
-README_BLOCKS = ("claims", "session timings")
+README_BLOCKS = ("headline", "claims", "session timings")
 
 FILES = ("design", "montecarlo", "bench", "sessions", "atlas", "baselines", "unlanded", "case",
          "worst_case", "search_bench")
@@ -84,16 +84,21 @@ def _marker(name: str) -> tuple[str, str]:
 
 
 def render_readme(readme: str, data: Path | dict = DATA) -> str:
-    """The README with its generated blocks (the claims, the session timings) rewritten."""
+    """The README with its generated blocks (the headline, the claims, the session
+    timings) rewritten."""
     files = data if isinstance(data, dict) else load(data)
     d, mc, sessions = files["design"], files["montecarlo"], files["sessions"]
     macros = environment(paths.REPORT_TEMPLATE.parent).get_template("macros.md.j2").module
+    found = claims.all_claims(d, mc) + claims.worst_case_claims(d, files.get("worst_case")) \
+        if d and mc else []
+    a = report_context.atlas_facts(files.get("atlas"), files.get("atlas_progress"),
+                                   files.get("paper_like_case"), files.get("cases"))
     blocks = {
-        "claims": str(macros.readme_claims(
-            claims.all_claims(d, mc) + claims.worst_case_claims(d, files.get("worst_case")),
-            report_context.atlas_facts(files.get("atlas"), files.get("atlas_progress"),
-                                       files.get("paper_like_case"), files.get("cases")),
-            "paper/report.md#the-claim-atlas")).strip() if d and mc
+        "headline": str(macros.headline(found, report_context.worst_case_facts(
+            files.get("worst_case"), mc), a, "paper/report.md")).strip() if d and mc
+        else "(no results yet)",
+        "claims": str(macros.readme_claims(found, a, "paper/report.md#the-claim-atlas")).strip()
+        if d and mc
         else "(no results yet)",
         "session timings": str(macros.sessions_table(sessions, README_SESSIONS)).strip()
         if sessions

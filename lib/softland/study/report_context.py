@@ -94,7 +94,10 @@ def worst_case_facts(wc: dict | None, mc: dict) -> dict | None:
     naive = {g: [r for r in wc["rows"] if r["controller"] == "naive" and r["reading"] == g]
              for g in claims.WORST_READINGS}
     found, starts = (sum(r[k] for r in naive["fixed"]) for k in ("witness_X", "starts"))
+    naive_mc = [r for r in mc["runs"] if r["controller"] == "naive"]
     return {**wc, "witnesses": len(plants), "plants": at if plants else [],
+            "mc_violations": sum(r["violated_X"] for r in naive_mc),
+            "mc_trials": sum(r["trials"] for r in naive_mc),
             "dominant": [p for p in at if 2 * p["count"] > len(plants)],
             "naive": naive, "naive_fixed_every": found == starts, "naive_fixed_some": found > 0,
             "designed_witnesses": sum(r["witness_C"] for r in wc["rows"]
@@ -286,7 +289,14 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
                          runs=[{**r, "far": far.get((r["controller"], r["tuning"]))}
                                for r in mc.get(key) or []])
         figure_cases.append(entry)
+    readings = atlas.get("readings") or {}
+    ledger = readings.get("ledger") or {}
+    others = {i for c in readings.get("cells", [])
+              if any(c.get(k, "sampled") != ledger.get(k, "sampled")
+                     for k in ("constraints", "often", "sign", "trajectories"))
+              for i in c["ids"]}
     return {"present": True, "atlas": atlas, "rows": len(rows), "points": points,
+            "other_readings": len(others),
             "ok": len(ok), "not_simulated": len(rows) - atlas["failed"] - len(ok),
             "versions": versions, "refreshed": atlas.get("refreshed") or {},
             "last_run": run if run and run.get("seconds") else None, "scale": scale,
