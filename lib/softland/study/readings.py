@@ -242,13 +242,15 @@ READINGS: tuple[dict[str, str], ...] = (
                    "to the baseline drawn. The baseline's own Fig. 3 trial follows fig3_rule "
                    "too. Each is drawn beside the baseline with one line: which claim it "
                    "shows, which it misses",
-        "reason": "written on 2026-12-19, after the atlas's rows were seen (the issue that "
-                  "asks for these figures quotes their counts), but before any of these "
+        "reason": "written on 2026-12-19, after the atlas's rows and their counts were "
+                  "seen, but before any of these "
                   "cases was drawn or its trials looked at; the rules name what each "
                   "figure must show (a visible edge crossing, not a runaway; the most "
                   "flips; every claim), so the choice follows the claim and not the look "
                   "of a plot. The baseline's first seeded slow trial shows 0 % flips and "
-                  "cannot illustrate Fig. 3's claim",
+                  "cannot illustrate Fig. 3's claim. Rule (c) ranges over the Monte "
+                  "Carlo's readings only: the worst-case readings of 'every trajectory', "
+                  "added on 2026-12-22, came after it and do not enter the selection",
     },
     {
         "kind": "gap",
