@@ -355,7 +355,7 @@ def _report(atlas_json: dict, start: str, end: str) -> str:
 
 
 def _atlas_section(atlas_json: dict) -> str:
-    return _report(atlas_json, "## The claim atlas", "### Why the claims exclude")
+    return _report(atlas_json, "## The claim atlas", "### W = I's violations against")
 
 
 def _flat(text: str) -> str:
@@ -376,7 +376,7 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     engine = {"name": "dask.distributed", "version": "x", "scheduler": "s", "trials": 2}
     text = _atlas_section(atlas.atlas_json(rows, engine, 1))
     # Of the Sobol points only: the named baseline row is listed, not counted.
-    assert "| W = I violates X (at all) | 50% | 0% | 2 of 2 |" in text
+    assert "| W = I violates X in every trial (by any amount) | 50% | 0% | 2 of 2 |" in text
     assert "| `baseline` | the ledger's values |" in text
     flat = _flat(text)
     assert "0 failed to design, 0 were designed but not simulated" in flat
@@ -417,7 +417,7 @@ def test_the_report_lists_the_configurations_of_a_rare_claim():
 
     def cells_of(rows):
         text = _atlas_section(atlas.atlas_json(rows, engine, 1))
-        assert "W = I violates X (at all) holds at 1 Sobol points:" in text
+        assert "W = I violates X in every trial (by any amount) holds at 1 Sobol points:" in text
         assert "q_e flips often holds in" not in text  # reproduced nowhere: no list
         line = next(t for t in text.splitlines() if t.startswith("| `sobol_001` |"))
         return [c.strip() for c in line.strip("|").split("|")]

@@ -185,8 +185,8 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
     assert not o["distances_recorded"] and o["worst_position_m"] is None
     files = report.load()
     text = report.render({**files, "atlas": {**files["atlas"], "exclusion": e}})
-    text = " ".join(text[text.index("### Why the claims exclude"):
-                         text.index("### The paper's figures where")].split())
+    text = " ".join(text[text.index("### W = I's violations against"):
+                         text.index("### The paper's figures at the")].split())
     assert ("`sobol_x` (after leaving C: hold), 20 trials outside X, 17 of them ran away, "
             "3 crossed the edge by at most 0.4 m or 0.02 m/s") in text
     assert "`sobol_old` (after leaving C: hold), 20 trials outside X, 17 of them ran away, " \
