@@ -111,7 +111,7 @@ def test_the_map_is_monotone_in_often_and_marks_the_ledger():
     section = text[text.index("## The verdict under every reading"):
                    text.index("## The paper and its method")]
     ledger = [line for line in section.splitlines() if "(ledger)" in line]
-    assert len(ledger) == 1 and ledger[0].startswith("| X |") and "**" in ledger[0]
+    assert len(ledger) == 1 and ledger[0].startswith("| random plants | X |") and "**" in ledger[0]
 
 
 def test_the_committed_atlas_map_agrees_with_its_verdicts():
