@@ -39,12 +39,13 @@
 # *readings* (`softland.study.readings`) hold our interpretation of every ambiguous
 # passage of the paper, with its reason. Both are printed in `paper/report.md`.
 #
-# **Case.** The environment variable `SOFTLAND_CASE` names the case study
-# (`softland.study.cases`): `baseline` (default, the ledger's values; data in
-# `figures/data/`, figure `figures/fig1.png`) or `paper_like` (the claim atlas's paper-like
-# configuration from `figures/data/atlas.json`; data in `figures/data/paper_like/`, figure
-# `figures/paper_like/fig1.png`). Run `python -m softland.study pipeline --case <case>`
-# first.
+# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`, one of
+# `softland.study.paths.CASES`): `baseline` (default, the ledger's values; data in
+# `figures/data/`, figure `figures/fig1.png`), or an atlas case drawn from
+# `figures/data/atlas.json`: `paper_like` (the paper-like configuration) or the picks of the
+# three figure selection rules, `fig2_as_printed`, `fig3_as_printed` and `every_claim`
+# (data in `figures/data/<case>/`, figure `figures/<case>/fig1.png`). Run
+# `python -m softland.study pipeline --case <case>` first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt

@@ -39,11 +39,13 @@
 # Every number below is computed here by the `softland` library (expensive calls through
 # `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone).
 #
-# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`): `baseline`
-# (default; data in `figures/data/`, figure `figures/fig2.png`) or `paper_like` (the claim
-# atlas's paper-like configuration; data in `figures/data/paper_like/`, figure
-# `figures/paper_like/fig2.png`). Run `python -m softland.study pipeline --case <case>`
-# first.
+# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`, one of
+# `softland.study.paths.CASES`): `baseline` (default, the ledger's values; data in
+# `figures/data/`, figure `figures/fig2.png`), or an atlas case drawn from
+# `figures/data/atlas.json`: `paper_like` (the paper-like configuration) or the picks of the
+# three figure selection rules, `fig2_as_printed`, `fig3_as_printed` and `every_claim`
+# (data in `figures/data/<case>/`, figure `figures/<case>/fig2.png`). Run
+# `python -m softland.study pipeline --case <case>` first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt

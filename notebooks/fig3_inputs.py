@@ -37,10 +37,13 @@
 # trial from its seed, exactly as the Monte Carlo does, and checks it against the trial
 # the pipeline stored.
 #
-# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`): `baseline`
-# (default; data in `figures/data/`, figure `figures/fig3.png`) or `paper_like` (data in
-# `figures/data/paper_like/`, figure `figures/paper_like/fig3.png`). Run `python -m
-# softland.study pipeline --case <case>` first.
+# **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`, one of
+# `softland.study.paths.CASES`): `baseline` (default, the ledger's values; data in
+# `figures/data/`, figure `figures/fig3.png`), or an atlas case drawn from
+# `figures/data/atlas.json`: `paper_like` (the paper-like configuration) or the picks of the
+# three figure selection rules, `fig2_as_printed`, `fig3_as_printed` and `every_claim`
+# (data in `figures/data/<case>/`, figure `figures/<case>/fig3.png`). Run
+# `python -m softland.study pipeline --case <case>` first.
 
 # %% tags=["parameters"]
 import matplotlib.pyplot as plt
