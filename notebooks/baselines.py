@@ -72,10 +72,12 @@ ctrls = baselines.controllers(design, case, C_xq)
 print(baselines.coverage_text(ctrls))
 
 # %% [markdown]
-# The Hessian weights, scaled to trace 2 like $W^*$ here (the rule does not depend on the
-# scale): the fast tuning's is not far from $W^*$; the slow tuning's is far from it.
+# The Hessian weights beside $W^*$ (as the report prints it, then scaled to trace 2 like
+# the Hessian weights: the rule (7) does not depend on the scale): the fast tuning's is not
+# far from $W^*$; the slow tuning's is far from it.
 
 # %%
+print("W* (as designed, the report's):\n", np.round(design.W_star, 4))
 W_star = design.W_star * 2 / np.trace(design.W_star)
 print("W* (trace 2):\n", np.round(W_star, 3))
 print("S, fast:\n", np.round(ctrls[("hessian", "fast")][1].W, 3))
