@@ -277,8 +277,11 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
     for name in ("fig2_as_printed", "fig3_as_printed", "every_claim"):
         e = (atlas.get("cases") or {}).get(name) or {}
         case = (drawn or {}).get(name)
-        entry = {"name": name, **e, "drawn": bool(e.get("id") is not None
-                                                    and _is_drawn(e, case)),
+        same = next((f["name"] for f in figure_cases if e.get("id") is not None
+                     and f.get("id") == e.get("id") and f.get("values") == e.get("values")),
+                    None)
+        entry = {"name": name, **e, "same_as": same,
+                 "drawn": bool(e.get("id") is not None and _is_drawn(e, case)),
                  "stale": e.get("version") != (atlas.get("versions") or {}).get("current")}
         if entry["drawn"]:
             mc = case.get("montecarlo") or {}
