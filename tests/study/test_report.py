@@ -16,6 +16,13 @@ def test_report_matches_the_data():
     assert (ROOT / "paper/report.md").read_text() == render(ROOT / "figures/data")
 
 
+def test_the_ledger_page_matches_the_data():
+    from softland.study.report import LEDGER_TEMPLATE
+
+    assert (ROOT / "paper/ledger.md").read_text() == render(ROOT / "figures/data",
+                                                            LEDGER_TEMPLATE)
+
+
 def test_report_quotes_the_monte_carlo_counts():
     """Independent of the template: each run's violated/trials appears in the report."""
     text = (ROOT / "paper/report.md").read_text()
@@ -90,7 +97,7 @@ def test_every_table_row_has_its_headers_cells():
 def _timings(files: dict) -> str:
     """The report's Timings section rendered from ``files``."""
     text = render(files)
-    return text[text.index("## Timings"):text.index("## Assumption ledger")]
+    return text[text.index("## Timings"):text.index("## Ledger, tolerances and readings")]
 
 
 def test_the_solver_time_sentence_follows_the_bench():

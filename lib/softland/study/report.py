@@ -22,6 +22,9 @@ from softland.study.paths import CASES as CASE_NAMES
 DATA = paths.DATA
 TEMPLATE = paths.REPORT_TEMPLATE
 OUT = paths.REPORT
+#: The report's appendix (the ledger, the tolerances, the readings) and its template.
+LEDGER = paths.PAPER / "ledger.md"
+LEDGER_TEMPLATE = paths.PAPER / "ledger.template.md"
 README = paths.README
 #: Blocks of the README that this module writes: name -> what fills it.
 README_BLOCKS = ("headline", "claims", "session timings")
@@ -117,11 +120,13 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--ledger", type=Path, default=LEDGER)
     parser.add_argument("--readme", type=Path, default=README)
     args = parser.parse_args(argv)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     files = load()
     args.out.write_text(render(files))
+    args.ledger.write_text(render(files, LEDGER_TEMPLATE))
     args.readme.write_text(render_readme(args.readme.read_text(), files))
 
 
