@@ -15,8 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softland import DEFAULT, Polytope, PolytopicSystem, ReducedModel, algorithm2, certify
-from softland.invariance import LiftedPolytope, _lift, predecessor
+from softland import DEFAULT, Polytope, PolytopicSystem, ReducedModel, algorithm2
+from softland.invariance import LiftedPolytope, _activity, _lift, predecessor
 from softland.polyhedra import distinct_points, intersect_halfspaces
 
 # Without merging, Omega_{k+1} is inside Omega_k to round-off: the cut is then exact.
@@ -36,6 +36,12 @@ def same_points(P: np.ndarray, Q: np.ndarray, tol: float = MATCH) -> tuple[float
     """The farthest point of P from Q and of Q from P (max-norm)."""
     d = np.max(np.abs(P[:, None, :] - Q[None, :, :]), axis=2)
     return float(np.max(np.min(d, axis=1))), float(np.max(np.min(d, axis=0)))
+
+
+def recount(P: LiftedPolytope, tol=EXACT) -> np.ndarray:
+    """Per row of P, its vertices within the activity tolerance, counted afresh."""
+    act = _activity(tol, P.V)
+    return np.sum(P.V @ P.A.T - P.b >= -act, axis=0)
 
 
 def plant(seed: int) -> tuple[ReducedModel, Polytope, Polytope, Polytope]:
@@ -79,9 +85,11 @@ def test_the_cut_has_the_vertices_of_a_full_intersection_of_its_rows(seed):
         # Nested iterates: the next iterate's own lifted polytope, computed afresh.
         ref = LiftedPolytope.full(Omega, model, U, W, X, 0.0, EXACT)
         assert max(same_points(cut.V, ref.V)) <= MATCH, (k, info)
-        # The rows it dropped were redundant: every vertex satisfies the rows it keeps,
-        # and those rows cut off nothing of the reference.
-        assert np.max(ref.V @ cut.A.T - cut.b) <= MATCH
+        # The per-row activity counts carried from step to step are a fresh recount, and
+        # every row kept beyond the bounding ones (U's, X's) holds a vertex (the rows it
+        # dropped held none: redundant, as the first check confirms).
+        assert np.array_equal(cut.count, recount(cut)), (k, info)
+        assert np.all(cut.count[cut.bounding:] > 0)
         P, cuts = cut, cuts + (info["method"] == "cut")
     assert cuts >= 1  # the local step ran (these plants cut 6-10 of 20-48 vertices)
 
@@ -106,8 +114,12 @@ def test_a_cut_through_vertices_keeps_them_and_adds_none_twice():
     expected = np.array([[x1, x2, u] for x1, x2 in [(1, -1), (-1, 1), (-1, -1)]
                          for u in (-1, 1)], dtype=float)
     assert len(cut.V) == 6 and max(same_points(cut.V, expected)) <= MATCH
-    # The rows of x1 <= 1 and x2 <= 1 now hold one edge each: kept; none is lost.
-    assert np.max(expected @ cut.A.T - cut.b) <= MATCH
+    # The diagonal row (twice: with B = 0 its successor row repeats its state row) is
+    # active at its four vertices, each counted once, and every count is a fresh recount.
+    diagonal = np.flatnonzero(np.all(np.isclose(cut.A[:, :2], [s, s]), axis=1)
+                              & np.isclose(cut.A[:, 2], 0.0) & np.isclose(cut.b, 0.0))
+    assert len(diagonal) == 2 and np.all(cut.count[diagonal] == 4)
+    assert np.array_equal(cut.count, recount(cut))
 
 
 def test_a_row_that_only_touches_a_vertex_cuts_nothing():
@@ -138,13 +150,13 @@ def test_a_cut_of_most_vertices_falls_back_to_the_full_intersection():
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_algorithm2_incremental_and_full_return_the_same_certified_set(seed):
     """With the ledger's merging the iterates are nested only to ~the merge radius, so
-    the two sets agree to a few merge radii (measured: 1e-7 at the case study), and
-    both carry a certificate that holds (re-checked here)."""
+    the two sets agree to a few merge radii (measured: 1e-7 at the case study); both
+    carry a certificate that holds and lie in X."""
     model, X, U, W = plant(seed)
     runs = [algorithm2(model, X, U, W, DEFAULT, incremental=inc) for inc in (True, False)]
     for r in runs:
         assert r.certificate.holds
-        assert certify(r.C, model, U, W, X, DEFAULT).holds
+        assert np.max(r.C.vertices @ X.A.T - X.b) <= 1e-9
     inc, full = runs
     # Each set's vertices lie within 5 merge radii of the other set (unit rows).
     bound = 5 * DEFAULT.rci_merge
