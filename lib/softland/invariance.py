@@ -239,8 +239,13 @@ class LiftedPolytope:
     row of S exceeds it by more than the tolerance, a row is active at a vertex within
     100 times it (a looser test only adds rows to L, which cannot lose a vertex), and a
     candidate must satisfy every row within it. A face that S cuts by less than the
-    tolerance keeps its old vertex: the vertex set's hull contains P ∩ S and lies within
-    the tolerance of it.
+    tolerance keeps its old vertex: after that step the vertex set's hull contains P ∩ S
+    and lies within the tolerance of it, but V is no longer exactly P's vertex set, and
+    from then on the argument above holds to the 100-fold activity margin rather than
+    exactly (measured on small plants without merging: the iterates stay within ~1 times
+    the tolerance of the full intersection's, without growing). The carried per-row
+    counts use the activity distance of the vertices' scale at each step. Neither can
+    certify a wrong set: the certificate enumerates C's vertices from its rows afresh.
 
     Omega' ⊆ Omega holds only up to Qhull's facet merging (``tol.rci_merge``): a facet
     of Omega that merging replaced by one slightly outside it keeps its lifted rows, so
