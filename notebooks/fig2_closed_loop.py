@@ -67,7 +67,7 @@ from softland.study import cases, claims
 from softland.study.cache import cached, memoized
 from softland.study.closed_loop import initial_states
 from softland.study.design import design_for, relaxed_input_set
-from softland.study.figures import fig2_counts, figure2
+from softland.study.figures import fig2_counts, figure2, tuning_labels
 from softland.study.montecarlo import run
 from softland.study.report import load
 from softland.study.trials import summarize, tunings
@@ -310,7 +310,8 @@ assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown}
         for r in mc[chosen.runs_key]} == fig2_counts(runs), \
     "Fig. 2's per-tuning counts are not montecarlo.json's"
 xlim, ylim = chosen.fig2_limits(runs)
-fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
+fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
+              labels=tuning_labels(case))
 fig.savefig(paths.figure("fig2"), dpi=150)
 fig.savefig(paths.figure("fig2", "pdf"))
 plt.show()
@@ -348,7 +349,8 @@ else:
     print("witnesses outside X, re-simulated here and in worst_case.json, of "
           f"{wc['starts']} starts:", both)
     assert all(here == there for here, there in both.values()), "a witness did not re-simulate"
-    fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim)
+    fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
+                  labels=tuning_labels(case))
     fig.suptitle("Fig. 2 in the worst case: the plant per step chosen against each rule "
                  "(box corners), from the Monte Carlo's starts", fontsize=10)
     fig.savefig(paths.figure("fig2_worst_case"), dpi=150)

@@ -40,7 +40,8 @@ def test_fig2_counts_and_marks_the_trials_that_leave_X_and_C():
             markers[line.get_marker()] += len(line.get_xdata())
     assert markers["o"] == 4 and markers["x"] == 1
     labels = b.get_legend_handles_labels()[1]
-    assert labels.count("outside C") == 1 and labels.count("outside X") == 1
+    assert labels.count("outside C (in 3-D: inside its projection too)") == 1
+    assert labels.count("outside X") == 1
 
 
 def test_fig2_has_one_legend_off_both_panels():
@@ -50,14 +51,20 @@ def test_fig2_has_one_legend_off_both_panels():
                                            [-50.0, 9.0]]))
     runs = {("designed", "fast"): [_trial(False, False)],
             ("naive", "slow"): [_trial(True, True)]}
-    fig = figure2(runs, box, box)
+    from softland.study.case_study import CaseStudy
+    from softland.study.figures import tuning_labels
+
+    labels = tuning_labels(CaseStudy())
+    fig = figure2(runs, box, box, labels=labels)
     fig.canvas.draw()
     assert all(ax.get_legend() is None for ax in fig.axes)
     (legend,) = fig.legends
     assert [t.get_text() for t in legend.get_texts()] == [
-        r"$\mathcal{X}$ (projected)", r"$\mathcal{C}$ (projected)",
-        "fast tuning (maximizes approach velocity)", "slow tuning (minimizes approach velocity)",
-        "outside C", "outside X"]
+        r"$\mathcal{X}$ (projected)", r"$\mathcal{C}$ (projected)", labels["fast"],
+        labels["slow"], "outside C (in 3-D: inside its projection too)", "outside X"]
+    # The legend is the case's weights, not a fixed description.
+    q = CaseStudy().tuning_slow[0]
+    assert labels["slow"].startswith(f"slow tuning (Q: position {q[0]:g}, velocity {q[1]:g};")
     box_px = legend.get_window_extent()
     assert not any(box_px.overlaps(ax.get_window_extent()) for ax in fig.axes)
 

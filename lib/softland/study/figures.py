@@ -30,8 +30,16 @@ def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
 
 
 RULE_TITLES = {"designed": r"(a) rounding rule (7) with $W^*$", "naive": r"(b) naive rule $W = I$"}
-TUNING_STYLE = {"fast": ("tab:red", "fast tuning (maximizes approach velocity)"),
-                "slow": ("tab:blue", "slow tuning (minimizes approach velocity)")}
+TUNING_STYLE = {"fast": "tab:red", "slow": "tab:blue"}
+
+
+def tuning_labels(case) -> dict[str, str]:
+    """Each tuning's legend from its weights in (11a) (a case of the atlas can weigh the
+    slow tuning's position above its velocity, so no fixed description fits): the
+    weights Q on position and velocity and R."""
+    return {name: f"{name} tuning (Q: position {q[0]:g}, velocity {q[1]:g}; "
+                  f"R {', '.join(f'{v:g}' for v in r)})"
+            for name, (q, r) in (("fast", case.tuning_fast), ("slow", case.tuning_slow))}
 
 
 def fig2_counts(trajectories: dict) -> dict[tuple[str, str], dict[str, int]]:
@@ -45,7 +53,7 @@ def fig2_counts(trajectories: dict) -> dict[tuple[str, str], dict[str, int]]:
 
 
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
-            ylim=(-1.2, 9.0)):
+            ylim=(-1.2, 9.0), labels: dict[str, str] | None = None):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
@@ -54,21 +62,24 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     tuning, the trials that left X and C (:func:`fig2_counts`). The legend sits below the
     panels, off the data (inside, it covered the wedge of X outside C, where the
     trajectories that leave C go). The default axes are the baseline's;
-    ``softland.study.cases.Case.fig2_limits`` gives a case's.
+    ``softland.study.cases.Case.fig2_limits`` gives a case's; ``labels`` names each
+    tuning in the legend (:func:`tuning_labels`; default its name). C is 3-D (x_q too), so
+    a state outside C can lie inside its projection: the legend says so.
     """
+    labels = {t: f"{t} tuning" for t in TUNING_STYLE} if labels is None else labels
     counts = fig2_counts(trajectories)
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2), sharey=True, layout="constrained")
     for ax, rule in zip(axes, ("designed", "naive")):
         draw_phase_plane_sets(ax, X_proj, C_proj)
-        for tuning, (color, label) in TUNING_STYLE.items():
+        for tuning, color in TUNING_STYLE.items():
             for i, tr in enumerate(trajectories.get((rule, tuning), [])):
                 x = _field(tr, "x")
                 ax.plot(x[:, 0], x[:, 1], color=color, linewidth=0.5, alpha=0.5,
-                        label=label if i == 0 else None)
+                        label=labels[tuning] if i == 0 else None)
                 # Outside X is outside C too (C is in X): the cross is drawn larger, in
                 # magenta and on top, or the circle around the same sample hides it.
                 for field, style, name in (("margin_C", dict(marker="o", ms=4, color="k"),
-                                            "outside C"),
+                                            "outside C (in 3-D: inside its projection too)"),
                                            ("margin_X", dict(marker="x", ms=8, mew=1.6,
                                                              color="m", zorder=5),
                                             "outside X")):
