@@ -457,3 +457,25 @@ def test_unlanded_counts_sign_changes_between_nonzero_commands():
     t = SimpleNamespace(reached_target=False, x=np.zeros((51, 3)), u=np.zeros((50, 2)), q=q)
     (u,) = pipeline.unlanded({("naive", "fast"): [t]}, CaseStudy())
     assert u["q_e_sign_changes"] == 2 and u["outside_T_positions"] == 0.0
+
+
+def test_the_tracking_score_is_the_mean_rounding_error_per_channel():
+    """pipeline.tracking: q = u scores 0; nearest-level rounding of requests inside
+    conv(Q) errs at most half the channel's spacing (the scale it reports), and the
+    channels are Q's columns in order (e, a)."""
+    from softland.study import pipeline
+
+    Q = CaseStudy().Q
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1.0, 1.0, (200, 2))
+    levels = [np.unique(Q[:, j]) for j in range(2)]
+    q = np.column_stack([lv[np.argmin(np.abs(u[:, [j]] - lv[None, :]), axis=1)]
+                         for j, lv in enumerate(levels)])
+    score = pipeline.tracking([{"u": u, "q": q}, {"u": u[:50], "q": u[:50]}], Q)
+    assert score["e"]["half_spacing"] == 0.5 and score["a"]["half_spacing"] == 0.25
+    for name, j in (("e", 0), ("a", 1)):
+        assert score[name]["steps"] == 250
+        assert 0.0 < score[name]["mean_abs_error"] <= score[name]["half_spacing"]
+        assert score[name]["mean_abs_error"] == pytest.approx(
+            np.abs(u[:, j] - q[:, j]).sum() / 250, rel=1e-12)
+    assert pipeline.tracking([{"u": u, "q": u}], Q)["a"]["mean_abs_error"] == 0.0

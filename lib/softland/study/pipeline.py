@@ -37,6 +37,7 @@ from softland.study.cases import CaseNotAvailableError, flip_fractions, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
+from softland.study.trials import TUNINGS
 
 DATA = paths.DATA
 
@@ -80,6 +81,30 @@ def unlanded(runs: dict[tuple[str, str], list[Trajectory]], case) -> list[dict[s
                 "target_velocity_tol": case.target_velocity_tol,
                 "target": [case.x_min, case.x_max]})
     return out
+
+
+#: The input channels in the order of Q's columns (14): electric, then pneumatic.
+CHANNELS = ("e", "a")
+
+
+def tracking(trajectories: list, Q: np.ndarray) -> dict[str, dict[str, float]]:
+    """Fig. 3's other claim, scored: per input channel, the mean |u - q| over every step of
+    ``trajectories`` (dicts or Trajectory objects with ``u`` and ``q``), and half the
+    spacing of that channel's levels in Q, the most that rounding to the nearest level
+    errs inside conv(Q) (a scale to read the mean against, not a threshold)."""
+    out = {}
+    for j, name in enumerate(CHANNELS):
+        err = np.concatenate([np.abs(np.asarray(_get(t, "u"))[:, j]
+                                     - np.asarray(_get(t, "q"))[:, j]) for t in trajectories])
+        levels = np.unique(Q[:, j])
+        out[name] = {"mean_abs_error": float(err.mean()),
+                     "half_spacing": float(np.min(np.diff(levels)) / 2.0),
+                     "steps": int(err.size)}
+    return out
+
+
+def _get(t, key):
+    return t[key] if isinstance(t, dict) else getattr(t, key)
 
 
 def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], list]:
@@ -129,10 +154,12 @@ def main(argv: list[str] | None = None) -> None:
                         witness=worst_case.shown_witness(wc, worst))
     rule, tuning, trial = fig3
     flips = flip_fractions(shown[(rule, tuning)])
-    files.CASE.write_text(json.dumps({**chosen.to_json(), "fig3_trial": list(fig3),
-                                      "fig3_flip_fraction": flips[trial],
-                                      "fig3_trials_with_flips": sum(f > 0 for f in flips)},
-                                     indent=1) + "\n")
+    files.CASE.write_text(json.dumps({
+        **chosen.to_json(), "fig3_trial": list(fig3), "fig3_flip_fraction": flips[trial],
+        "fig3_trials_with_flips": sum(f > 0 for f in flips),
+        "fig3_tracking": {"trial": tracking([shown[(rule, tuning)][trial]], case.Q),
+                          **{t: tracking(shown[(rule, t)], case.Q) for t in TUNINGS}}},
+        indent=1) + "\n")
     print(f"case {chosen.name}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id
                                    else "") + f": data in {files.DATA}; Fig. 3 shows {fig3}")
     for row in data["runs_time_varying" if chosen.time_varying else "runs"]:

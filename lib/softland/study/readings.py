@@ -319,6 +319,24 @@ READINGS: tuple[dict[str, str], ...] = (
     },
     {
         "kind": "ambiguity",
+        "passage": "Sec. 4 on Fig. 3: 'The implemented input q_a ... roughly tracks the "
+                   "requested input u_a ... However the implemented input q_e ... is often "
+                   "very different from the requested value u_e'",
+        "reading": "scored, per tuning, by the mean |u - q| of each channel over the "
+                   "designed rule's steps (pipeline.tracking), read against half the spacing "
+                   "of the channel's levels (the most nearest-level rounding errs inside "
+                   "conv(Q)); the comparative sense of 'however' decides: reproduced where "
+                   "q_a is nearer to u_a than q_e is to u_e in both tunings, not where it is "
+                   "farther in both",
+        "reason": "'roughly' and 'very different' name no threshold, but the sentence "
+                  "contrasts the two channels, and a mean error per channel compares them "
+                  "on one scale (both channels' levels span [-1, 1]). Written on 2026-12-22, "
+                  "after an issue had quoted the baseline trial's two means (0.74 and 0.56), "
+                  "so it is stated, not hidden: the reading is the sentence's own contrast, "
+                  "with no threshold to tune",
+    },
+    {
+        "kind": "ambiguity",
         "passage": "Sec. 4: 'For every trajectory simulated using this rounding rule, the "
                    "closed-loop trajectory violated the constraints' (and Fig. 2(a)'s 'was "
                    "able to keep the state ... inside the state constraints')",
