@@ -179,6 +179,26 @@ def test_a_selection_rules_pick_is_a_case(tree):
     assert "no configuration" in cases.unavailable("every_claim")
 
 
+def test_a_configuration_two_rules_pick_is_drawn_once(tree):
+    """(b) picks (a)'s row: drawn as (a), not again (the report says (b) is (a)'s); a
+    different row, or the same id with other values (another run's Sobol design), is
+    drawn."""
+    entry = {"rule": "fig2_as_printed", "id": "sobol_001", "values": dict(NEAR),
+             "distance": 1.0, "misses": [], "why": None}
+    path = tree / "data" / "atlas.json"
+    path.write_text(json.dumps({"cases": {"fig2_as_printed": entry,
+                                          "fig3_as_printed": {**entry,
+                                                              "rule": "fig3_as_printed"}}}))
+    assert cases.selected("fig2_as_printed").atlas_id == "sobol_001"
+    with pytest.raises(cases.CaseNotAvailableError, match="same configuration as "
+                                                          "'fig2_as_printed'"):
+        cases.selected("fig3_as_printed")
+    other = {**entry, "rule": "fig3_as_printed", "values": {**NEAR, "dt": 0.45}}
+    path.write_text(json.dumps({"cases": {"fig2_as_printed": entry,
+                                          "fig3_as_printed": other}}))
+    assert cases.selected("fig3_as_printed").atlas_id == "sobol_001"
+
+
 def test_nox_knows_every_atlas_case():
     import ast
 
@@ -316,6 +336,7 @@ def fake_stages(monkeypatch):
 
     def write_worst_case(path, design, case, force=False):
         calls["worst_case"].append(Path(path))
+        Path(path).write_text('{"rows": []}')  # the file the real stage writes
         return {"rows": []}
 
     monkeypatch.setattr(pipeline, "write_design", write_design)

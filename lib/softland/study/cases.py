@@ -191,13 +191,28 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 qualifies=entry.get("qualifies", True), missed=tuple(missed or ()),
                 time_varying=bool(entry["values"].get("time_varying", False)),
                 criterion=entry.get("criterion"))
-    why = not_drawn(entry)
+    why = not_drawn(entry) or drawn_as(name, entry, atlas_path)
     if why:
         raise CaseNotAvailableError(f"no case {name!r}: {why}")
     if name == "paper_like" and not case.qualifies:
         log.warning("no atlas configuration qualifies as paper-like; %s is the closest and "
                     "misses %s", case.atlas_id, ", ".join(case.missed) or "(not recorded)")
     return case
+
+
+def drawn_as(name: str, entry: dict, atlas_path: Path | None = None) -> str | None:
+    """Why a case is not drawn again (None if it is drawn): an earlier case of
+    ``paths.CASES`` that is drawn picks the same configuration (its id and values), so
+    its figures and Monte Carlo are this case's too."""
+    for earlier in paths.CASES[1:paths.CASES.index(name)]:
+        try:
+            other = atlas_entry(earlier, atlas_path)
+        except CaseNotAvailableError:
+            continue
+        if (other.get("id") is not None and other.get("id") == entry.get("id")
+                and other.get("values") == entry.get("values") and not not_drawn(other)):
+            return f"the same configuration as {earlier!r} ({entry.get('id')}), drawn once"
+    return None
 
 
 def not_drawn(entry: dict) -> str | None:
