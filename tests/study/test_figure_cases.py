@@ -10,7 +10,7 @@ from softland.study import paths
 from softland.study.atlas import BASELINE
 from softland.study.atlas import figure_cases as fc
 from softland.study.atlas import readings_map as rm
-from softland.study.atlas.analysis import distance
+from softland.study.atlas.space import distance
 from softland.study.trials import RunSummary
 
 REPRODUCED = "reproduced"

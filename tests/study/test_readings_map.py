@@ -138,7 +138,7 @@ def test_the_committed_atlas_map_agrees_with_its_verdicts():
 def test_the_exclusion_counts_are_the_rows_counted_directly():
     """atlas.exclusion against a direct count over synthetic rows (a failed row and a row
     without runs are left out)."""
-    from softland.study.atlas import analysis
+    from softland.study.atlas import contrast
 
     rows = [_row(naive_X=10, flips=0.05), _row(naive_X=0, flips=0.3), _row(naive_X=3),
             {"id": "f", "values": {}, "design": "failed", "error": "InvarianceError",
@@ -146,16 +146,16 @@ def test_the_exclusion_counts_are_the_rows_counted_directly():
             {**_row(naive_X=10, flips=0.5), "runs": []}]  # designed, no Monte Carlo
     for r, k, ratio in zip(rows, (0, 3, 1, 0, 0), (0.1, 0.5, 0.3, 0.2, 0.2)):
         r["algorithm1_k"], r["values"] = k, {"k_e_over_k_a": ratio}
-    e = analysis.exclusion(rows, often=0.25)
+    e = contrast.exclusion(rows, often=0.25)
     assert e["rows"] == 3
     assert (e["naive_violates_X_some"], e["naive_violates_X_every"]) == (2, 1)
     assert (e["flips_often"], e["flips_10"]) == (1, 2)
     assert (e["both_some_and_10"], e["both_every_and_10"]) == (1, 0)
     assert e["by_U"]["k <= 1"]["rows"] == 2 and e["by_U"]["k >= 2"]["rows"] == 1
     assert e["by_U"]["k >= 2"]["flips"] == pytest.approx(0.3)
-    assert analysis.naive_crossings_and_flips(rows[0]) == (1.0, 0.05)
-    assert analysis.naive_crossings_and_flips(rows[3]) is None
-    assert analysis.naive_crossings_and_flips(rows[4]) is None
+    assert contrast.naive_crossings_and_flips(rows[0]) == (1.0, 0.05)
+    assert contrast.naive_crossings_and_flips(rows[3]) is None
+    assert contrast.naive_crossings_and_flips(rows[4]) is None
 
 
 def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apart():
@@ -164,7 +164,7 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
     coordinate that re-enters X from none of them; the report says it per row; a row of
     a version without the distances says so instead of a number."""
     from softland.study import report
-    from softland.study.atlas import analysis
+    from softland.study.atlas import contrast
 
     row = _row(naive_X=10, flips=0.05)
     for r, away, pos, vel in zip(row["runs"][2:], (7, 10), (0.4, 0.9), (0.02, None)):
@@ -176,7 +176,7 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
     for r in old["runs"]:
         del r["worst_position_m"], r["worst_velocity_m_per_s"]
     old["id"] = "sobol_old"
-    e = analysis.exclusion([row, old], often=0.25)
+    e = contrast.exclusion([row, old], often=0.25)
     d, o = e["naive_violates_X_every_rows"]
     # The slow tuning's 10 trials all ran away: its velocity None does not count.
     assert d == {"id": "sobol_x", "after_exit": "hold", "violated_X": 20,
@@ -196,19 +196,19 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
 def test_the_scale_out_plan_is_the_longest_first_schedule():
     """makespan against hand-worked schedules; more workers never take longer, and the
     floor is the longest task."""
-    from softland.study.atlas import analysis
+    from softland.study.atlas import schedule
 
-    assert analysis.makespan([4, 3, 3, 2], 2) == 6.0  # {4, 2} and {3, 3}
+    assert schedule.makespan([4, 3, 3, 2], 2) == 6.0  # {4, 2} and {3, 3}
     # Longest first gives {5, 3}, {4, 3, 3}... = 10; the optimum is 9 ({5, 4}, {3, 3, 3}):
     # the plan is the runner's order, not the best schedule.
-    assert analysis.makespan([5, 4, 3, 3, 3], 2) == 10.0
+    assert schedule.makespan([5, 4, 3, 3, 3], 2) == 10.0
     rows = [{"seconds": s} for s in (3600.0, 1800.0, 1800.0, 900.0, 900.0)]
-    plan = analysis.scale_out(rows, workers=(1, 2, 3, 8))
+    plan = schedule.scale_out(rows, workers=(1, 2, 3, 8))
     hours = [p["hours"] for p in plan]
     assert hours == sorted(hours, reverse=True)
     assert hours[0] == pytest.approx(9000 / 3600) and hours[-1] == pytest.approx(1.0)
     with pytest.raises(ValueError, match="workers"):
-        analysis.makespan([1.0], 0)
+        schedule.makespan([1.0], 0)
     for bad in ([float("nan"), 1.0], [float("inf")], [-1.0]):
         with pytest.raises(ValueError, match="seconds must be finite"):
-            analysis.makespan(bad, 2)
+            schedule.makespan(bad, 2)

@@ -188,10 +188,10 @@ SUMMARY_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X"
 
 def naive_outside(row: dict) -> dict | None:
     """W = I's trials outside X in a row's runs (both tunings):
-    :func:`softland.study.atlas.analysis.naive_outside_X` with the edge crossings apart
+    :func:`softland.study.atlas.contrast.naive_outside_X` with the edge crossings apart
     from the runaways (None if the row has no naive runs); a row of a version that did not
     record the distances has its largest row violation (``worst``, m and m/s mixed)."""
-    from softland.study.atlas.analysis import naive_outside_X
+    from softland.study.atlas.contrast import naive_outside_X
 
     if not any(x["controller"] == "naive" for x in row["runs"]):
         return None

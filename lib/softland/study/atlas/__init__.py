@@ -4,7 +4,8 @@ The paper prints no parameters, so each verdict of the report holds for one poin
 large space. The atlas samples that space, one module per concept:
 
 - :mod:`~softland.study.atlas.space`: the dimensions (every choice we vary, with its
-  range, scale and why), the seeded Sobol points and the named rows;
+  range, scale and why), the seeded Sobol points, the named rows and a configuration's
+  distance to the baseline;
 - :mod:`~softland.study.atlas.task`: one configuration's design with its certificate,
   paired Monte Carlo and claims (:func:`evaluate`, a pure function), and the code
   :func:`version` a row records (the hashed unit, :mod:`softland.study.provenance`);
@@ -16,6 +17,8 @@ large space. The atlas samples that space, one module per concept:
   report draws as cases;
 - :mod:`~softland.study.atlas.readings_map`: the verdict of every configuration under every
   reading of the paper's words;
+- :mod:`~softland.study.atlas.contrast`: W = I's violations of X against W*'s sign flips;
+- :mod:`~softland.study.atlas.schedule`: the atlas's wall time on N workers, on paper;
 
 :mod:`~softland.study.atlas.row` is a row's schema (:class:`AtlasRow`: the outcome, the
 error type, the runs as :class:`softland.study.trials.RunSummary`), and
@@ -34,22 +37,19 @@ from softland.study.atlas.analysis import (
                                            decided,
                                            dimension_effects,
                                            dimensions_table,
-                                           distance,
                                            error_type,
-                                           exclusion,
                                            figure_choice,
                                            holds_fraction,
                                            is_baseline,
-                                           is_sobol,
                                            load,
                                            measurement,
-                                           naive_crossings_and_flips,
                                            nearest_reproducing,
                                            paper_like,
                                            refreshed,
                                            verdicts,
                                            versions,
 )
+from softland.study.atlas.contrast import exclusion, naive_crossings_and_flips
 from softland.study.atlas.row import AtlasRow
 from softland.study.atlas.runner import (
                                            TASK_ERROR,
@@ -70,6 +70,8 @@ from softland.study.atlas.space import (
                                            TRIALS,
                                            Dimension,
                                            NamedRow,
+                                           distance,
+                                           is_sobol,
                                            named_rows,
                                            sobol_points,
                                            tasks_for,

@@ -10,35 +10,20 @@ of a row's version: editing it only rewrites ``atlas.json``.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
 from softland.study import claims, paths
 from softland.study.atlas import readings_map
+from softland.study.atlas.contrast import exclusion
+from softland.study.atlas.figure_cases import figure_cases
 from softland.study.atlas.row import OK, AtlasRow
-from softland.study.atlas.space import _B, BASELINE, DIMENSIONS, NOT_VARIED
+from softland.study.atlas.schedule import scale_out
+from softland.study.atlas.space import BASELINE, DIMENSIONS, NOT_VARIED, distance, is_sobol
 from softland.study.atlas.task import PAPER_CLAIMS, configure, version
 from softland.study.case_study import CaseStudy
-from softland.study.trials import TUNINGS, by_key
-
-
-def distance(values: dict[str, object]) -> float:
-    """Normalized distance of a configuration to the ledger baseline (the paper-like rule
-    of ``readings.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
-    when its level differs."""
-    s = 0.0
-    for d in DIMENSIONS:
-        v, b = values.get(d.name, d.baseline), d.baseline
-        if d.scale == "factor":
-            s += float(v != b)
-        else:
-            s += (d.unit(v) - d.unit(b)) ** 2
-    # A named row's override of a ledger value that is not a dimension (``_rci_xq_max``)
-    # counts as a factor.
-    s += sum(float(v != getattr(_B, k[1:])) for k, v in values.items() if k.startswith("_"))
-    return math.sqrt(s)
+from softland.study.trials import by_key
 
 
 def paper_like(rows: list[dict]) -> dict[str, object]:
@@ -147,11 +132,6 @@ def error_type(row: AtlasRow | dict) -> str | None:
 def decided(row: AtlasRow | dict) -> dict[str, str]:
     """:func:`verdicts` of a row, read from the row where :func:`atlas_json` stored them."""
     return row["decided"] if isinstance(row, dict) and "decided" in row else verdicts(row)
-
-
-def is_sobol(row: dict) -> bool:
-    """A point of the Sobol design (the sample of the space), not a named row."""
-    return str(row.get("id", "")).startswith("sobol_")
 
 
 def holds_fraction(rows: list[dict]) -> dict[str, dict[str, float]]:
@@ -308,119 +288,6 @@ def figure_choice(rows: list[dict], count: int = 3) -> dict[str, list[str]]:
             for c in shown[:count]}
 
 
-def naive_crossings_and_flips(row: AtlasRow | dict) -> tuple[float, float] | None:
-    """(fraction of W = I's trials, both tunings, that violate X; W*'s sign-flip fraction,
-    the larger of the two tunings): the two numbers whose claims no row holds together.
-    None for a row without a Monte Carlo."""
-    row = AtlasRow.of(row)
-    if row.design != OK or not row.runs:
-        return None
-    runs = by_key(row.runs)
-    naive = [runs[("naive", t)] for t in TUNINGS]
-    return (sum(r.violated_X for r in naive) / sum(r.trials for r in naive),
-            max(runs[("designed", t)].sign_flip_fraction for t in TUNINGS))
-
-
-def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]:
-    """Why the claims exclude each other, in numbers over the simulated Sobol points.
-
-    How many rows have W = I violate X in some trial and in every trial, how many have W*
-    flip at least ``often`` (default: the ledger's) and 10 % of the steps, how many both;
-    the correlation of the two fractions over the rows; and both fractions' means over the
-    rows (means of per-row fractions) per level of Algorithm 1's k (the size of U) and per
-    quartile of k_e/k_a (an empty group has None).
-    """
-    often = CaseStudy().often_fraction if often is None else often
-    # The Sobol points only, as holds_fraction: the named rows sit near the baseline.
-    pairs = [(r, p) for r in rows
-             if is_sobol(r) and (p := naive_crossings_and_flips(r)) is not None]
-    if not pairs:
-        return {"rows": 0}
-    x = np.array([p[0] for _, p in pairs])
-    y = np.array([p[1] for _, p in pairs])
-    k = np.array([np.nan if (v := AtlasRow.of(r).algorithm1_k) is None else v
-                  for r, _ in pairs], dtype=float)
-    ratio = np.array([float({**BASELINE, **r["values"]}["k_e_over_k_a"]) for r, _ in pairs])
-
-    def means(mask) -> dict[str, float | None]:
-        if not mask.any():  # an empty group has no mean
-            return {"rows": 0, "naive_violates_X": None, "flips": None}
-        return {"rows": int(mask.sum()), "naive_violates_X": float(x[mask].mean()),
-                "flips": float(y[mask].mean())}
-
-    edges = np.quantile(ratio, [0.25, 0.5, 0.75])
-    quart = np.searchsorted(edges, ratio, side="right")
-    small_U, known = k <= 1, np.isfinite(k)  # a row without k is in neither group
-    return {"rows": len(pairs), "often": often,
-            "naive_violates_X_some": int(np.sum(x > 0)),
-            "naive_violates_X_every": int(np.sum(x == 1)),
-            "flips_often": int(np.sum(y >= often)), "flips_10": int(np.sum(y >= 0.10)),
-            "both_some_and_10": int(np.sum((x > 0) & (y >= 0.10))),
-            "both_every_and_10": int(np.sum((x == 1) & (y >= 0.10))),
-            # Undefined (NaN) for fewer than 3 points or a constant fraction.
-            "correlation": (float(np.corrcoef(x, y)[0, 1])
-                            if len(x) > 2 and x.std() > 0 and y.std() > 0 else float("nan")),
-            "by_U": {"k <= 1": means(known & small_U), "k >= 2": means(known & ~small_U)},
-            "by_k_e_over_k_a": {f"quartile {q + 1}": means(quart == q) for q in range(4)},
-            "k_e_over_k_a_quartile_edges": edges.tolist(),
-            "naive_violates_X_every_rows": [naive_outside_X(r) for r, p in pairs if p[0] == 1]}
-
-
-def naive_outside_X(row: AtlasRow | dict) -> dict[str, object]:
-    """W = I's trials outside X in a row (both tunings): how many, how many of them ran
-    away, and the edge crossings' worst distance in m and in m/s, with the row's
-    after-exit policy. A distance is None where that coordinate alone re-enters X from
-    none of the crossings' states; ``distances_recorded`` (``runaways_recorded``) is
-    false for a row of a version that did not record them (they are None then too)."""
-    row = AtlasRow.of(row)
-    runs = by_key(row.runs)
-    naive = [runs[("naive", t)] for t in TUNINGS]
-    away = all("ran_away" not in r.unrecorded for r in naive)
-    dist = away and all("worst_position_m" not in r.unrecorded for r in naive)
-    crossing = [r for r in naive if dist and r.violated_X > r.ran_away]
-
-    def worst(key: str) -> float | None:
-        values = [getattr(r, key) for r in crossing]
-        if not dist or any(v is None for v in values):
-            return None
-        return max(values, default=0.0)
-
-    return {"id": row.id, "after_exit": {**BASELINE, **row.values}["after_exit"],
-            "violated_X": sum(r.violated_X for r in naive),
-            "runaways_recorded": away, "distances_recorded": dist,
-            "ran_away": sum(r.ran_away for r in naive) if away else None,
-            "worst_position_m": worst("worst_position_m"),
-            "worst_velocity_m_per_s": worst("worst_velocity_m_per_s")}
-
-
-def makespan(seconds: list[float], workers: int) -> float:
-    """Wall time of tasks of the given durations on ``workers`` equal workers, longest first
-    (the runner's order: each task goes to the worker that frees up first).
-
-    >>> makespan([4, 3, 3, 2], 2), makespan([4, 3, 3, 2], 1), makespan([10, 1, 1], 4)
-    (6.0, 12.0, 10.0)
-    """
-    if workers < 1:
-        raise ValueError(f"workers must be at least 1, got {workers}")
-    seconds = np.asarray(seconds, dtype=float)
-    if not np.all(np.isfinite(seconds)) or np.any(seconds < 0):
-        raise ValueError("seconds must be finite durations >= 0 (a NaN would make every "
-                         "wall time NaN)")
-    free = [0.0] * workers
-    for s in sorted(seconds, reverse=True):
-        i = free.index(min(free))
-        free[i] += float(s)
-    return max(free)
-
-
-def scale_out(rows: list[dict], workers=(1, 2, 4, 8, 16, 32, 64)) -> list[dict[str, float]]:
-    """The atlas's wall time on N workers, on paper, from the rows' recorded task times
-    (longest first, as the runner submits them; no scheduling or transfer overhead): the
-    floor is the longest row."""
-    seconds = [float(r.get("seconds") or 0.0) for r in rows]
-    return [{"workers": n, "hours": makespan(seconds, n) / 3600.0} for n in workers]
-
-
 def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     """The atlas as ``figures/data/atlas.json``."""
     # The rows' own task times: the atlas's cost, whichever run (or resumed runs) made them;
@@ -431,7 +298,6 @@ def atlas_json(rows: list[dict], engine: dict, seed: int) -> dict[str, object]:
     rows = [{**r, "decided": v, "measurements": {c: measurement(r, c) for c in v}}
             for r, v in ((r, verdicts(r)) for r in rows)]
     holds = holds_fraction(rows)
-    from softland.study.atlas.figure_cases import figure_cases  # it reads distance()
 
     readings = readings_map.readings_map(rows)
     return {"dimensions": [d.to_json() for d in DIMENSIONS], "not_varied": NOT_VARIED,

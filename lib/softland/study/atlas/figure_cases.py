@@ -3,7 +3,7 @@
 The rules are written in the ledger's ``readings`` (the entry "Fig. 2(b) and Fig. 3: the
 paper's figures, where the atlas finds their claims") before any of these cases was
 drawn. Each picks one designed and simulated atlas row; ties go to the nearest row to the
-baseline (:func:`softland.study.atlas.analysis.distance`), then to the smaller id:
+baseline (:func:`softland.study.atlas.space.distance`), then to the smaller id:
 
 - ``fig2_as_printed``: W* keeps X in every trial of both tunings, and W = I crosses X's
   edge visibly (by more than ``visible_violation``) in the most trials, runaways (trials
@@ -23,9 +23,9 @@ recorded) are counted in ``unrecorded`` and not chosen.
 from __future__ import annotations
 
 from softland.study import claims
-from softland.study.atlas.analysis import distance
 from softland.study.atlas.readings_map import CONSTRAINTS, LEDGER, SIGNS
 from softland.study.atlas.row import OK, AtlasRow
+from softland.study.atlas.space import distance
 from softland.study.atlas.task import PAPER_CLAIMS
 from softland.study.trials import TUNINGS, by_key
 

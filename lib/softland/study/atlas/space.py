@@ -199,3 +199,24 @@ def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
 #: The run of ``nox -s atlas`` (the defaults of :func:`main`).
 CONFIGURATIONS, TRIALS, SEED = 256, 50, 20261216
 
+
+def is_sobol(row: dict) -> bool:
+    """A point of the Sobol design (the sample of the space), not a named row."""
+    return str(row.get("id", "")).startswith("sobol_")
+
+
+def distance(values: dict[str, object]) -> float:
+    """Normalized distance of a configuration to the ledger baseline (the paper-like rule
+    of ``readings.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
+    when its level differs."""
+    s = 0.0
+    for d in DIMENSIONS:
+        v, b = values.get(d.name, d.baseline), d.baseline
+        if d.scale == "factor":
+            s += float(v != b)
+        else:
+            s += (d.unit(v) - d.unit(b)) ** 2
+    # A named row's override of a ledger value that is not a dimension (``_rci_xq_max``)
+    # counts as a factor.
+    s += sum(float(v != getattr(_B, k[1:])) for k, v in values.items() if k.startswith("_"))
+    return math.sqrt(s)
