@@ -49,10 +49,9 @@ def test_design_json_records_the_recheck(committed):
     """design.json's exact_certificate is what the recheck gives on its C (file = pipeline)."""
     d, _, exact = committed
     rec = d.exact_certificate
-    if rec is None:
-        pytest.skip("design.json predates the exact recheck")
-    if "listed_complete" not in rec:
-        pytest.skip("design.json predates the certificate's exact vertex enumeration")
+    # Every design.json the pipeline writes carries the recheck (an older one is
+    # recomputed: design.write_design), so its absence is a failure, not a skip.
+    assert rec is not None and "listed_complete" in rec
     assert rec["invariant"] == exact.invariant
     assert rec["listed_complete"] == exact.listed_complete
     assert rec["vertices"] == exact.vertices
