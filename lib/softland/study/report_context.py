@@ -280,7 +280,10 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
         same = next((f["name"] for f in figure_cases if e.get("id") is not None
                      and f.get("id") == e.get("id") and f.get("values") == e.get("values")),
                     None)
-        entry = {"name": name, **e, "same_as": same,
+        base = {d["name"]: d["baseline"] for d in atlas.get("dimensions", [])}
+        differs = [(k, v, base[k]) for k, v in (e.get("values") or {}).items()
+                   if k in base and v != base[k]]
+        entry = {"name": name, **e, "same_as": same, "differs": differs,
                  "drawn": bool(e.get("id") is not None and _is_drawn(e, case)),
                  "stale": e.get("version") != (atlas.get("versions") or {}).get("current")}
         if entry["drawn"]:
@@ -298,7 +301,15 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
               if any(c.get(k, "sampled") != ledger.get(k, "sampled")
                      for k in ("constraints", "often", "sign", "trajectories"))
               for i in c["ids"]}
+    # Corollary 2 is sufficient, not necessary: W outside E(W*), C certified all the same.
+    outside = [r for r in rows if is_sobol(r)
+               and (r.get("decided") or {}).get("weight_exists") == claims.NOT_REPRODUCED
+               and r["decided"].get("invariant_set_certified") == claims.REPRODUCED]
+    sufficient = {"count": len(outside),
+                  "keep_X": sum(r["decided"].get("designed_keeps_X") == claims.REPRODUCED
+                                for r in outside)}
     return {"present": True, "atlas": atlas, "rows": len(rows), "points": points,
+            "sufficient": sufficient,
             "other_readings": len(others),
             "ok": len(ok), "not_simulated": len(rows) - atlas["failed"] - len(ok),
             "versions": versions, "refreshed": atlas.get("refreshed") or {},
