@@ -32,7 +32,7 @@
 # The paper does not say which trial it shows. For every case, the baseline's too, the
 # ledger's `fig3_rule` chooses it from the stored trials (`median_flip_fast`: the designed
 # rule's fast-tuning trial with the median sign-flip fraction, the lower median for an even
-# count, then the lowest index; `softland.study.cases.median_flip_trial`): a typical trial,
+# count, then the lowest index; `softland.study.trial_picks.median_flip_trial`): a typical trial,
 # not the one that looks most like the paper's. This notebook re-simulates that
 # trial from its seed, exactly as the Monte Carlo does, and checks it against the trial
 # the pipeline stored.
@@ -50,7 +50,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from softland import DEFAULT, QuantizedMPC, RoundingRule
-from softland.study import cases, claims
+from softland.study import cases, claims, trial_picks
 from softland.study.closed_loop import controller, initial_states, simulate_vehicle
 from softland.study.design import design_for
 from softland.study.figures import figure3
@@ -114,7 +114,7 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 #
 # The re-simulated trial must be the one the pipeline stored in the case's
 # `trajectories.npz` (same seed, same design, same code): the same q at every step and
-# states and requests within `cases.RESIMULATION_TOL`, or the same up to one step whose
+# states and requests within `trial_picks.RESIMULATION_TOL`, or the same up to one step whose
 # request, within that of the stored one, sat on a boundary of the rule's cells and was
 # rounded the other way (the Monte Carlo's MPC warm-starts from the trial before it; a
 # fresh one does not). Fig. 3 draws the stored trial, the one the counts are of. The
@@ -129,13 +129,13 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 
 # %%
 stored = stored_runs[(rule, tuning)][trial]
-match = cases.compare_trials(stored, traj)
+match = trial_picks.compare_trials(stored, traj)
 assert match["agree"], f"the re-simulated trial differs from the stored one: {match}"
 files = load(paths.DATA)
 claim = claims.sign_flips_often(files["design"], claims.runs(files["montecarlo"],
                                                             chosen.runs_key))
 print("re-simulated trial = stored trial (q equal, x and u within "
-      f"{cases.RESIMULATION_TOL:g})" if match["parted_at"] is None else
+      f"{trial_picks.RESIMULATION_TOL:g})" if match["parted_at"] is None else
       f"re-simulated trial = stored trial up to step {match['parted_at']}, where a request "
       f"within {match['u_gap']:.1e} of the stored one was rounded the other way (the Monte "
       "Carlo's MPC warm-starts from the trial before); Fig. 3 shows the stored trial")

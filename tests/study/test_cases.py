@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from softland.study import atlas, cases, paths, pipeline
+from softland.study import atlas, cases, paths, pipeline, trial_picks
 from softland.study.case_study import CaseStudy
 from softland.tolerances import DEFAULT
 
@@ -236,7 +236,7 @@ def test_unknown_case_names(tree, monkeypatch):
 # -- Fig. 3's trial by the ledger's rule ------------------------------------------------
 
 def test_flip_fractions_are_the_reports_measure():
-    assert cases.flip_fractions([trial(0.1), trial(0.5), trial(0.3)]) == pytest.approx(
+    assert trial_picks.flip_fractions([trial(0.1), trial(0.5), trial(0.3)]) == pytest.approx(
         [0.1, 0.5, 0.3])
 
 
@@ -248,17 +248,17 @@ def test_flip_fractions_are_the_reports_measure():
     ([0.45], 0),
 ])
 def test_median_flip_trial(flips, picked):
-    assert cases.median_flip_trial([trial(f) for f in flips]) == picked
+    assert trial_picks.median_flip_trial([trial(f) for f in flips]) == picked
 
 
 def test_median_flip_trial_accepts_trajectory_objects():
     objs = [SimpleNamespace(**trial(f)) for f in (0.2, 0.6, 0.4, 0.8, 0.0)]
-    assert cases.median_flip_trial(objs) == 2  # sorted 0, .2, .4, .6, .8: 0.4 is trial 2
+    assert trial_picks.median_flip_trial(objs) == 2  # sorted 0, .2, .4, .6, .8: 0.4 is trial 2
 
 
 def test_median_flip_trial_needs_trials():
     with pytest.raises(ValueError, match="no trials"):
-        cases.median_flip_trial([])
+        trial_picks.median_flip_trial([])
 
 
 def test_paper_like_fig3_picks_the_designed_fast_median(tree):
@@ -436,21 +436,21 @@ def test_compare_trials_accepts_solver_precision_and_a_boundary_parting_only():
     u = np.array([[0.5, 0.2], [0.1, -0.3], [0.7, 0.0]])
     q = np.array([[1.0, 0.0], [0.0, -0.5], [1.0, 0.0]])
     stored = {"x": x, "u": u, "q": q}
-    assert cases.compare_trials(stored, dict(stored))["agree"]
+    assert trial_picks.compare_trials(stored, dict(stored))["agree"]
     near = {"x": x + 1e-9, "u": u - 1e-9, "q": q}
-    assert cases.compare_trials(stored, near)["parted_at"] is None
-    assert cases.compare_trials(stored, near)["agree"]
+    assert trial_picks.compare_trials(stored, near)["parted_at"] is None
+    assert trial_picks.compare_trials(stored, near)["agree"]
     # Step 1 rounded the other way from a request 1e-9 away: agree, parted at 1.
     parted = {"x": np.r_[x[:2], x[2:] + 5.0], "u": u + 1e-9, "q": q.copy()}
     parted["q"][1, 1] = 0.0
-    out = cases.compare_trials(stored, parted)
+    out = trial_picks.compare_trials(stored, parted)
     assert out["agree"] and out["parted_at"] == 1
     # A request far from the stored one at the parting step: a real difference.
     far = {**parted, "u": u + np.array([[0.0, 0.0], [0.0, 1e-3], [0.0, 0.0]])}
-    assert not cases.compare_trials(stored, far)["agree"]
+    assert not trial_picks.compare_trials(stored, far)["agree"]
     # States apart before any q differs: a real difference too.
-    assert not cases.compare_trials(stored, {**stored, "x": x + 1e-3})["agree"]
-    assert not cases.compare_trials(stored, {"x": x[:3], "u": u[:2], "q": q[:2]})["agree"]
+    assert not trial_picks.compare_trials(stored, {**stored, "x": x + 1e-3})["agree"]
+    assert not trial_picks.compare_trials(stored, {"x": x[:3], "u": u[:2], "q": q[:2]})["agree"]
 
 
 def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree):
@@ -468,8 +468,8 @@ def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree)
 def test_compare_trials_of_trials_without_a_step():
     x = np.zeros((1, 3))
     none = {"x": x, "u": np.zeros((0, 2)), "q": np.zeros((0, 2))}
-    assert cases.compare_trials(none, dict(none))["agree"]
-    assert not cases.compare_trials(none, {**none, "x": x + 1.0})["agree"]
+    assert trial_picks.compare_trials(none, dict(none))["agree"]
+    assert not trial_picks.compare_trials(none, {**none, "x": x + 1.0})["agree"]
 
 
 def test_unlanded_counts_sign_changes_between_nonzero_commands():

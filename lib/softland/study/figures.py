@@ -14,7 +14,7 @@ from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.atlas import decided, is_sobol, measurement
-from softland.study.cases import trial_field as _field
+from softland.study.trial_picks import trial_field as _field
 from softland.study.trials import sign_flips
 
 

@@ -33,10 +33,11 @@ import numpy as np
 from softland.invariance import phase_plane
 from softland.simulation import Trajectory
 from softland.study import paths, timings, violations, worst_case
-from softland.study.cases import CaseNotAvailableError, flip_fractions, selected
+from softland.study.cases import CaseNotAvailableError, selected
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
+from softland.study.trial_picks import flip_fractions
 from softland.study.trials import TUNINGS
 
 DATA = paths.DATA
