@@ -232,7 +232,7 @@ print(claim.summary())
 # $\mathcal{W}$ and the ellipse $\mathcal{E}(W^*)$.
 
 # %%
-fig = figure1(case.Q, alg1.design.W, alg1.U)
+fig = figure1(case.Q, alg1.design.W, alg1.U, caption=chosen.caption())
 fig.savefig(paths.figure("fig1"), dpi=150)
 fig.savefig(paths.figure("fig1", "pdf"))
 plt.show()

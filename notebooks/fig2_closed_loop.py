@@ -311,7 +311,7 @@ assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown}
     "Fig. 2's per-tuning counts are not montecarlo.json's"
 xlim, ylim = chosen.fig2_limits(runs)
 fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
-              labels=tuning_labels(case))
+              labels=tuning_labels(case), caption=chosen.caption())
 fig.savefig(paths.figure("fig2"), dpi=150)
 fig.savefig(paths.figure("fig2", "pdf"))
 plt.show()
@@ -350,8 +350,8 @@ else:
           f"{wc['starts']} starts:", both)
     assert all(here == there for here, there in both.values()), "a witness did not re-simulate"
     fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
-                  labels=tuning_labels(case))
-    fig.suptitle("Fig. 2 in the worst case: the plant per step chosen against each rule "
-                 "(box corners), from the Monte Carlo's starts", fontsize=10)
+                  labels=tuning_labels(case),
+                  caption=f"{chosen.caption()}\nFig. 2 in the worst case: the plant per step "
+                          "chosen against each rule (box corners), from the Monte Carlo's starts")
     fig.savefig(paths.figure("fig2_worst_case"), dpi=150)
     plt.show()

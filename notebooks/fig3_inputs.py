@@ -145,7 +145,8 @@ print(claim.summary())
 # ## Fig. 3
 
 # %%
-fig = figure3(stored, case.dt, rule, tuning, trial)  # the Monte Carlo's trial, as counted
+fig = figure3(stored, case.dt, rule, tuning, trial,  # the Monte Carlo's trial, as counted
+              caption=chosen.caption())
 fig.savefig(paths.figure("fig3"), dpi=150)
 fig.savefig(paths.figure("fig3", "pdf"))
 plt.show()

@@ -453,16 +453,51 @@ def test_compare_trials_accepts_solver_precision_and_a_boundary_parting_only():
     assert not trial_picks.compare_trials(stored, {"x": x[:3], "u": u[:2], "q": q[:2]})["agree"]
 
 
+def _inside(x: np.ndarray, out_from: int | None = None) -> dict:
+    """A trial of states ``x``, inside X (margin 1) up to sample ``out_from``."""
+    margin = np.ones(len(x))
+    if out_from is not None:
+        margin[out_from:] = -1.0
+    return {"x": x, "margin_X": margin, "margin_C": margin}
+
+
 def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree):
     write_atlas(tree, paper_like_entry())
     case = cases.selected("paper_like")
     start = np.array([[-40.0, 5.0, 0.0], [-20.0, 10.0, 0.0], [0.0, 0.0, 0.0]])
     runaway = np.array([[-40.0, 5.0, 0.0], [-8000.0, 30.0, 0.0]])
-    runs = {("designed", "fast"): [{"x": start}], ("naive", "fast"): [{"x": runaway}]}
+    runs = {("designed", "fast"): [_inside(start)], ("naive", "fast"): [_inside(runaway)]}
     (x0, x1), (v0, v1) = case.fig2_limits(runs)
     assert x0 == pytest.approx(1.1 * min(case.study.start_positions[0], -40.0))
     assert x1 == 4.0 and v0 == -1.2  # no trial overshoots the target here
     assert v1 == pytest.approx(11.0)  # 10 % above the designed rule's fastest sample
+
+
+def test_fig2_limits_show_where_a_trial_leaves_X_not_where_it_runs_to(tree):
+    """The view reaches a naive trial's first sample outside X (past the target, plus 5 %
+    of the start distance) and stops short of the runaway that follows it."""
+    write_atlas(tree, paper_like_entry())
+    case = cases.selected("paper_like")
+    landing = np.array([[-40.0, 5.0, 0.0], [0.5, 0.0, 0.0]])
+    leaves = np.array([[-40.0, 5.0, 0.0], [6.0, 1.0, 0.0], [19.0, 3.0, 0.0]])
+    runs = {("designed", "fast"): [_inside(landing)], ("naive", "fast"): [_inside(leaves, 1)]}
+    far = min(case.study.start_positions[0], -40.0)
+    (_, x1), _ = case.fig2_limits(runs)
+    assert x1 == pytest.approx(6.0 - 0.05 * far)
+    assert x1 < 19.0
+
+
+def test_a_case_figure_names_its_case_row_choices_and_farthest_values(tree):
+    """The caption of an atlas case names the case, its row, every factor that differs
+    from the baseline and the CAPTION_DIMENSIONS continuous values farthest from it."""
+    values = {**atlas.BASELINE, "dt": 0.25, "after_exit": "hold"}
+    write_atlas(tree, paper_like_entry(values))
+    lines = cases.selected("paper_like").caption().split("\n")
+    assert lines[0] == "case paper_like (atlas row sobol_000)"
+    label = {d.name: d.label for d in atlas.DIMENSIONS}
+    assert lines[1] == f"{label['after_exit']} = hold"
+    assert lines[2] == f"{label['dt'].rpartition(' [')[0]} = 0.25 s"
+    assert cases.selected("baseline").caption() == "case baseline: the ledger's values"
 
 
 def test_compare_trials_of_trials_without_a_step():

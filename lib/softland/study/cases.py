@@ -54,6 +54,16 @@ ENV_VAR = "SOFTLAND_CASE"
 DEFAULT_CASE = "baseline"
 #: Fig. 2's axes for the baseline (kept, so that the committed fig2.png does not change).
 BASELINE_FIG2_LIMITS = ((-55.0, 4.0), (-1.2, 9.0))
+#: How many continuous values of a case its figures' captions name (:meth:`Case.caption`).
+CAPTION_DIMENSIONS = 3
+
+
+def _value_words(label: str, value) -> str:
+    """'sample period $\\Delta t$ [s]' and 0.553 -> 'sample period $\\Delta t$ = 0.553 s'."""
+    name, _, unit = label.rpartition(" [") if label.endswith("]") else (label, "", "")
+    unit = unit[:-1] if unit else ""
+    shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+    return f"{name} = {shown}" + (f" {unit}" if unit and unit != "-" else "")
 
 
 class CaseNotAvailableError(RuntimeError):
@@ -103,11 +113,13 @@ class Case:
 
     def fig2_limits(self, trajectories: dict) -> tuple[tuple[float, float], tuple[float, float]]:
         """(xlim, ylim) of Fig. 2: the baseline's fixed axes; for another case from 10 %
-        beyond the farthest start to the target, and up to 10 % above the fastest sample
-        of the designed rule's trials (at least the baseline's 9 m/s), and past the target
-        as far as a trial overshoots it (at most half the start distance). A trial that runs
-        away after leaving C (thousands of metres) leaves the view: its exit is in the
-        panel's counts, and the landings stay readable."""
+        beyond the farthest start to the target, up to 10 % above the fastest sample of
+        the designed rule's trials (at least the baseline's 9 m/s), and past the target as
+        far as the designed rule's trials overshoot it and every trial's first sample
+        outside X lies (plus 5 % of the start distance), at most half the start distance.
+        What a trial does after it has left X (a runaway, thousands of metres) leaves the
+        view: its exit is drawn and counted in the panel's title, and the landings stay
+        readable."""
         if self.name == "baseline":
             return BASELINE_FIG2_LIMITS
         x = [np.asarray(trial_field(t, "x")) for trials in trajectories.values() for t in trials]
@@ -115,11 +127,36 @@ class Case:
         designed = [np.asarray(trial_field(t, "x")) for (rule, _), trials in trajectories.items()
                     if rule == "designed" for t in trials]
         fast = max([0.0, *(float(a[:, 1].max()) for a in designed)])
-        # Past the target: as far as any trial overshoots it (where W = I crosses X's
-        # edge), up to half the start distance.
-        over = max([0.0, *(float(a[:, 0].max()) for a in x)])
-        right = max(BASELINE_FIG2_LIMITS[0][1], min(1.1 * over, -0.5 * far))
+        exits = [float(np.asarray(trial_field(t, "x"))[np.argmax(out), 0])
+                 for trials in trajectories.values() for t in trials
+                 if np.any(out := np.asarray(trial_field(t, "margin_X")) < 0.0)]
+        over = max([0.0, *(1.1 * float(a[:, 0].max()) for a in designed),
+                    *(e - 0.05 * far for e in exits)])
+        right = max(BASELINE_FIG2_LIMITS[0][1], min(over, -0.5 * far))
         return (1.1 * far, right), (-1.2, max(BASELINE_FIG2_LIMITS[1][1], 1.1 * fast))
+
+    def caption(self) -> str:
+        """The case as a figure names it, so that a figure read alone says what it shows:
+        the case and its atlas row; then every choice (a factor of the atlas) where it
+        differs from the baseline; then the ``CAPTION_DIMENSIONS`` continuous values
+        farthest from the baseline (on the unit scales of
+        :func:`softland.study.atlas.space.distance`; ties in the order of the dimensions)."""
+        if self.atlas_id is None:
+            return f"case {self.name}: the ledger's values"
+        from softland.study.atlas import space
+
+        factors, ranged = [], []
+        for d in space.DIMENSIONS:
+            v = (self.values or {}).get(d.name, d.baseline)
+            if v == d.baseline:
+                continue
+            if d.scale == "factor":
+                factors.append(_value_words(d.label, v))
+            else:
+                ranged.append((abs(d.unit(v) - d.unit(d.baseline)), _value_words(d.label, v)))
+        top = [w for _, w in sorted(ranged, key=lambda e: -e[0])[:CAPTION_DIMENSIONS]]
+        return "\n".join([f"case {self.name} (atlas row {self.atlas_id})",
+                           *(["; ".join(factors)] if factors else []), "; ".join(top)])
 
     def to_json(self) -> dict[str, object]:
         """Where the case came from (written to ``paths.CASE`` by the pipeline)."""

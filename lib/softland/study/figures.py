@@ -18,14 +18,17 @@ from softland.study.trial_picks import trial_field as _field
 from softland.study.trials import sign_flips
 
 
-def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope):
-    """Fig. 1: (a) designed rule, (b) naive rule W = I, (c) E(W*) and the error set."""
+def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope, caption: str | None = None):
+    """Fig. 1: (a) designed rule, (b) naive rule W = I, (c) E(W*) and the error set;
+    ``caption`` (the case, :meth:`softland.study.cases.Case.caption`) above the panels."""
     designed, naive = RoundingRule(Q, W_star), RoundingRule(Q, np.eye(Q.shape[1]))
     fig, axes = plt.subplots(1, 3, figsize=(13.5, 4.6), constrained_layout=True)
     draw_cells(axes[0], designed, U, r"(a) rounding rule (7) with $W^*$")
     draw_cells(axes[1], naive, U, r"(b) naive rounding, $W = I$")
     draw_error_sets(axes[2], designed, U, W_star,
                     r"(c) $\mathcal{V}(q,\mathcal{Q}) - q$, $\mathcal{W}$ and $\mathcal{E}(W^*)$")
+    if caption:
+        fig.suptitle(caption, fontsize=9)
     return fig
 
 
@@ -53,7 +56,8 @@ def fig2_counts(trajectories: dict) -> dict[tuple[str, str], dict[str, int]]:
 
 
 def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0, 4.0),
-            ylim=(-1.2, 9.0), labels: dict[str, str] | None = None):
+            ylim=(-1.2, 9.0), labels: dict[str, str] | None = None,
+            caption: str | None = None):
     """Fig. 2: closed-loop (y, y') trajectories over the projected X and C, (a) W*, (b) W = I.
 
     ``trajectories`` maps (rule, tuning) to lists of trials (Trajectory objects, or dicts
@@ -64,7 +68,8 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     trajectories that leave C go). The default axes are the baseline's;
     ``softland.study.cases.Case.fig2_limits`` gives a case's; ``labels`` names each
     tuning in the legend (:func:`tuning_labels`; default its name). C is 3-D (x_q too), so
-    a state outside C can lie inside its projection: the legend says so.
+    a state outside C can lie inside its projection: the legend says so. ``caption`` (the
+    case, :meth:`softland.study.cases.Case.caption`) goes above the panels.
     """
     labels = {t: f"{t} tuning" for t in TUNING_STYLE} if labels is None else labels
     counts = fig2_counts(trajectories)
@@ -103,6 +108,8 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
             legend.setdefault(label, handle)
     fig.legend(legend.values(), legend.keys(), loc="outside lower center",
                ncol=len(legend), fontsize=8)
+    if caption:
+        fig.suptitle(caption, fontsize=9)
     return fig
 
 
@@ -110,13 +117,15 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
 RULE_NAMES = {"designed": r"rounding rule (7) with $W^*$", "naive": r"naive rule $W = I$"}
 
 
-def figure3(traj, dt: float, rule: str, tuning: str, trial: int):
+def figure3(traj, dt: float, rule: str, tuning: str, trial: int, caption: str | None = None):
     """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators.
 
     ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``; ``rule``, ``tuning``
     and ``trial`` name it in the title, with the fraction of its steps in which q_e has
     the sign opposite to a nonzero u_e (:func:`softland.study.trials.sign_flips`, the
-    measure of the claim). Both commands are normalized (the levels of Q are -1 ... 1).
+    measure of the claim), under ``caption`` (the case,
+    :meth:`softland.study.cases.Case.caption`). Both commands are normalized (the levels
+    of Q are -1 ... 1).
     """
     u, q = _field(traj, "u"), _field(traj, "q")
     t = dt * np.arange(len(u))
@@ -130,9 +139,9 @@ def figure3(traj, dt: float, rule: str, tuning: str, trial: int):
         # Outside the axes: inside, the legend hid the steps of the electric command.
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[1].set_xlabel("time [s]")
-    fig.suptitle(f"Monte Carlo trial {trial}, {RULE_NAMES[rule]}, {tuning} tuning: $q_e$ of "
-                 f"opposite sign to $u_e \\neq 0$ in {sign_flips(u, q):.0%} of its {len(u)} steps",
-                 fontsize=10)
+    shown = (f"Monte Carlo trial {trial}, {RULE_NAMES[rule]}, {tuning} tuning: $q_e$ of "
+             f"opposite sign to $u_e \\neq 0$ in {sign_flips(u, q):.0%} of its {len(u)} steps")
+    fig.suptitle(f"{caption}\n{shown}" if caption else shown, fontsize=10 - bool(caption))
     return fig
 
 
