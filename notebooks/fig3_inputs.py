@@ -55,7 +55,7 @@ from softland.study.closed_loop import controller, initial_states, simulate_vehi
 from softland.study.design import design_for
 from softland.study.figures import figure3
 from softland.study.montecarlo import rule_weight
-from softland.study.pipeline import load_trajectories
+from softland.study.pipeline import load_trajectories, tracking
 from softland.study.report import load
 from softland.study.trials import sign_flips, tunings
 from softland.study.vehicle import nominal_model
@@ -120,10 +120,13 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # fresh one does not). Fig. 3 draws the stored trial, the one the counts are of. The
 # verdict is the report's rule (`softland.study.claims.sign_flips_often`) on the rates
 # over all trials in `montecarlo.json`, with the ledger's thresholds for 'often' and
-# 'partly'. The first half of the claim, '$q_a$ roughly tracks $u_a$', gets no verdict:
-# the paper gives 'roughly' no measure, so the mean errors above are shown and not judged.
-# Note that here the pneumatic error need not be the smaller one: the MPC requests $u_a$
-# beyond conv(Q) (the table above shows such steps), where every rounding error is large.
+# 'partly'. The other half of the claim, '$q_a$ roughly tracks $u_a$' while $q_e$ differs
+# from $u_e$, is scored by the mean $|u - q|$ of each channel (`pipeline.tracking`, the
+# reading in the ledger: the comparative sense of 'however' decides); the report judges
+# it over all of the designed rule's steps, and Fig. 3's panel titles give the shown
+# trial's scores. Here the pneumatic error need not be the smaller one: the MPC requests
+# $u_a$ beyond conv(Q) (the table above shows such steps), where every rounding error is
+# large.
 # The slow tuning's trials show no sign flips at the baseline; flips, where they occur,
 # come with the fast tuning, which is why `fig3_rule` draws from it.
 
@@ -146,7 +149,7 @@ print(claim.summary())
 
 # %%
 fig = figure3(stored, case.dt, rule, tuning, trial,  # the Monte Carlo's trial, as counted
-              caption=chosen.caption())
+              caption=chosen.caption(), tracking=tracking([stored], case.Q))
 fig.savefig(paths.figure("fig3"), dpi=150)
 fig.savefig(paths.figure("fig3", "pdf"))
 plt.show()

@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import numpy as np
+import pytest
 
 from softland.polyhedra import Polytope
 from softland.study.figures import fig2_counts, figure2
@@ -82,6 +83,29 @@ def test_fig3_names_rule_tuning_and_trial_and_counts_its_flips():
     assert title.startswith("Monte Carlo trial 7, naive rule $W = I$, fast tuning")
     assert title.endswith("in 25% of its 4 steps")
     assert all("(normalized command)" in ax.get_ylabel() for ax in fig.axes)
+
+
+def test_fig3_scores_both_channels_and_names_its_case():
+    """With the tracking scores of pipeline.tracking, each panel's title carries its own
+    channel's mean |u - q| (pneumatic above, electric below) and the caption heads the
+    figure, above the trial's line."""
+    from softland.study.figures import figure3
+    from softland.study.pipeline import tracking
+
+    u = np.array([[1.0, 0.2], [-1.0, 0.2], [1.0, 0.2], [0.5, 0.3]])
+    q = np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 0.5], [1.0, 0.0]])
+    Q = np.array([[e, a] for e in (-1.0, 0.0, 1.0) for a in (-1.0, -0.5, 0.0, 0.5, 1.0)])
+    scores = tracking([{"u": u, "q": q}], Q)
+    # |u_a - q_a| = 0.2, 0.2, 0.3, 0.3; |u_e - q_e| = 2, 0, 1, 0.5.
+    assert scores["a"]["mean_abs_error"] == pytest.approx(0.25)
+    assert scores["e"]["mean_abs_error"] == pytest.approx(0.875)
+    fig = figure3({"u": u, "q": q}, 0.5, "naive", "fast", 7, caption="case x (atlas row y)",
+                  tracking=scores)
+    pneumatic, electric = fig.axes
+    assert pneumatic.get_title().startswith("pneumatic: mean $|u_a - q_a|$ = 0.25 (half")
+    assert electric.get_title().startswith("electric: mean $|u_e - q_e|$ = 0.88 (half")
+    assert "0.25)" in pneumatic.get_title() and "0.50)" in electric.get_title()
+    assert fig.get_suptitle().startswith("case x (atlas row y)\nMonte Carlo trial 7")
 
 
 def test_baselines_labels_its_time_ticks_and_says_what_the_bars_mean():

@@ -117,15 +117,18 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
 RULE_NAMES = {"designed": r"rounding rule (7) with $W^*$", "naive": r"naive rule $W = I$"}
 
 
-def figure3(traj, dt: float, rule: str, tuning: str, trial: int, caption: str | None = None):
+def figure3(traj, dt: float, rule: str, tuning: str, trial: int, caption: str | None = None,
+            tracking: dict[str, dict[str, float]] | None = None):
     """Fig. 3: requested u and implemented q against time, pneumatic and electric actuators.
 
     ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``; ``rule``, ``tuning``
     and ``trial`` name it in the title, with the fraction of its steps in which q_e has
     the sign opposite to a nonzero u_e (:func:`softland.study.trials.sign_flips`, the
     measure of the claim), under ``caption`` (the case,
-    :meth:`softland.study.cases.Case.caption`). Both commands are normalized (the levels
-    of Q are -1 ... 1).
+    :meth:`softland.study.cases.Case.caption`). ``tracking`` (per channel 'e', 'a': the
+    trial's ``mean_abs_error`` and the levels' ``half_spacing``, as
+    :func:`softland.study.pipeline.tracking` scores the claim's other half) goes into
+    each panel's title. Both commands are normalized (the levels of Q are -1 ... 1).
     """
     u, q = _field(traj, "u"), _field(traj, "q")
     t = dt * np.arange(len(u))
@@ -135,6 +138,10 @@ def figure3(traj, dt: float, rule: str, tuning: str, trial: int, caption: str | 
         ax.step(t, q[:, j], where="post", color="tab:orange", linestyle="--",
                 label=f"implemented $q_{sub}$")
         ax.set_ylabel(f"{name}: $u_{sub}$, $q_{sub}$\n(normalized command)")
+        if tracking is not None:
+            score = tracking[sub]
+            ax.set_title(f"{name}: mean $|u_{sub} - q_{sub}|$ = {score['mean_abs_error']:.2f} "
+                         f"(half its level spacing: {score['half_spacing']:.2f})", fontsize=9)
         ax.grid(True, linewidth=0.3)
         # Outside the axes: inside, the legend hid the steps of the electric command.
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
