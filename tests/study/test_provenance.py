@@ -14,15 +14,18 @@ import pytest
 
 import softland
 from softland.study import atlas, provenance
+from softland.study.atlas import task
 
 PACKAGE = Path(softland.__file__).resolve().parent
 
 # The atlas's version formula computed in a fresh interpreter on another copy of the
 # package: only the space is imported (its BASELINE values), so a run takes ~1 s.
+# The modules and exclusions are the task's own (read here, not retyped: a list that
+# drifted from task.NOT_CODE made every comparison below fail).
 _VERSION = ("from softland.study import provenance\n"
             "from softland.study.atlas import space\n"
-            "print(provenance.code_version(('softland.study.atlas.task',), "
-            "exclude=('softland.study.atlas.space', 'softland.study.readings'), "
+            f"print(provenance.code_version({task.TASK_MODULES!r}, "
+            f"exclude={task.NOT_CODE!r}, "
             "values={'BASELINE': space.BASELINE}))\n")
 
 
