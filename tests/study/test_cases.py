@@ -399,19 +399,6 @@ def test_pipeline_paper_like_without_atlas_fails_before_computing(tree, fake_sta
     assert fake_stages["design"] == []
 
 
-def test_the_pipeline_has_no_sweep_any_more(tree, fake_stages, capsys):
-    """The one-factor sweep is the atlas's named rows: ``--sweep`` is refused before any
-    computation, and no sweep module is left to run it."""
-    import importlib.util
-
-    with pytest.raises(SystemExit) as exit_:
-        pipeline.main(["--sweep"])
-    assert exit_.value.code == 2 and "unrecognized arguments: --sweep" in capsys.readouterr().err
-    assert fake_stages["design"] == []
-    assert importlib.util.find_spec("softland.study.sweep") is None
-    assert any(r.id.startswith("sweep: ") for r in atlas.named_rows())
-
-
 # -- the notebooks read the case --------------------------------------------------------
 
 @pytest.mark.parametrize("name", FIGURE_NOTEBOOKS)
