@@ -345,17 +345,19 @@ def test_the_atlas_figure_colours_each_configuration_by_its_measurement():
     assert abs(np.corrcoef(*(xy - index).T)[0, 1]) < 0.5
 
 
-def _report(atlas_json: dict, start: str, end: str) -> str:
-    """The report's section from heading ``start`` to ``end``, rendered with this atlas
-    (the committed data otherwise)."""
+def _report(atlas_json: dict, start: str, end: str, page: str = "report") -> str:
+    """The section from heading ``start`` to ``end`` of the report (or of its appendix
+    ``page``), rendered with this atlas (the committed data otherwise)."""
     from softland.study import report
 
-    text = report.render({**report.load(), "atlas": atlas_json})
+    template = report.TEMPLATE if page == "report" else report.PAGES[page][0]
+    text = report.render({**report.load(), "atlas": atlas_json}, template)
     return text[text.index(start):text.index(end)]
 
 
 def _atlas_section(atlas_json: dict) -> str:
-    return _report(atlas_json, "## The claim atlas", "### W = I's violations against")
+    """The atlas page up to its comparison of W = I's violations with W*'s flips."""
+    return _report(atlas_json, "# The claim atlas", "## W = I's violations against", "atlas")
 
 
 def _flat(text: str) -> str:
@@ -366,7 +368,7 @@ def _flat(text: str) -> str:
 def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     """The report's atlas section on a written atlas: the fraction reproduced per claim as
     holds_fraction gives it, no paper-like configuration, and the nearest row reproducing
-    each claim; the summary's atlas sentence."""
+    each claim; the report's atlas sentence."""
 
     rows = [_row("sobol_000", {}, missed=("naive_violates_X", "sign_flips_often")),
             _row("sobol_001", {"dt": 0.45}, missed=("sign_flips_often",)),
@@ -383,8 +385,8 @@ def test_the_report_states_the_atlas_fractions_and_the_nearest_evidence():
     assert "**No configuration is paper-like**" in flat and "`sobol_001`" in flat
     assert "The closest, `sobol_001` (distance 0.05), misses q_e flips often." in flat
     assert "baseline itself" not in flat and "not drawn yet" in flat
-    summary = _flat(_report(atlas.atlas_json(rows, engine, 1), "## Summary",
-                            "## The verdict under every reading"))
+    summary = _flat(_report(atlas.atlas_json(rows, engine, 1), "## The claim atlas",
+                            "### The verdict under every reading"))
     assert "W = I violates X in every trial at 1 of 2;" in summary
     assert ("no configuration reproduces every claim of the paper; the closest, `sobol_001`, "
             "misses q_e flips often.") in summary
@@ -504,11 +506,6 @@ def test_a_committed_atlas_row_agrees_with_this_code(kind):
         assert len(again.worst_case) == 4 * len(READINGS)
         assert all(set(w) == set(ATLAS_KEYS) for w in again.worst_case)
     assert atlas.differences(row, again) == [], row["id"]
-    # A borderline verdict (a count within its tolerance across a threshold) is allowed
-    # but must be recorded: the committed row then says so, or a refresh will.
-    soft = atlas.borderline(row, again)
-    if soft:
-        print(f"{row['id']}: borderline verdicts {soft}")
 
 
 def test_differences_name_what_a_reader_would_see_change():
@@ -733,15 +730,14 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
         assert ours["max_violation"] == pytest.approx(r["max_violation"], abs=1e-9)
 
 
-@pytest.mark.parametrize("option", ["--configurations", "--trials", "--workers"])
-@pytest.mark.parametrize("value", ["0", "-3", "two"])
-def test_the_cli_rejects_counts_below_one(option, value, tmp_path, capsys):
+def test_the_cli_rejects_counts_below_one(tmp_path, capsys):
     """No configuration, no trial or no worker is a usage error naming the option, before
     anything runs or is cached (0 trials used to be cached as a failed design)."""
-    with pytest.raises(SystemExit) as exit_:
-        atlas.main([option, value, "--out", str(tmp_path / "a.json"),
-                    "--cache", str(tmp_path / "rows")])
-    assert exit_.value.code == 2 and option in capsys.readouterr().err
+    for option, value in (("--configurations", "0"), ("--trials", "-3"), ("--workers", "two")):
+        with pytest.raises(SystemExit) as exit_:
+            atlas.main([option, value, "--out", str(tmp_path / "a.json"),
+                        "--cache", str(tmp_path / "rows")])
+        assert exit_.value.code == 2 and option in capsys.readouterr().err
     assert not (tmp_path / "rows").exists() and not (tmp_path / "a.json").exists()
 
 

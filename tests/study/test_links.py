@@ -11,7 +11,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The documents a reader opens (the report as rendered, not its template).
-DOCUMENTS = ["README.md", "paper/report.md", "paper/ledger.md", "paper/README.md",
+DOCUMENTS = ["README.md", "paper/report.md", "paper/ledger.md", "paper/atlas.md",
+             "paper/baselines.md", "paper/timings.md", "paper/README.md",
              *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md"))]
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 

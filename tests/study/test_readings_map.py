@@ -107,9 +107,10 @@ def test_the_map_is_monotone_in_often_and_marks_the_ledger():
     from softland.study import report
 
     files = report.load()
-    text = report.render({**files, "atlas": {**files["atlas"], "readings": table}})
+    text = report.render({**files, "atlas": {**files["atlas"], "readings": table}},
+                         report.ATLAS_TEMPLATE)
     section = text[text.index("## The verdict under every reading"):
-                   text.index("## The paper and its method")]
+                   text.index("## W = I's violations against")]
     ledger = [line for line in section.splitlines() if "(ledger)" in line]
     assert len(ledger) == 1 and ledger[0].startswith("| random plants | X |") and "**" in ledger[0]
 
@@ -184,9 +185,10 @@ def test_where_W_I_violates_X_in_every_trial_runaways_and_edge_crossings_are_apa
                  "worst_position_m": 0.4, "worst_velocity_m_per_s": 0.02}
     assert not o["distances_recorded"] and o["worst_position_m"] is None
     files = report.load()
-    text = report.render({**files, "atlas": {**files["atlas"], "exclusion": e}})
-    text = " ".join(text[text.index("### W = I's violations against"):
-                         text.index("### The paper's figures at the")].split())
+    text = report.render({**files, "atlas": {**files["atlas"], "exclusion": e}},
+                         report.ATLAS_TEMPLATE)
+    text = " ".join(text[text.index("## W = I's violations against"):
+                         text.index("## The paper's figures at the")].split())
     assert ("`sobol_x` (after leaving C: hold), 20 trials outside X, 17 of them ran away, "
             "3 crossed the edge by at most 0.4 m or 0.02 m/s") in text
     assert "`sobol_old` (after leaving C: hold), 20 trials outside X, 17 of them ran away, " \

@@ -63,7 +63,8 @@ def test_the_report_narrates_no_history():
     """The report describes the code as it is: its template and prose name no package
     version (no 'version 0.1.0 trusted it'); versions the report prints come from the data
     files (the benchmark's, the engine's), not from its text."""
-    texts = [ROOT / "paper/report.template.md", ROOT / "lib/softland/study/report.py"]
+    texts = [*sorted((ROOT / "paper").glob("*.template.md")),
+             ROOT / "lib/softland/study/report.py"]
     named = {(p.name, v) for p in texts
              for v in re.findall(r"\b\d+\.\d+\.\d+\b", p.read_text())}
     assert not named, named

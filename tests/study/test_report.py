@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from softland.study.report import render
+from softland.study.report import APPENDICES, PAGES, render
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -16,11 +16,27 @@ def test_report_matches_the_data():
     assert (ROOT / "paper/report.md").read_text() == render(ROOT / "figures/data")
 
 
-def test_the_ledger_page_matches_the_data():
-    from softland.study.report import LEDGER_TEMPLATE
+@pytest.mark.parametrize("name", APPENDICES)
+def test_every_appendix_matches_the_data(name):
+    """The ledger, the atlas, the baselines and the timings pages: each is what its
+    template makes of the committed data, and the generator writes each of them."""
+    template, page = PAGES[name]
+    assert page.relative_to(ROOT / "paper") == Path(f"{name}.md")
+    assert page.read_text() == render(ROOT / "figures/data", template)
 
-    assert (ROOT / "paper/ledger.md").read_text() == render(ROOT / "figures/data",
-                                                            LEDGER_TEMPLATE)
+
+def test_main_writes_the_report_and_every_appendix(tmp_path, monkeypatch):
+    """One ``main()`` writes the report, every appendix and the README."""
+    from softland.study import report
+
+    readme = tmp_path / "README.md"
+    readme.write_text((ROOT / "README.md").read_text())
+    report.main(["--out", str(tmp_path / "report.md"), "--pages", str(tmp_path),
+                 "--readme", str(readme)])
+    assert sorted(p.name for p in tmp_path.glob("*.md")) == sorted(
+        ["README.md", "report.md", *(f"{name}.md" for name in APPENDICES)])
+    for name in APPENDICES:
+        assert (tmp_path / f"{name}.md").read_text() == PAGES[name][1].read_text()
 
 
 def test_report_quotes_the_monte_carlo_counts():
@@ -79,10 +95,11 @@ def _cells(line: str) -> int:
     return len(line.strip().strip("|").replace("\\|", "").split("|"))
 
 
-def test_every_table_row_has_its_headers_cells():
-    """Each table of the report: every row has as many cells as the header above it (a
-    row built from a string once split into one cell per character)."""
-    lines = (ROOT / "paper/report.md").read_text().splitlines()
+@pytest.mark.parametrize("page", ["report", *APPENDICES])
+def test_every_table_row_has_its_headers_cells(page):
+    """Each table of the report and its appendices: every row has as many cells as the
+    header above it (a row built from a string once split into one cell per character)."""
+    lines = (ROOT / f"paper/{page}.md").read_text().splitlines()
     tables = 0
     for i, line in enumerate(lines[:-1]):
         if line.startswith("|") and lines[i + 1].startswith("|---"):
@@ -91,13 +108,15 @@ def test_every_table_row_has_its_headers_cells():
             while j < len(lines) and lines[j].startswith("|"):
                 assert _cells(lines[j]) == width, (line, lines[j])
                 j += 1
-    assert tables >= 5
+    assert tables >= (5 if page == "report" else 1)
 
 
 def _timings(files: dict) -> str:
-    """The report's Timings section rendered from ``files``."""
-    text = render(files)
-    return text[text.index("## Timings"):text.index("## Ledger, tolerances and readings")]
+    """The timings page (the report's appendix of ``nox -s bench``) rendered from
+    ``files``."""
+    from softland.study.report import TIMINGS_TEMPLATE
+
+    return render(files, TIMINGS_TEMPLATE)
 
 
 def test_the_solver_time_sentence_follows_the_bench():

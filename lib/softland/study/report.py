@@ -1,11 +1,13 @@
-"""The reproduction report ``paper/report.md`` and the README's timings, from the data.
+"""The reproduction report ``paper/report.md``, its appendices and the README's generated
+blocks, from the data.
 
 Every number in the report is read from a file the pipeline writes
-(``figures/data/*.json``); the prose is ``paper/report.template.md``, a Jinja2 template
-that reads the facts of :mod:`softland.study.report_context`; the verdicts come from
-:mod:`softland.study.claims`. ``python -m softland.study.report`` (the last
-step of ``nox -s figures``) rewrites the report and the generated block of the README;
-the tests regenerate both from the committed data and compare.
+(``figures/data/*.json``); the prose is ``paper/report.template.md`` and the appendices'
+``paper/<name>.template.md`` (:data:`APPENDICES`), Jinja2 templates that read the facts of
+:mod:`softland.study.report_context`; the verdicts come from :mod:`softland.study.claims`.
+``python -m softland.study.report`` (the last step of ``nox -s figures``) rewrites the
+report, its appendices and the generated blocks of the README; the tests regenerate them
+from the committed data and compare.
 """
 
 from __future__ import annotations
@@ -22,9 +24,17 @@ from softland.study.paths import CASES as CASE_NAMES
 DATA = paths.DATA
 TEMPLATE = paths.REPORT_TEMPLATE
 OUT = paths.REPORT
-#: The report's appendix (the ledger, the tolerances, the readings) and its template.
-LEDGER = paths.PAPER / "ledger.md"
-LEDGER_TEMPLATE = paths.PAPER / "ledger.template.md"
+#: The report's appendices, each rendered from ``paper/<name>.template.md`` with the
+#: report's environment and context into ``paper/<name>.md``: the ledger (the values the
+#: paper does not give, the tolerances, the readings), the claim atlas in full, the four
+#: controllers' table and the timings.
+APPENDICES = ("ledger", "atlas", "baselines", "timings")
+PAGES = {name: (paths.PAPER / f"{name}.template.md", paths.PAPER / f"{name}.md")
+         for name in APPENDICES}
+LEDGER_TEMPLATE, LEDGER = PAGES["ledger"]
+ATLAS_TEMPLATE, ATLAS = PAGES["atlas"]
+BASELINES_TEMPLATE, BASELINES = PAGES["baselines"]
+TIMINGS_TEMPLATE, TIMINGS = PAGES["timings"]
 README = paths.README
 #: Blocks of the README that this module writes: name -> what fills it.
 README_BLOCKS = ("headline", "claims", "session timings")
@@ -120,13 +130,17 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=OUT)
-    parser.add_argument("--ledger", type=Path, default=LEDGER)
+    parser.add_argument("--pages", type=Path, default=paths.PAPER,
+                        help="directory the appendices (" + ", ".join(
+                            f"{name}.md" for name in APPENDICES) + ") are written to")
     parser.add_argument("--readme", type=Path, default=README)
     args = parser.parse_args(argv)
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.pages.mkdir(parents=True, exist_ok=True)
     files = load()
     args.out.write_text(render(files))
-    args.ledger.write_text(render(files, LEDGER_TEMPLATE))
+    for template, page in PAGES.values():
+        (args.pages / page.name).write_text(render(files, template))
     args.readme.write_text(render_readme(args.readme.read_text(), files))
 
 
