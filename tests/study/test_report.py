@@ -153,9 +153,22 @@ def test_the_timings_state_the_slowest_designs_and_the_reference_from_the_bench(
                       "at_reference": {"total_s": 13.5}, "alpha_and_k_agree": False}})
     text = " ".join(_timings(f).split())
     assert "`sobol_1` (dt = 0.100 s) 130 s (300 s)" in text
-    assert "1 of them take more than 120 s" in text
+    assert "`sobol_2` (dt = 0.200 s) 90 s (200 s)." in text
     assert "1.24x as fast" in text and "13.5 s against 10.9 s" in text
     assert "alpha* and k NOT equal" in text
     f["bench"].pop("slowest_atlas_designs"), f["bench"].pop("reference")
     text = _timings(f)
     assert "slowest atlas configurations" not in text and "Against revision" not in text
+
+
+def test_the_peer_version_is_the_benchs_pin(tmp_path):
+    """The report names the psy-taliro the bench installs: the one pin of its lock; a lock
+    without it (or with two) is an error naming the file."""
+    from softland.study.report_context import peer_version
+
+    lock = tmp_path / "bench.lock"
+    lock.write_text("numpy==2.0.0\npsy-taliro==9.1.0\nrtamt==1.0\n")
+    assert peer_version(lock) == "9.1.0"
+    lock.write_text("numpy==2.0.0\n")
+    with pytest.raises(ValueError, match=r"bench\.lock"):
+        peer_version(lock)

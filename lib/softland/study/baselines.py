@@ -193,8 +193,10 @@ def relative_cost(data: dict, name: str, tuning: str, tv: bool) -> tuple[float, 
     return r["cost_vs_designed"], r["cost_vs_designed_se"]
 
 
-#: A paired cost difference is a tie when it is within two standard errors of 0 or below
-#: this fraction (0.1 %: a difference no user of the vehicle would notice).
+#: A paired cost difference is a tie when it is within COST_TIE_SE standard errors of 0
+#: (two: a 95 % band of the paired mean) or below COST_TIE (0.1 %: a difference no user of
+#: the vehicle would notice).
+COST_TIE_SE = 2.0
 COST_TIE = 1e-3
 #: A mean-time-to-target ratio within this fraction of 1 is a tie (5 %: one sample of 0.5 s
 #: in a 10 s landing).
@@ -246,7 +248,7 @@ def verdicts(data: dict) -> list[str]:
             rc = float(np.mean([p[0] for p in pairs]))
             # The two realizations share initial states: the conservative (se1 + se2) / 2.
             se = float(np.mean([p[1] for p in pairs]))
-            band = max(COST_TIE, 2.0 * se)
+            band = max(COST_TIE, COST_TIE_SE * se)
             # Three digits: a difference just beyond the band must not print as inside it.
             (ties if abs(rc) < band else wins if rc > 0 else loses).append(
                 f"cost ({name} {rc:+.3%} +- {se:.3%}, tie band +-{band:.3%})")

@@ -11,10 +11,12 @@ word; :data:`FILTERS` format numbers for it.
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 
-from softland.study import claims
+from softland.study import claims, paths
 from softland.study.trials import TUNINGS
 
 #: The plant parameters of Sec. 4's box, in the order of ``worst_case.json``'s ``box``.
@@ -110,14 +112,22 @@ def baselines_facts(bl: dict | None) -> dict | None:
     verdict rules' ties, and the verdicts (``softland.study.baselines.verdicts``)."""
     if not bl:
         return None
-    from softland.study.baselines import COST_TIE, SPEED_TIE, TIME_TIE, relative_cost, verdicts
+    from softland.study.baselines import (
+        COST_TIE,
+        COST_TIE_SE,
+        SPEED_TIE,
+        TIME_TIE,
+        relative_cost,
+        verdicts,
+    )
 
     rows = []
     for r in bl["rows"]:
         rc, se = relative_cost(bl, r["controller"], r["tuning"], r["time_varying"])
         rows.append({**r, "relative_cost": rc, "relative_cost_se": se,
                      "solve_us_max": r.get("solve_us_max", math.nan)})
-    return {**bl, "rows": rows, "cost_tie": COST_TIE, "time_tie": TIME_TIE,
+    return {**bl, "rows": rows, "cost_tie": COST_TIE, "cost_tie_se": COST_TIE_SE,
+            "time_tie": TIME_TIE,
             "speed_tie": SPEED_TIE, "verdicts": verdicts(bl)}
 
 
@@ -168,12 +178,22 @@ def context(files: dict) -> dict:
         "readings": claims.WORST_READINGS,
         "unlanded": unlanded_facts(files.get("unlanded")),
         "wc": worst_case_facts(files.get("worst_case"), mc),
-        "sb": files.get("search_bench"),
+        "sb": files.get("search_bench"), "peer_version": peer_version(),
         "bl": baselines_facts(files.get("baselines")),
         "bench": files.get("bench"), "sessions": files.get("sessions"),
         "atlas": atlas_facts(files.get("atlas"), files.get("atlas_progress"),
                              files.get("paper_like_case"), files.get("cases")),
     }
+
+
+def peer_version(lock: Path | None = None) -> str:
+    """The psy-taliro version ``nox -s bench`` installs (its pin in requirements/bench.lock):
+    the version the search comparison ran against."""
+    lock = paths.ROOT / "requirements" / "bench.lock" if lock is None else lock
+    pins = re.findall(r"^psy-taliro==(\S+)$", lock.read_text(), re.M)
+    if len(pins) != 1:
+        raise ValueError(f"lock {lock}: expected one psy-taliro pin, found {pins}")
+    return pins[0]
 
 
 # -- the claim atlas ---------------------------------------------------------------------
