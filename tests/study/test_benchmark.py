@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 
 import cvxpy as cp
@@ -18,8 +19,9 @@ from softland.systems import PolytopicSystem
 
 def test_inside_solvers_counts_each_solver_and_restores_it():
     """A 1-state SDP line search, a hull and a Chebyshev LP inside the block: each solver
-    is counted, its time lies within the block's wall time, and on exit the solvers are
-    the libraries' own again."""
+    is counted (Clarabel and HiGHS from the profile, at least the solves the design
+    reports), its time lies within the block's wall time, and on exit the polyhedra module
+    has the libraries' own classes again and no profiler is left running."""
     sys1 = PolytopicSystem(np.full((1, 1, 1), 0.5), np.full((1, 1, 1), 1.0))
     box = Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0])
     t0 = time.perf_counter()
@@ -37,6 +39,7 @@ def test_inside_solvers_counts_each_solver_and_restores_it():
     assert polyhedra.ConvexHull is scipy.spatial.ConvexHull
     assert polyhedra.HalfspaceIntersection is scipy.spatial.HalfspaceIntersection
     assert cp.Problem.solve.__name__ == "solve"
+    assert sys.getprofile() is None
 
 
 def test_inside_solvers_restores_the_solvers_after_an_error():
@@ -93,3 +96,17 @@ def test_the_reference_timing_interleaves_fresh_runs_and_cleans_up(monkeypatch):
         benchmark.time_against("no-such-rev")
     with pytest.raises(ValueError, match="pairs"):
         benchmark.time_against("HEAD", pairs=0)
+
+
+def test_the_profiled_clarabel_time_is_clarabels_own():
+    """Two independent clocks of one solve: the profile's time inside Clarabel's solve and
+    the solve time Clarabel reports itself (through cvxpy's solver_stats) agree within half
+    of it plus 2 ms (the profile also holds the call's own entry and exit)."""
+    X = cp.Variable((6, 6), PSD=True)
+    A = np.random.default_rng(0).standard_normal((6, 6))
+    problem = cp.Problem(cp.Minimize(cp.trace(A @ A.T @ X)), [cp.trace(X) == 1])
+    with inside_solvers() as acc:
+        problem.solve(solver=cp.CLARABEL)
+    own = problem.solver_stats.solve_time
+    assert acc["clarabel_solves"] == 1
+    assert abs(acc["clarabel_s"] - own) <= 0.5 * own + 2e-3

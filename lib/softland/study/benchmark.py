@@ -1,8 +1,9 @@
 """Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache), and in
-  ``inside_solvers`` how much of it was spent inside Clarabel, Qhull and HiGHS
-  (:func:`inside_solvers`): the part no change to softland's Python can remove;
+  ``inside_solvers`` how much of a second such design was spent inside Clarabel, Qhull
+  and HiGHS (:func:`inside_solvers`, a profile): the part no change to softland's Python
+  can remove;
 - ``mpc_step``: one online step (QP (11) and rounding (7)) per backend, timed in closed
   loop: on the states of 20 landings (designed rule, slow tuning) from initial states
   spread uniformly over C, replayed in order by a fresh controller (so it sees the
@@ -31,9 +32,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import cProfile
 import json
 import os
 import platform
+import pstats
 import subprocess
 import sys
 import tempfile
@@ -179,62 +182,67 @@ def machine_floor(number: int = 20000) -> dict[str, float]:
             "daqp_solve_us": best(lambda: daqp.solve(H, f, A, b, lo, sense), number // 10)}
 
 
+def _solver_of(name: str) -> str | None:
+    """The solver a profiled builtin belongs to (cProfile names a builtin by its method and
+    type or module): Clarabel's ``DefaultSolver.solve``, HiGHS's ``_core`` functions
+    (highspy's own and scipy's ``linprog``'s copy); None for anything else."""
+    if "DefaultSolver" in name and "solve" in name:
+        return "clarabel"
+    if "highspy._core." in name:
+        return "highs"
+    return None
+
+
 @contextlib.contextmanager
 def inside_solvers():
     """Time spent inside the offline design's solvers while the block runs, by solver.
 
-    Yields a dict filled on exit: ``clarabel_s`` (Clarabel's own reported solve time,
-    summed over every cvxpy solve, with ``clarabel_solves``), ``qhull_s`` (every Qhull
-    halfspace intersection and hull softland.polyhedra builds, ``qhull_calls``) and
-    ``highs_s`` (every HiGHS ``run`` and every ``linprog`` of softland's modules,
-    ``highs_calls``). The wrappers time calls without changing them; they are removed on
-    exit. These are the costs no change to softland's own Python can remove: the
-    offline design's floor for the algorithms and tolerances as they are.
+    Yields a dict filled on exit: ``clarabel_s`` (``clarabel_solves``) and ``highs_s``
+    (``highs_calls``: its ``run`` calls) from a cProfile of the block, the time of the
+    solvers' compiled entry points that cvxpy, highspy and scipy call (:func:`_solver_of`;
+    no library is patched); ``qhull_s`` (``qhull_calls``) times every Qhull halfspace
+    intersection and hull softland.polyhedra builds, by wrapping those two names of
+    softland.polyhedra for the block: scipy builds them as Cython classes, whose
+    construction is no profiler event (the profiler puts that time in the caller). These
+    are the costs no change to softland's own Python can remove: the offline design's floor
+    for the algorithms and tolerances as they are. The profiler slows softland's own
+    Python, not the solvers: time the stages in a run of their own.
     """
-    import highspy
-    import scipy.optimize
-
-    from softland import invariance, polyhedra, systems
+    from softland import polyhedra
 
     acc = {"clarabel_s": 0.0, "clarabel_solves": 0, "qhull_s": 0.0, "qhull_calls": 0,
            "highs_s": 0.0, "highs_calls": 0}
 
-    def timed(fn, key):
+    def timed(fn):
         def call(*args, **kwargs):
             t = time.perf_counter()
             try:
                 return fn(*args, **kwargs)
             finally:
-                acc[f"{key}_s"] += time.perf_counter() - t
-                acc[f"{key}_calls"] += 1
+                acc["qhull_s"] += time.perf_counter() - t
+                acc["qhull_calls"] += 1
         return call
 
-    # cvxpy's Clarabel interface: every solve goes through it, cvxpy's own Problem.solve
-    # and the sliced template problems of softland.synthesis alike.
-    from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
-
-    via_data = CLARABEL.solve_via_data
-
-    def clarabel(self, *args, **kwargs):
-        result = via_data(self, *args, **kwargs)
-        acc["clarabel_s"] += float(result.solve_time)
-        acc["clarabel_solves"] += 1
-        return result
-
-    patches = [(CLARABEL, "solve_via_data", clarabel),
-               (highspy.Highs, "run", timed(highspy.Highs.run, "highs"))]
-    patches += [(polyhedra, name, timed(getattr(polyhedra, name), "qhull"))
-                for name in ("HalfspaceIntersection", "ConvexHull")]
-    patches += [(mod, "linprog", timed(scipy.optimize.linprog, "highs"))
-                for mod in (polyhedra, invariance, systems)]
-    saved = [(obj, name, getattr(obj, name)) for obj, name, _ in patches]
-    for obj, name, new in patches:
-        setattr(obj, name, new)
+    names = ("HalfspaceIntersection", "ConvexHull")
+    saved = {name: getattr(polyhedra, name) for name in names}
+    for name in names:
+        setattr(polyhedra, name, timed(saved[name]))
+    profile = cProfile.Profile()
+    profile.enable()
     try:
         yield acc
     finally:
-        for obj, name, old in saved:
-            setattr(obj, name, old)
+        profile.disable()
+        for name in names:
+            setattr(polyhedra, name, saved[name])
+        for (_, _, fn), (_, calls, own_s, _, _) in pstats.Stats(profile).stats.items():
+            solver = _solver_of(fn)
+            if solver is not None:
+                acc[f"{solver}_s"] += own_s
+                if solver == "clarabel":
+                    acc["clarabel_solves"] += calls
+                elif fn.endswith("_core.run>"):
+                    acc["highs_calls"] += calls
         acc["solvers_s"] = acc["clarabel_s"] + acc["qhull_s"] + acc["highs_s"]
 
 
@@ -411,10 +419,11 @@ def main(argv: list[str] | None = None) -> None:
                   f"{v['max_us']:.0f} us")
         return
     t0 = time.perf_counter()
-    # The wrappers cost ~1 us a call against ms-long solves: the stage times stand.
-    with inside_solvers() as floor_offline:
-        design = compute_design(case)
+    design = compute_design(case)
     wall = time.perf_counter() - t0
+    # A second design under the profiler (which would slow the stages timed above).
+    with inside_solvers() as floor_offline:
+        compute_design(case)
     s = design.seconds
     steps = time_steps(design, case)
     default = steps["default_backend"]
