@@ -150,13 +150,13 @@ def figures(session: nox.Session) -> None:
     (figures/fig*.png/.pdf, figures/notebooks/*.ipynb and .html); the report."""
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
-    session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study", "pipeline", *session.posargs, env=ENV)
     session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
     _atlas_cases(session)
     _record(session, install_s, t0)
     # Last: the report reads everything written above.
-    session.run("python", "-m", "softland.study.report", env=ENV)
+    session.run("python", "-m", "softland.study", "report", env=ENV)
 
 
 @nox.session(python=PYTHON[0], default=False)
@@ -164,7 +164,7 @@ def notebooks(session: nox.Session) -> None:
     """The figures session without the report: pipeline, then every notebook."""
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
-    session.run("python", "-m", "softland.study.pipeline", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study", "pipeline", *session.posargs, env=ENV)
     session.run("python", "-m", "softland.study", "baselines", env=ENV)
     _run_notebooks(session)
     _record(session, install_s, t0)
@@ -180,7 +180,7 @@ def bench(session: nox.Session) -> None:
     install_s = _install(session, BENCH_LOCK)
     args = list(session.posargs)
     if args[:1] != ["search"]:
-        session.run("python", "-m", "softland.study.benchmark", *args, env=ENV)
+        session.run("python", "-m", "softland.study", "bench", *args, env=ENV)
     else:
         session.run("python", "-m", "softland.study", "search-bench", *args[1:], env=ENV)
     if not args:
@@ -225,4 +225,4 @@ def viewer(session: nox.Session) -> None:
     ``nox -s figures``, only the .rrd); ``-- --make`` rewrites it.
     """
     _install(session, VIEWER_LOCK)
-    session.run("python", "-m", "softland.study.viewer", *session.posargs, env=ENV)
+    session.run("python", "-m", "softland.study", "viewer", *session.posargs, env=ENV)

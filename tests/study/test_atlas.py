@@ -13,7 +13,7 @@ import signal
 import numpy as np
 import pytest
 
-from softland.study import atlas, claims
+from softland.study import atlas, claims, cli
 from softland.study.atlas import runner
 from softland.study.case_study import CaseStudy
 from softland.study.trials import RunSummary
@@ -287,7 +287,7 @@ def test_the_cli_reports_an_interrupt_and_how_to_resume(tmp_path, monkeypatch, c
     monkeypatch.setattr(runner, "run_atlas", terminated)
     before = signal.getsignal(signal.SIGTERM)
     with pytest.raises(SystemExit) as stop:
-        atlas.main(["--configurations", "2", "--cache", str(tmp_path),
+        cli.main(["atlas", "--configurations", "2", "--cache", str(tmp_path),
                     "--out", str(tmp_path / "a.json")])
     total = len(atlas.tasks_for(2, atlas.SEED))
     assert stop.value.code == 128 + signal.SIGTERM and not (tmp_path / "a.json").exists()
@@ -601,11 +601,11 @@ def test_a_partial_refresh_leaves_the_rows_that_took_longer(tmp_path):
 
 def test_refresh_within_needs_refresh_and_a_positive_time(capsys):
     with pytest.raises(SystemExit):
-        atlas.main(["--refresh-within", "60"])
+        cli.main(["atlas", "--refresh-within", "60"])
     assert "--refresh-within: only with --refresh" in capsys.readouterr().err
     for bad in ("0", "-5", "nan", "inf"):
         with pytest.raises(SystemExit):
-            atlas.main(["--refresh", "--refresh-within", bad])
+            cli.main(["atlas", "--refresh", "--refresh-within", bad])
         assert "finite number of seconds > 0" in capsys.readouterr().err
 
 
@@ -680,7 +680,7 @@ def test_an_atlas_with_task_errors_is_not_written(tmp_path, monkeypatch, capsys)
     monkeypatch.setattr(runner, "run_atlas", lambda *a, **k: ([lost], {"trials": 1}))
     out = tmp_path / "atlas.json"
     with pytest.raises(SystemExit) as exit_:
-        atlas.main(["--configurations", "1", "--no-named", "--out", str(out)])
+        cli.main(["atlas", "--configurations", "1", "--no-named", "--out", str(out)])
     assert exit_.value.code == 1 and not out.exists()
     assert "sobol_000: task error: KilledWorker: gone" in capsys.readouterr().err
 
@@ -735,7 +735,7 @@ def test_the_cli_rejects_counts_below_one(tmp_path, capsys):
     anything runs or is cached (0 trials used to be cached as a failed design)."""
     for option, value in (("--configurations", "0"), ("--trials", "-3"), ("--workers", "two")):
         with pytest.raises(SystemExit) as exit_:
-            atlas.main([option, value, "--out", str(tmp_path / "a.json"),
+            cli.main(["atlas", option, value, "--out", str(tmp_path / "a.json"),
                         "--cache", str(tmp_path / "rows")])
         assert exit_.value.code == 2 and option in capsys.readouterr().err
     assert not (tmp_path / "rows").exists() and not (tmp_path / "a.json").exists()
@@ -751,7 +751,7 @@ def test_an_unreachable_scheduler_is_a_usage_error_naming_it(tmp_path, monkeypat
 
     monkeypatch.setattr(dask.distributed, "Client", refuse)
     with pytest.raises(SystemExit) as exit_:
-        atlas.main(["--scheduler", "tcp://127.0.0.1:1", "--configurations", "1",
+        cli.main(["atlas", "--scheduler", "tcp://127.0.0.1:1", "--configurations", "1",
                     "--no-named", "--trials", "1", "--out", str(tmp_path / "a.json"),
                     "--cache", str(tmp_path / "rows")])
     err = capsys.readouterr().err

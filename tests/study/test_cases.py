@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from softland.study import atlas, cases, paths, pipeline, trial_picks
+from softland.study import atlas, cases, cli, paths, pipeline, trial_picks
 from softland.study.case_study import CaseStudy
 from softland.tolerances import DEFAULT
 
@@ -351,7 +351,7 @@ def fake_stages(monkeypatch):
 
 def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, capsys):
     write_atlas(tree, paper_like_entry())
-    pipeline.main(["--case", "paper_like"])
+    cli.main(["pipeline", "--case", "paper_like"])
     data = tree / "data" / "paper_like"
     assert [p for p, _ in fake_stages["design"]] == [data / "design.json"]
     assert fake_stages["montecarlo"] == [dataclasses.replace(atlas.configure(NEAR),
@@ -374,12 +374,12 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
 def test_pipeline_case_from_the_environment(tree, fake_stages, monkeypatch):
     write_atlas(tree, paper_like_entry())
     monkeypatch.setenv(cases.ENV_VAR, "paper_like")
-    pipeline.main([])
+    cli.main(["pipeline"])
     assert fake_stages["design"][0][0] == tree / "data" / "paper_like" / "design.json"
 
 
 def test_pipeline_baseline_is_unchanged(tree, fake_stages):
-    pipeline.main([])
+    cli.main(["pipeline"])
     assert [p for p, _ in fake_stages["design"]] == [tree / "data" / "design.json"]
     assert fake_stages["montecarlo"] == [CaseStudy()]
     # designed/fast flips 0.4, 0.1, 0.2, 0.3: the lower median 0.2 is trial 2.
@@ -393,7 +393,7 @@ def test_pipeline_baseline_is_unchanged(tree, fake_stages):
 
 def test_pipeline_paper_like_without_atlas_fails_before_computing(tree, fake_stages, capsys):
     with pytest.raises(SystemExit) as exit_:
-        pipeline.main(["--case", "paper_like"])
+        cli.main(["pipeline", "--case", "paper_like"])
     assert exit_.value.code == 2
     assert "atlas.json, which does not exist" in capsys.readouterr().err
     assert fake_stages["design"] == []

@@ -26,13 +26,13 @@ def test_every_appendix_matches_the_data(name):
 
 
 def test_main_writes_the_report_and_every_appendix(tmp_path, monkeypatch):
-    """One ``main()`` writes the report, every appendix and the README."""
-    from softland.study import report
+    """One command writes the report, every appendix and the README."""
+    from softland.study import cli
 
     readme = tmp_path / "README.md"
     readme.write_text((ROOT / "README.md").read_text())
-    report.main(["--out", str(tmp_path / "report.md"), "--pages", str(tmp_path),
-                 "--readme", str(readme)])
+    cli.main(["report", "--out", str(tmp_path / "report.md"), "--pages", str(tmp_path),
+              "--readme", str(readme)])
     assert sorted(p.name for p in tmp_path.glob("*.md")) == sorted(
         ["README.md", "report.md", *(f"{name}.md" for name in APPENDICES)])
     for name in APPENDICES:

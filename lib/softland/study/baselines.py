@@ -288,13 +288,16 @@ def with_bench_times(data: dict, bench_path=None) -> dict:
                            "tuning, us"}
 
 
-def main(argv: list[str] | None = None) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study baselines``."""
+    parser.add_argument("--trials", type=int, default=None)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study baselines``: what the module docstring describes."""
     from softland.study.cache import cached
     from softland.study.design import design_for
 
-    parser = argparse.ArgumentParser(description="figures/data/baselines.json")
-    parser.add_argument("--trials", type=int, default=None)
-    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     case = CaseStudy()
     # Through the cache with the notebook's arguments: computed once for both.
@@ -308,7 +311,3 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['violated_X']}/{r['trials']}, left C {r['left_C']}, cost "
               f"{r['cost_mean']:.4g}, t {r['mean_time_to_target']}, "
               f"{r['solve_us_median']:.0f} us, covered {r['covered_by_guarantee']}")
-
-
-if __name__ == "__main__":
-    main()

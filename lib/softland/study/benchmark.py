@@ -1,4 +1,4 @@
-"""Benchmarks: ``python -m softland.study.benchmark`` (``nox -s bench``) writes bench.json.
+"""Benchmarks: ``python -m softland.study bench`` (``nox -s bench``) writes bench.json.
 
 - ``offline``: each stage of the offline design, from scratch (no cache), and in
   ``inside_solvers`` how much of a second such design was spent inside Clarabel, Qhull
@@ -52,6 +52,7 @@ from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study import paths
 from softland.study.case_study import CaseStudy
+from softland.study.cli import UsageError
 from softland.study.closed_loop import controller, simulate_vehicle
 from softland.study.design import compute_design
 from softland.study.montecarlo import run
@@ -381,8 +382,8 @@ def _print_reference(ref: dict) -> None:
           f"{ref['speedup']:.2f}x; alpha* and k agree: {ref['alpha_and_k_agree']}")
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study bench``."""
     parser.add_argument("--out", type=Path, default=paths.BENCH)
     parser.add_argument("--slowest", type=int, default=5,
                         help="time the offline design of this many slowest atlas "
@@ -397,11 +398,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--baselines-only", action="store_true",
                         help="only the baselines' step times (into bench.json and "
                              "baselines.json), on the committed design")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study bench``: what the module docstring describes."""
     case = CaseStudy()
     if args.reference_only:
         if not args.reference:
-            parser.error("--reference-only needs --reference REF")
+            raise UsageError("--reference-only needs --reference REF")
         bench = json.loads(args.out.read_text()) if args.out.exists() else {}
         ref = time_against(args.reference, args.pairs)
         args.out.write_text(json.dumps({**bench, "reference": ref}, indent=1) + "\n")
@@ -479,7 +483,3 @@ def main(argv: list[str] | None = None) -> None:
     print(f"default backend: {default}")
     if args.reference:
         _print_reference(out["reference"])
-
-
-if __name__ == "__main__":
-    main()

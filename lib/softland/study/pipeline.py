@@ -1,6 +1,6 @@
 """The figures pipeline: offline design, Monte Carlo, recording (``nox -s figures``).
 
-``python -m softland.study.pipeline`` writes, for the baseline case,
+``python -m softland.study pipeline`` writes, for the baseline case,
 ``figures/data/design.json`` (cached by hash), ``figures/data/montecarlo.json``,
 ``figures/data/trajectories.npz`` (the arrays the Fig. 2/3 notebooks plot),
 ``figures/data/worst_case.json`` (the falsifier on both rules, cached by hash;
@@ -34,6 +34,7 @@ from softland.invariance import phase_plane
 from softland.simulation import Trajectory
 from softland.study import paths, timings, violations, worst_case
 from softland.study.cases import CaseNotAvailableError, selected
+from softland.study.cli import UsageError
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
@@ -118,18 +119,20 @@ def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], 
     return {k: [v[i] for i in sorted(v)] for k, v in out.items()}
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study pipeline``."""
     parser.add_argument("--force", action="store_true", help="recompute the cached design")
     parser.add_argument("--case", choices=paths.CASES, default=None,
                         help="the case study (default: $SOFTLAND_CASE, else baseline)")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study pipeline``: what the module docstring describes."""
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     try:
         chosen = selected(args.case)
     except (CaseNotAvailableError, ValueError) as err:  # no atlas yet, or a bad SOFTLAND_CASE
-        parser.error(str(err))
+        raise UsageError(str(err)) from err
     case, files = chosen.study, chosen.paths
     for folder in (files.DATA, files.FIGURES):  # the notebooks save the case's figures there
         folder.mkdir(parents=True, exist_ok=True)
@@ -167,7 +170,3 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{row['controller']:>9} {row['tuning']:>5}: violated X {row['violated_X']}/"
               f"{row['trials']}, left C {row['left_C']}/{row['trials']}, "
               f"reached {row['reached_target']}/{row['trials']}")
-
-
-if __name__ == "__main__":
-    main()

@@ -5,7 +5,7 @@ Every number in the report is read from a file the pipeline writes
 (``figures/data/*.json``); the prose is ``paper/report.template.md`` and the appendices'
 ``paper/<name>.template.md`` (:data:`APPENDICES`), Jinja2 templates that read the facts of
 :mod:`softland.study.report_context`; the verdicts come from :mod:`softland.study.claims`.
-``python -m softland.study.report`` (the last step of ``nox -s figures``) rewrites the
+``python -m softland.study report`` (the last step of ``nox -s figures``) rewrites the
 report, its appendices and the generated blocks of the README; the tests regenerate them
 from the committed data and compare.
 """
@@ -86,13 +86,13 @@ def render(data: Path | dict = DATA, template: Path = TEMPLATE) -> str:
     files = data if isinstance(data, dict) else load(data)
     if files.get("design") is None or files.get("montecarlo") is None:
         raise FileNotFoundError(f"{data} lacks design.json or montecarlo.json: run "
-                                "`nox -s figures` (python -m softland.study.pipeline) first")
+                                "`nox -s figures` (python -m softland.study pipeline) first")
     values = report_context.context(files)
     return environment(Path(template).parent).get_template(Path(template).name).render(values)
 
 
 def _marker(name: str) -> tuple[str, str]:
-    return (f"<!-- begin generated: {name} (python -m softland.study.report) -->",
+    return (f"<!-- begin generated: {name} (python -m softland.study report) -->",
             f"<!-- end generated: {name} -->")
 
 
@@ -127,14 +127,17 @@ def render_readme(readme: str, data: Path | dict = DATA) -> str:
     return readme
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study report``."""
     parser.add_argument("--out", type=Path, default=OUT)
     parser.add_argument("--pages", type=Path, default=paths.PAPER,
                         help="directory the appendices (" + ", ".join(
                             f"{name}.md" for name in APPENDICES) + ") are written to")
     parser.add_argument("--readme", type=Path, default=README)
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study report``: what the module docstring describes."""
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.pages.mkdir(parents=True, exist_ok=True)
     files = load()
@@ -142,7 +145,3 @@ def main(argv: list[str] | None = None) -> None:
     for template, page in PAGES.values():
         (args.pages / page.name).write_text(render(files, template))
     args.readme.write_text(render_readme(args.readme.read_text(), files))
-
-
-if __name__ == "__main__":
-    main()

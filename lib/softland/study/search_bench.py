@@ -201,19 +201,18 @@ def run(design: Design, case: CaseStudy, budget: int, seeds: int,
             "designed": designed_unfalsified(design, case, designed_trials)}
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study search-bench``."""
     parser.add_argument("--budget", type=int, default=1000, help="trials per method and seed")
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--designed-trials", type=int, default=10000,
                         help="W*'s trials per tuning (both tunings: twice this)")
     parser.add_argument("--out", type=Path, default=paths.DATA / "search_bench.json")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study search-bench``: what the module docstring describes."""
     case = CaseStudy()
     data = run(load_design(paths.DESIGN), case, args.budget, args.seeds, args.designed_trials)
     args.out.write_text(json.dumps(data, indent=1) + "\n")
     print(json.dumps(data["summary"], indent=1), json.dumps(data["designed"], indent=1))
-
-
-if __name__ == "__main__":
-    main()

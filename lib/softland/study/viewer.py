@@ -1,6 +1,6 @@
 """Serve a recording in rerun's web viewer and screenshot it with headless Chromium.
 
-``python -m softland.study.viewer [recording.rrd] [-o figures/viewer.png]`` (the nox
+``python -m softland.study viewer [recording.rrd] [-o figures/viewer.png]`` (the nox
 session ``viewer``). Both servers of ``rerun --serve-web`` (the web viewer over HTTP and
 the gRPC server holding the recording) listen on 127.0.0.1 only, on free ports. Chromium
 (Debian's ``chromium``) runs headless with software rendering (SwiftShader), driven by
@@ -263,21 +263,20 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
     return path
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study viewer``."""
     parser.add_argument("recording", nargs="?", type=Path, default=paths.RECORDING)
     parser.add_argument("-o", "--output", type=Path, default=paths.figure("viewer"))
     parser.add_argument("--settle", type=float, default=8.0,
                         help="seconds between two looks at the loading viewer")
     parser.add_argument("--make", action="store_true",
                         help="(re)write the recording first (the Monte Carlo, about a minute)")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study viewer``: what the module docstring describes."""
     if args.make or not args.recording.exists():
         print(f"writing {make_recording(args.recording)}")
     with serve(args.recording) as url:
         print(f"serving {args.recording} at {url}")
         print(f"wrote {screenshot(url, args.output, settle_s=args.settle)}")
-
-
-if __name__ == "__main__":
-    main()

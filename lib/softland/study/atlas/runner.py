@@ -37,6 +37,7 @@ from softland.study.atlas import analysis
 from softland.study.atlas.row import FAILED, AtlasRow
 from softland.study.atlas.space import BASELINE, CONFIGURATIONS, SEED, TRIALS, tasks_for
 from softland.study.atlas.task import evaluate, version
+from softland.study.cli import UsageError
 
 log = logging.getLogger(__name__)
 
@@ -321,8 +322,8 @@ def _seconds(text: str) -> float:
     return value
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="The claim atlas (figures/data/atlas.json)")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``python -m softland.study atlas``."""
     parser.add_argument("--configurations", type=_positive, default=CONFIGURATIONS,
                         help="Sobol points (a power of two keeps the design balanced)")
     parser.add_argument("--trials", type=_positive, default=TRIALS,
@@ -339,9 +340,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--refresh-within", type=_seconds, default=None, metavar="SECONDS",
                         help="with --refresh: only the rows whose stored run took at most "
                              "SECONDS (the others stay rows of their version)")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """``python -m softland.study atlas``: what the module docstring describes."""
     if args.refresh_within is not None and not args.refresh:
-        parser.error("--refresh-within: only with --refresh")
+        raise UsageError("--refresh-within: only with --refresh")
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     tasks = tasks_for(args.configurations, args.seed)
     if args.no_named:
@@ -355,7 +359,7 @@ def main(argv: list[str] | None = None) -> None:
                                  args.cache, refresh=args.refresh,
                                  refresh_within=args.refresh_within)
     except SchedulerUnreachableError as err:
-        parser.error(f"--scheduler: {err}")
+        raise UsageError(f"--scheduler: {err}") from err
     except KeyboardInterrupt as err:
         done, total = _stored_of(tasks, args.trials, args.cache,
                                  version() if args.refresh else None)
@@ -382,7 +386,3 @@ def main(argv: list[str] | None = None) -> None:
     pl = data["paper_like"]
     print(f"wrote {args.out}: {len(rows)} configurations, {data['failed']} failed; "
           f"paper-like: {pl['id']} (qualifies: {pl['qualifies']}, misses {pl['missed']})")
-
-
-if __name__ == "__main__":
-    main()
