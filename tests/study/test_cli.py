@@ -12,7 +12,7 @@ import pytest
 from softland.study import cli
 
 
-@pytest.mark.parametrize("name", sorted(cli.COMMANDS))
+@pytest.mark.parametrize("name", sorted(set(cli.COMMANDS) - {"design"}))
 def test_every_command_resolves_to_its_options_and_body(name, capsys):
     module = importlib.import_module(cli.COMMANDS[name][0])
     assert callable(module.add_arguments) and callable(module.command)
@@ -46,3 +46,11 @@ def test_a_body_s_usage_error_exits_2_with_its_message(capsys):
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and "--refresh-within: only with --refresh" in err
     assert err.startswith("usage: python -m softland.study atlas")
+
+
+def test_the_design_command_passes_its_options_to_the_design_modules_main(capsys):
+    """softland.study.design keeps its own main (it is hashed into the atlas rows'
+    version): the command hands it the options, so its parser judges them."""
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["design", "--no-such-option"])
+    assert exit_.value.code == 2 and "--no-such-option" in capsys.readouterr().err

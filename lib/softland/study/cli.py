@@ -65,8 +65,18 @@ def parser(chosen: str | None = None) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
         if name == chosen:
             m = importlib.import_module(module)
-            m.add_arguments(p)
-            p.set_defaults(body=m.command, subparser=p)
+            if hasattr(m, "add_arguments"):
+                m.add_arguments(p)
+                p.set_defaults(body=m.command, subparser=p)
+            else:
+                # softland.study.design keeps its own argparse main: it is part of the
+                # atlas task's hashed code (softland.study.atlas.task.version), so moving
+                # its options here would change every stored row's version; its options
+                # are passed through to that main.
+                p.add_argument("options", nargs=argparse.REMAINDER,
+                               help=f"the options of {module} (its --help lists them)")
+                p.set_defaults(body=lambda args, main=m.main: main(args.options),
+                               subparser=p)
     return top
 
 

@@ -306,14 +306,11 @@ def design_for(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
     return Design.from_json(write_design(path, case, tol, force))
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``python -m softland.study design``."""
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Offline design of the softland case study")
     parser.add_argument("--out", type=Path, default=DEFAULT_PATH)
     parser.add_argument("--force", action="store_true", help="recompute even on a cache hit")
-
-
-def command(args: argparse.Namespace) -> None:
-    """``python -m softland.study design``: what the module docstring describes."""
+    args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     data = write_design(args.out, force=args.force)
     a2 = data["algorithm2"]
@@ -322,3 +319,7 @@ def command(args: argparse.Namespace) -> None:
           f"({data['algorithm1_stop_reason']}); C: {a2['iterations']} iterations, "
           f"{a2['facets']} facets, {a2['vertices']} vertices, certificate slack "
           f"{a2['certificate']['min_slack']:.2e}; {data['seconds']['total_s']:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
