@@ -24,6 +24,6 @@ Built on the core :mod:`softland` and never imported by it:
 - :mod:`~softland.study.paths`, :mod:`~softland.study.cache`: where files live; the
   input-hash cache of expensive calls.
 
-One command line: ``python -m softland.study {design,pipeline,report,bench,search-bench,
-baselines,atlas}``. Needs the ``study`` extra (matplotlib, rerun-sdk).
+One command line (:mod:`softland.study.cli`): ``python -m softland.study
+{design,pipeline,report,bench,search-bench,baselines,atlas,viewer}``. Needs the ``study`` extra (matplotlib, rerun-sdk).
 """
