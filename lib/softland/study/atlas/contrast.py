@@ -11,6 +11,14 @@ from softland.study.atlas.space import BASELINE, is_sobol
 from softland.study.case_study import CaseStudy
 from softland.study.trials import TUNINGS, by_key
 
+#: A second flip threshold beside the ledger's 'often': flips in a tenth of the steps are
+#: frequent enough to see in a Fig. 3 trial, so the contrast is not an artefact of where
+#: 'often' sits.
+SOME_FLIPS = 0.10
+#: Below this |correlation| the report calls the two fractions hardly related (the usual
+#: "weak" band of a Pearson coefficient).
+WEAK_CORRELATION = 0.3
+
 
 def naive_crossings_and_flips(row: AtlasRow | dict) -> tuple[float, float] | None:
     """(fraction of W = I's trials, both tunings, that violate X; W*'s sign-flip fraction,
@@ -55,12 +63,13 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
     edges = np.quantile(ratio, [0.25, 0.5, 0.75])
     quart = np.searchsorted(edges, ratio, side="right")
     small_U, known = k <= 1, np.isfinite(k)  # a row without k is in neither group
-    return {"rows": len(pairs), "often": often,
+    return {"rows": len(pairs), "often": often, "some_flips": SOME_FLIPS,
+            "weak_correlation": WEAK_CORRELATION,
             "naive_violates_X_some": int(np.sum(x > 0)),
             "naive_violates_X_every": int(np.sum(x == 1)),
-            "flips_often": int(np.sum(y >= often)), "flips_10": int(np.sum(y >= 0.10)),
-            "both_some_and_10": int(np.sum((x > 0) & (y >= 0.10))),
-            "both_every_and_10": int(np.sum((x == 1) & (y >= 0.10))),
+            "flips_often": int(np.sum(y >= often)), "flips_10": int(np.sum(y >= SOME_FLIPS)),
+            "both_some_and_10": int(np.sum((x > 0) & (y >= SOME_FLIPS))),
+            "both_every_and_10": int(np.sum((x == 1) & (y >= SOME_FLIPS))),
             # Undefined (NaN) for fewer than 3 points or a constant fraction.
             "correlation": (float(np.corrcoef(x, y)[0, 1])
                             if len(x) > 2 and x.std() > 0 and y.std() > 0 else float("nan")),
