@@ -143,7 +143,7 @@ class Tolerances:
         "(rci_coarse): Qhull's time per iteration follows Omega's size (0.07 s at 175 "
         "facets, ~1 s at 1,000, 3-8 s at 2,800, measured at dt = 0.11 s, where the "
         "ledger's settings reach 800 facets in ~20 of the ~115 iterations needed); the "
-        "baseline's C has 542.")
+        "baseline's C stays well below it (its count: design.json, algorithm2.facets).")
     rci_max_facets_coarse: int = _offline(
         2000,
         "Facets past which the coarse iteration gives up: Omega's description outgrows "

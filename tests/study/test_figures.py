@@ -65,9 +65,17 @@ def test_fig2_has_one_legend_off_both_panels():
         labels["slow"], "outside C (in 3-D: inside its projection too)", "outside X"]
     # The legend is the case's weights, not a fixed description.
     q = CaseStudy().tuning_slow[0]
-    assert labels["slow"].startswith(f"slow tuning (Q: position {q[0]:g}, velocity {q[1]:g};")
+    assert labels["slow"].startswith(f"slow tuning (Q: position {q[0]:.3g}, velocity {q[1]:.3g};")
     box_px = legend.get_window_extent()
     assert not any(box_px.overlaps(ax.get_window_extent()) for ax in fig.axes)
+    # A case's long weights (the paper-like case's) still fit inside the figure.
+    long = {t: f"{t} tuning (Q: position 67.5, velocity 10; R 0.00304, 0.0178)"
+            for t in ("fast", "slow")}
+    fig = figure2(runs, box, box, labels=long)
+    fig.canvas.draw()
+    (legend,) = fig.legends
+    box_px = legend.get_window_extent()
+    assert fig.bbox.x0 <= box_px.x0 and box_px.x1 <= fig.bbox.x1
 
 
 def test_fig3_names_rule_tuning_and_trial_and_counts_its_flips():

@@ -39,9 +39,9 @@ TUNING_STYLE = {"fast": "tab:red", "slow": "tab:blue"}
 def tuning_labels(case) -> dict[str, str]:
     """Each tuning's legend from its weights in (11a) (a case of the atlas can weigh the
     slow tuning's position above its velocity, so no fixed description fits): the
-    weights Q on position and velocity and R."""
-    return {name: f"{name} tuning (Q: position {q[0]:g}, velocity {q[1]:g}; "
-                  f"R {', '.join(f'{v:g}' for v in r)})"
+    weights Q on position and velocity and R, to three significant digits."""
+    return {name: f"{name} tuning (Q: position {q[0]:.3g}, velocity {q[1]:.3g}; "
+                  f"R {', '.join(f'{v:.3g}' for v in r)})"
             for name, (q, r) in (("fast", case.tuning_fast), ("slow", case.tuning_slow))}
 
 
@@ -106,8 +106,9 @@ def figure2(trajectories: dict, X_proj: Polytope, C_proj: Polytope, xlim=(-55.0,
     for ax in axes:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             legend.setdefault(label, handle)
+    # Three columns: in one row, a case's weights pushed the legend past the figure's edges.
     fig.legend(legend.values(), legend.keys(), loc="outside lower center",
-               ncol=len(legend), fontsize=8)
+               ncol=min(len(legend), 3), fontsize=8)
     if caption:
         fig.suptitle(caption, fontsize=9)
     return fig
