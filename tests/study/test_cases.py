@@ -485,6 +485,10 @@ def test_a_case_figure_names_its_case_row_choices_and_farthest_values(tree):
     assert lines[1] == f"{label['after_exit']} = hold"
     assert lines[2] == f"{label['dt'].rpartition(' [')[0]} = 0.25 s"
     assert cases.selected("baseline").caption() == "case baseline: the ledger's values"
+    # A named row's override (no dimension) is named; a row at the baseline says so.
+    write_atlas(tree, paper_like_entry({**atlas.BASELINE, "_rci_xq_max": 1.0}))
+    assert cases.selected("paper_like").caption() == (
+        "case paper_like (atlas row sobol_000)\nrci_xq_max = 1")
 
 
 def test_compare_trials_of_trials_without_a_step():

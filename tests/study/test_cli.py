@@ -48,9 +48,12 @@ def test_a_body_s_usage_error_exits_2_with_its_message(capsys):
     assert err.startswith("usage: python -m softland.study atlas")
 
 
-def test_the_design_command_passes_its_options_to_the_design_modules_main(capsys):
+def test_the_design_command_passes_its_options_to_the_design_modules_main(monkeypatch):
     """softland.study.design keeps its own main (it is hashed into the atlas rows'
-    version): the command hands it the options, so its parser judges them."""
-    with pytest.raises(SystemExit) as exit_:
-        cli.main(["design", "--no-such-option"])
-    assert exit_.value.code == 2 and "--no-such-option" in capsys.readouterr().err
+    version): the command hands it every option, those starting with '-' too."""
+    from softland.study import design
+
+    seen = []
+    monkeypatch.setattr(design, "main", seen.append)
+    cli.main(["design", "--force", "--out", "x.json"])
+    assert seen == [["--force", "--out", "x.json"]]

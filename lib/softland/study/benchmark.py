@@ -207,7 +207,10 @@ def inside_solvers():
     construction is no profiler event (the profiler puts that time in the caller). These
     are the costs no change to softland's own Python can remove: the offline design's floor
     for the algorithms and tolerances as they are. The profiler slows softland's own
-    Python, not the solvers: time the stages in a run of their own.
+    Python, not the solvers: time the stages in a run of their own. Clarabel's solver
+    object is built (its setup, ~8 % of its time on a small SDP) in a constructor, which is
+    no profiler event either: that part counts as cvxpy's, so ``clarabel_s`` is a lower
+    bound.
     """
     from softland import polyhedra
 
@@ -226,11 +229,11 @@ def inside_solvers():
 
     names = ("HalfspaceIntersection", "ConvexHull")
     saved = {name: getattr(polyhedra, name) for name in names}
-    for name in names:
-        setattr(polyhedra, name, timed(saved[name]))
     profile = cProfile.Profile()
-    profile.enable()
+    profile.enable()  # first: where another profiler is active, it raises before any patch
     try:
+        for name in names:
+            setattr(polyhedra, name, timed(saved[name]))
         yield acc
     finally:
         profile.disable()

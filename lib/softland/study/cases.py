@@ -137,26 +137,32 @@ class Case:
 
     def caption(self) -> str:
         """The case as a figure names it, so that a figure read alone says what it shows:
-        the case and its atlas row; then every choice (a factor of the atlas) where it
-        differs from the baseline; then the ``CAPTION_DIMENSIONS`` continuous values
+        the case and its atlas row; then every choice (a factor of the atlas, or a named
+        row's override of a ledger value) where it differs from the baseline; then the
+        ``CAPTION_DIMENSIONS`` continuous values
         farthest from the baseline (on the unit scales of
         :func:`softland.study.atlas.space.distance`; ties in the order of the dimensions)."""
         if self.atlas_id is None:
             return f"case {self.name}: the ledger's values"
         from softland.study.atlas import space
 
+        values = self.values or {}
         factors, ranged = [], []
         for d in space.DIMENSIONS:
-            v = (self.values or {}).get(d.name, d.baseline)
+            v = values.get(d.name, d.baseline)
             if v == d.baseline:
                 continue
             if d.scale == "factor":
                 factors.append(_value_words(d.label, v))
             else:
                 ranged.append((abs(d.unit(v) - d.unit(d.baseline)), _value_words(d.label, v)))
+        # A named row's override of a ledger value that is no dimension ('_rci_xq_max').
+        factors += [f"{k[1:]} = {v:g}" if isinstance(v, float) else f"{k[1:]} = {v}"
+                    for k, v in values.items() if k.startswith("_")]
         top = [w for _, w in sorted(ranged, key=lambda e: -e[0])[:CAPTION_DIMENSIONS]]
-        return "\n".join([f"case {self.name} (atlas row {self.atlas_id})",
-                           *(["; ".join(factors)] if factors else []), "; ".join(top)])
+        lines = ["; ".join(part) for part in (factors, top) if part]
+        return "\n".join([f"case {self.name} (atlas row {self.atlas_id})"
+                           + ("" if lines else ": the ledger's values"), *lines])
 
     def to_json(self) -> dict[str, object]:
         """Where the case came from (written to ``paths.CASE`` by the pipeline)."""

@@ -65,25 +65,27 @@ def parser(chosen: str | None = None) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
         if name == chosen:
             m = importlib.import_module(module)
-            if hasattr(m, "add_arguments"):
-                m.add_arguments(p)
-                p.set_defaults(body=m.command, subparser=p)
-            else:
-                # softland.study.design keeps its own argparse main: it is part of the
-                # atlas task's hashed code (softland.study.atlas.task.version), so moving
-                # its options here would change every stored row's version; its options
-                # are passed through to that main.
-                p.add_argument("options", nargs=argparse.REMAINDER,
-                               help=f"the options of {module} (its --help lists them)")
-                p.set_defaults(body=lambda args, main=m.main: main(args.options),
-                               subparser=p)
+            if m.__doc__:  # the module's own account of what the command writes
+                p.description = m.__doc__
+                p.formatter_class = argparse.RawDescriptionHelpFormatter
+            m.add_arguments(p)
+            p.set_defaults(body=m.command, subparser=p)
     return top
 
 
 def main(argv: list[str] | None = None) -> None:
     """Parse ``argv`` (default ``sys.argv[1:]``) and run its command."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser(argv[0] if argv and argv[0] in COMMANDS else None).parse_args(argv)
+    chosen = argv[0] if argv and argv[0] in COMMANDS else None
+    if chosen is not None:
+        m = importlib.import_module(COMMANDS[chosen][0])
+        if not hasattr(m, "add_arguments"):
+            # softland.study.design keeps its own argparse main: it is part of the atlas
+            # task's hashed code (softland.study.atlas.task.version), so moving its
+            # options here would change every stored row's version. Its options go to it.
+            m.main(argv[1:])
+            return
+    args = parser(chosen).parse_args(argv)
     try:
         args.body(args)
     except UsageError as err:

@@ -178,7 +178,8 @@ def context(files: dict) -> dict:
         "readings": claims.WORST_READINGS,
         "unlanded": unlanded_facts(files.get("unlanded")),
         "wc": worst_case_facts(files.get("worst_case"), mc),
-        "sb": files.get("search_bench"), "peer_version": peer_version(),
+        "sb": files.get("search_bench"),
+        "peer_version": peer_version() if files.get("search_bench") else None,
         "bl": baselines_facts(files.get("baselines")),
         "bench": files.get("bench"), "sessions": files.get("sessions"),
         "atlas": atlas_facts(files.get("atlas"), files.get("atlas_progress"),
@@ -187,8 +188,9 @@ def context(files: dict) -> dict:
 
 
 def peer_version(lock: Path | None = None) -> str:
-    """The psy-taliro version ``nox -s bench`` installs (its pin in requirements/bench.lock):
-    the version the search comparison ran against."""
+    """The psy-taliro version ``nox -s bench`` installs: its pin in requirements/bench.lock
+    (the committed search_bench.json is that session's, so a lock bumped without a rerun
+    of the bench would misname it; search_bench.json does not record it)."""
     lock = paths.ROOT / "requirements" / "bench.lock" if lock is None else lock
     pins = re.findall(r"^psy-taliro==(\S+)$", lock.read_text(), re.M)
     if len(pins) != 1:

@@ -245,7 +245,8 @@ def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[
 
 
 def load(path: Path | None = None) -> dict | None:
-    """``figures/data/atlas.json`` as written by :func:`main` (None if not run yet)."""
+    """``figures/data/atlas.json`` as ``python -m softland.study atlas`` writes it (None if not
+    run yet)."""
     path = paths.ATLAS if path is None else Path(path)
     return json.loads(path.read_text()) if path.exists() else None
 

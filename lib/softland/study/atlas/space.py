@@ -196,7 +196,7 @@ def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
                                                                              seed))]
 
 
-#: The run of ``nox -s atlas`` (the defaults of :func:`main`).
+#: The run of ``nox -s atlas`` (the defaults of ``python -m softland.study atlas``).
 CONFIGURATIONS, TRIALS, SEED = 256, 50, 20261216
 
 
