@@ -83,7 +83,11 @@ def main(argv: list[str] | None = None) -> None:
             # softland.study.design keeps its own argparse main: it is part of the atlas
             # task's hashed code (softland.study.atlas.task.version), so moving its
             # options here would change every stored row's version. Its options go to it.
-            m.main(argv[1:])
+            prog, sys.argv[0] = sys.argv[0], f"python -m softland.study {chosen}"  # its usage line
+            try:
+                m.main(argv[1:])
+            finally:
+                sys.argv[0] = prog
             return
     args = parser(chosen).parse_args(argv)
     try:
