@@ -845,8 +845,8 @@ def test_no_certified_configuration_has_a_worst_case_witness_for_the_designed_ru
     (corners, per-step greedy in the box and over the cover) may leave C; a witness here
     is a bug in the certificate or in the falsifier."""
     rows = [r for r in _committed_rows() if r.get("worst_case")]
-    if not rows:
-        pytest.skip("no committed atlas row has its worst-case search yet")
+    # Every simulated row searched its worst case (the refresh at this code is complete).
+    assert len(rows) == sum(bool(r.get("runs")) for r in _committed_rows()) > 0
     certified = [r for r in rows if (r.get("certificate_min_slack") or -1) >= 0]
     assert certified
     for r in certified:
