@@ -230,14 +230,14 @@ def test_progress_line_says_done_total_and_time_left():
     """The progress line counts configurations and estimates the time left from the ones
     computed in this run (cached ones cost nothing); before the first, it says so."""
     t0 = runner.time.perf_counter() - 120.0  # two minutes ago
-    line = runner._progress(10, 50, t0, cached=6)  # 4 computed in 2 min: 40 left, ~20 min
+    line = runner.progress_line(10, 50, t0, cached=6)  # 4 computed in 2 min: 40 left, ~20 min
     assert "10/50 configurations done (6 from cache)" in line
     left = float(re.search(r"~([0-9.]+) min left", line).group(1))
     assert abs(left - 20.0) < 0.5
-    assert "after the first computed configuration" in runner._progress(6, 50, t0, cached=6)
-    assert "nan" not in runner._progress(6, 50, t0, cached=6)
+    assert "after the first computed configuration" in runner.progress_line(6, 50, t0, cached=6)
+    assert "nan" not in runner.progress_line(6, 50, t0, cached=6)
     # By expected cost: the 4 computed cost 40 of the 50 left before them, so 10 remain.
-    line = runner._progress(10, 50, t0, cached=6, cost_done=40.0, cost_left=10.0)
+    line = runner.progress_line(10, 50, t0, cached=6, cost_done=40.0, cost_left=10.0)
     assert abs(float(re.search(r"~([0-9.]+) min left", line).group(1)) - 0.5) < 0.05
     assert "[####................] 10/50" in line
 
@@ -246,7 +246,7 @@ def test_a_worker_on_other_code_refuses_the_task(tmp_path):
     """A worker whose code version is not the driver's would cache a row of other code
     under the driver's key: it raises instead (a task error, which is not cached)."""
     with pytest.raises(RuntimeError, match="code version"):
-        runner._cached_evaluate("x", dict(atlas.BASELINE), 2, "not-this-code", str(tmp_path))
+        runner.evaluate_cached("x", dict(atlas.BASELINE), 2, "not-this-code", str(tmp_path))
     assert not list(tmp_path.iterdir())
 
 
@@ -270,7 +270,7 @@ def test_an_interrupted_atlas_keeps_its_rows_and_stops_its_cluster(tmp_path):
              ("conv_q", named["sweep: U = conv(Q)"])]
     with pytest.raises(KeyboardInterrupt):
         atlas.run_atlas(tasks, 50, workers=1, cache_dir=tmp_path, out=_InterruptAfterFirstRow())
-    assert runner._stored_of(tasks, 50, tmp_path) == (1, 2)
+    assert runner.stored_of(tasks, 50, tmp_path) == (1, 2)
     assert (tmp_path / f"{atlas.row_key(tasks[0][1], 50)}.json").exists()
     assert multiprocessing.active_children() == []
 
@@ -764,15 +764,15 @@ def test_a_rewrite_from_stored_rows_keeps_the_last_computing_run(tmp_path):
     run that last computed rows, so the refresh's wall time is not lost; a missing or
     broken file gives None."""
     path = tmp_path / "atlas.json"
-    assert runner._last_computing_run(path) is None
+    assert runner.last_computing_run(path) is None
     run = {"seconds": 3600.0, "refresh": True, "computed": 224}
     path.write_text(json.dumps({"engine": run}))
-    assert runner._last_computing_run(path) == run
+    assert runner.last_computing_run(path) == run
     path.write_text(json.dumps({"engine": {"seconds": 0.0, "computed": 0,
                                            "last_computing_run": run}}))
-    assert runner._last_computing_run(path) == run
+    assert runner.last_computing_run(path) == run
     path.write_text("{not json")
-    assert runner._last_computing_run(path) is None
+    assert runner.last_computing_run(path) is None
 
 
 def _worst(witness: dict[tuple[str, str], int], starts: int = 6) -> list[dict]:

@@ -68,8 +68,8 @@ def replaced(old: dict, new: dict) -> dict[str, object]:
     return {"version": old.get("version"), "verdicts_changed": changed}
 
 
-def _cached_evaluate(row_id: str, values: dict, trials: int, current: str,
-                     cache_dir: str) -> dict[str, object]:
+def evaluate_cached(row_id: str, values: dict, trials: int, current: str,
+                    cache_dir: str) -> dict[str, object]:
     """:func:`evaluate` behind the per-configuration store (written by the worker, so an
     interrupted driver loses nothing the workers finished; the driver writes it too, for a
     cluster whose workers do not share its file system). A worker whose code version is
@@ -124,8 +124,8 @@ def _shielded():
 TASK_ERROR = "task error:"
 
 
-def _progress(done: int, total: int, t0: float, cached: int, cost_done: float = 0.0,
-              cost_left: float = 0.0, width: int = 20) -> str:
+def progress_line(done: int, total: int, t0: float, cached: int, cost_done: float = 0.0,
+                  cost_left: float = 0.0, width: int = 20) -> str:
     """The progress bar: configurations done of the total, and the time left.
 
     The time left extrapolates the configurations computed in this run (cached ones cost
@@ -202,7 +202,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     total, cached, t0 = len(tasks), len(rows), time.perf_counter()
     cost = {i: expected_cost(tasks[i][1]) for i in pending}
     cost_done, cost_left = 0.0, float(sum(cost.values()))
-    print(_progress(cached, total, t0, cached), file=out, flush=True)
+    print(progress_line(cached, total, t0, cached), file=out, flush=True)
     workers = workers or os.cpu_count() or 1
     engine = {"name": "dask.distributed", "version": __import__("distributed").__version__,
               "scheduler": scheduler or f"LocalCluster({workers} worker processes x 1 thread)",
@@ -227,7 +227,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                                        processes=True, host="127.0.0.1",
                                        dashboard_address=None, memory_limit=None)
                 client = Client(cluster)
-            futures = {client.submit(_cached_evaluate, tasks[i][0], tasks[i][1], trials,
+            futures = {client.submit(evaluate_cached, tasks[i][0], tasks[i][1], trials,
                                      current, str(cache_dir), pure=True,
                                      key=f"atlas-{keys[i]}", priority=cost[i]): i
                        # Submitted in that order too: a task that finds a worker idle
@@ -250,7 +250,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
                         except OSError as err:  # the row stands; only its copy is lost
                             log.warning("atlas: could not store %s: %s", path, err)
                 cost_done, cost_left = cost_done + cost[i], cost_left - cost[i]
-                print(_progress(len(rows), total, t0, cached, cost_done, cost_left),
+                print(progress_line(len(rows), total, t0, cached, cost_done, cost_left),
                       file=out, flush=True)
         finally:
             # Also on Ctrl-C or SIGTERM (see main): the rows done are on disk; the rest are
@@ -275,11 +275,11 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
 def stored(cache_dir: Path | None = None, configurations: int = CONFIGURATIONS,
            trials: int = TRIALS, seed: int = SEED) -> tuple[int, int]:
     """(rows stored, rows of the full run): the run's progress (a row of any version)."""
-    return _stored_of(tasks_for(configurations, seed), trials, cache_dir)
+    return stored_of(tasks_for(configurations, seed), trials, cache_dir)
 
 
-def _stored_of(tasks: list[tuple[str, dict]], trials: int, cache_dir: Path | None = None,
-               current: str | None = None) -> tuple[int, int]:
+def stored_of(tasks: list[tuple[str, dict]], trials: int, cache_dir: Path | None = None,
+              current: str | None = None) -> tuple[int, int]:
     """(rows stored, of any version or of ``current``, tasks)."""
     cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
     rows = [read_row(cache_dir / f"{row_key(v, trials)}.json") for _, v in tasks]
@@ -303,7 +303,7 @@ def _positive(text: str) -> int:
     return value
 
 
-def _last_computing_run(path: Path) -> dict | None:
+def last_computing_run(path: Path) -> dict | None:
     """The engine of the last run that computed rows, from the atlas.json at ``path``."""
     try:
         old = json.loads(Path(path).read_text())["engine"]
@@ -361,7 +361,7 @@ def command(args: argparse.Namespace) -> None:
     except SchedulerUnreachableError as err:
         raise UsageError(f"--scheduler: {err}") from err
     except KeyboardInterrupt as err:
-        done, total = _stored_of(tasks, args.trials, args.cache,
+        done, total = stored_of(tasks, args.trials, args.cache,
                                  version() if args.refresh else None)
         at = f" at code version {version()}" if args.refresh else ""
         print(f"atlas interrupted: {done} of {total} configurations are stored{at} in "
@@ -379,7 +379,7 @@ def command(args: argparse.Namespace) -> None:
         raise SystemExit(1)
     if not engine["computed"]:
         # A rewrite from stored rows keeps the last run that computed rows (its wall time).
-        engine["last_computing_run"] = _last_computing_run(args.out)
+        engine["last_computing_run"] = last_computing_run(args.out)
     data = analysis.atlas_json(rows, engine, args.seed)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, default=_jsonable) + "\n")
