@@ -100,3 +100,87 @@ def test_every_third_party_import_is_declared():
                 if not dists & ok:
                     missing.append(f"{rel}: {top} ({', '.join(sorted(dists))})")
     assert not missing, "imported but not declared in pyproject.toml: " + "; ".join(missing)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """softland's modules -> the softland modules they import, at any depth of the file (a
+    lazy import inside a function is an arrow too). ``from pkg import name`` points at the
+    module ``pkg.name`` where one exists; importing a package points at every module its
+    ``__init__`` imports from the package itself (its re-exports)."""
+    import ast
+
+    files = {}
+    for f in Path(softland.__file__).parent.rglob("*.py"):
+        parts = f.relative_to(ROOT / "lib").with_suffix("").parts
+        is_pkg = parts[-1] == "__init__"
+        files[".".join(parts[:-1] if is_pkg else parts)] = (f, is_pkg)
+
+    def targets(name: str) -> set[str]:
+        f, is_pkg = files[name]
+        package = name if is_pkg else name.rsplit(".", 1)[0]
+        out = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                out |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = package.split(".")[: len(package.split(".")) - node.level + 1] \
+                    if node.level else []
+                module = ".".join(base + ([node.module] if node.module else []))
+                out |= {f"{module}.{a.name}" if f"{module}.{a.name}" in files else module
+                        for a in node.names}
+        return {t for t in out if t in files and t != name}
+
+    direct = {n: targets(n) for n in files}
+
+    def modules(t: str, seen: frozenset = frozenset()) -> set[str]:
+        if not files[t][1]:
+            return {t}
+        return set().union(set(), *(modules(u, seen | {t}) for u in direct[t]
+                                    if u.startswith(t + ".") and u not in seen))
+
+    return {n: set().union(set(), *(modules(t) for t in ts)) - {n}
+            for n, ts in direct.items() if not files[n][1]}
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_circle_and_no_arrow_up_from_the_core():
+    """Over every import of every module (lazy ones too): no two modules import each other
+    through any chain, and no core module imports the study. The cycle finder itself is
+    checked on a graph with one circle."""
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    graph = _import_graph()
+    assert "softland.study.atlas.analysis" in graph and graph["softland.study.cli"] == set()
+    assert _cycles(graph) == []
+    up = {(n, t) for n, ts in graph.items() for t in ts
+          if not n.startswith("softland.study") and t.startswith("softland.study")}
+    assert up == set()

@@ -858,7 +858,7 @@ def test_no_certified_configuration_has_a_worst_case_witness_for_the_designed_ru
 def test_a_refresh_counts_claims_the_older_row_did_not_decide_as_added():
     """A verdict that moved is a change; a claim the older version did not decide (old
     verdict None, such as the worst case's) is an addition, not a change."""
-    from softland.study.atlas.analysis import refreshed
+    from softland.study.atlas import refreshed
 
     rows = [{"id": "a", "replaced": {"version": "old", "verdicts_changed": {
                 "naive_violates_X": [claims.PARTLY, claims.REPRODUCED],

@@ -105,7 +105,9 @@ def test_the_row_version_covers_what_a_row_runs_and_nothing_else():
     assert not names & {"miqp.py", "plotting.py", "__init__.py", "mpc/__init__.py",
                         "study/baselines.py", "study/report.py", "study/figures.py",
                         "study/readings.py", "study/atlas/runner.py",
-                        "study/atlas/analysis.py", "study/atlas/space.py",
+                        "study/atlas/analysis.py", "study/atlas/verdicts.py",
+                        "study/atlas/effects.py", "study/atlas/selection.py",
+                        "study/atlas/refreshes.py", "study/atlas/space.py",
                         "study/atlas/agreement.py", "study/provenance.py", "study/cache.py"}
     # What is left out as documentation holds data only: no function or class to run.
     import ast

@@ -11,8 +11,12 @@ large space. The atlas samples that space, one module per concept:
   :func:`version` a row records (the hashed unit, :mod:`softland.study.provenance`);
 - :mod:`~softland.study.atlas.runner`: the tasks on dask.distributed, the rows stored by
   configuration in ``figures/data/atlas_rows/``, progress, ``--refresh``;
-- :mod:`~softland.study.atlas.analysis`: verdicts, fractions of the space, effects, the
-  nearest configurations, ``atlas.json``;
+- :mod:`~softland.study.atlas.verdicts`: the claims a row decides, fractions of the space;
+- :mod:`~softland.study.atlas.effects`: a claim's measurement, the dimensions that move it;
+- :mod:`~softland.study.atlas.selection`: the paper-like configuration, the nearest
+  evidence per claim;
+- :mod:`~softland.study.atlas.refreshes`: the rows' code versions, what refreshes changed;
+- :mod:`~softland.study.atlas.analysis`: ``atlas.json`` assembled from all of them;
 - :mod:`~softland.study.atlas.figure_cases`: the rules that pick the configurations the
   report draws as cases;
 - :mod:`~softland.study.atlas.readings_map`: the verdict of every configuration under every
@@ -30,59 +34,51 @@ the names its users read: ``from softland.study import atlas; atlas.verdicts(row
 """
 
 from softland.study.atlas.agreement import AGREEMENT, RowAgreement, borderline, differences
-from softland.study.atlas.analysis import (
-                                           FAILURE_DECIDES,
-                                           atlas_json,
-                                           claims_table,
-                                           decided,
-                                           dimension_effects,
-                                           dimensions_table,
-                                           error_type,
-                                           figure_choice,
-                                           holds_fraction,
-                                           is_baseline,
-                                           load,
-                                           measurement,
-                                           nearest_reproducing,
-                                           paper_like,
-                                           refreshed,
-                                           verdicts,
-                                           versions,
-)
+from softland.study.atlas.analysis import atlas_json, claims_table, dimensions_table, load
 from softland.study.atlas.contrast import exclusion, naive_crossings_and_flips
+from softland.study.atlas.effects import dimension_effects, figure_choice, measurement
+from softland.study.atlas.refreshes import refreshed, versions
 from softland.study.atlas.row import AtlasRow
 from softland.study.atlas.runner import (
-                                           TASK_ERROR,
-                                           SchedulerUnreachableError,
-                                           expected_cost,
-                                           read_row,
-                                           row_key,
-                                           run_atlas,
-                                           stored,
+    TASK_ERROR,
+    SchedulerUnreachableError,
+    expected_cost,
+    read_row,
+    row_key,
+    run_atlas,
+    stored,
 )
+from softland.study.atlas.selection import is_baseline, nearest_reproducing, paper_like
 from softland.study.atlas.space import (
-                                           BASELINE,
-                                           CONFIGURATIONS,
-                                           DIMENSIONS,
-                                           NOT_VARIED,
-                                           SEED,
-                                           TRIALS,
-                                           Dimension,
-                                           NamedRow,
-                                           distance,
-                                           is_sobol,
-                                           named_rows,
-                                           sobol_points,
-                                           tasks_for,
+    BASELINE,
+    CONFIGURATIONS,
+    DIMENSIONS,
+    NOT_VARIED,
+    SEED,
+    TRIALS,
+    Dimension,
+    NamedRow,
+    distance,
+    is_sobol,
+    named_rows,
+    sobol_points,
+    tasks_for,
 )
 from softland.study.atlas.task import (
-                                           HORIZON_S,
-                                           NOT_CODE,
-                                           PAPER_CLAIMS,
-                                           TASK_MODULES,
-                                           configure,
-                                           evaluate,
-                                           version,
+    HORIZON_S,
+    NOT_CODE,
+    PAPER_CLAIMS,
+    TASK_MODULES,
+    configure,
+    evaluate,
+    version,
+)
+from softland.study.atlas.verdicts import (
+    FAILURE_DECIDES,
+    decided,
+    error_type,
+    holds_fraction,
+    verdicts,
 )
 
 __all__ = [

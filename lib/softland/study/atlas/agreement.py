@@ -13,8 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from softland.study import claims
-from softland.study.atlas import analysis
+from softland.study.atlas import effects
 from softland.study.atlas.row import AtlasRow
+from softland.study.atlas.verdicts import verdicts
 from softland.study.trials import RunSummary, by_key
 from softland.tolerances import DEFAULT
 
@@ -60,7 +61,7 @@ def _runs(row: AtlasRow) -> dict[tuple[str, str], RunSummary]:
 #: (rule, field): the naive rule's counts and the flip fraction. Not the design claims
 #: (no count decides them) nor "W* keeps X / stays in C", which C's certificate
 #: guarantees: one designed trial leaving C is a bug, never a tolerance.
-_DECIDED_BY = {**{c: rf for c, rf in analysis.MEASURED.items() if rf[0] == "naive"},
+_DECIDED_BY = {**{c: rf for c, rf in effects.MEASURED.items() if rf[0] == "naive"},
                "sign_flips_often": ("designed", "sign_flip_fraction")}
 #: Verdicts one level apart: a count crossing one threshold of the claim's rule.
 _ADJACENT = {frozenset({claims.PARTLY, claims.NOT_REPRODUCED}),
@@ -81,7 +82,7 @@ def borderline(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = A
     difference, and it is not silent: a refresh records it in the row and the report
     counts it."""
     old, new = AtlasRow.of(old), AtlasRow.of(new)
-    va, vb = analysis.verdicts(old), analysis.verdicts(new)
+    va, vb = verdicts(old), verdicts(new)
     ra, rb = _runs(old), _runs(new)
     out = {}
     for c, (rule, field) in _DECIDED_BY.items():
@@ -116,11 +117,11 @@ def differences(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = 
         out.append(f"error: {old.error_type!r} -> {new.error_type!r}")
     if old.algorithm1_k != new.algorithm1_k:
         out.append(f"algorithm1_k: {old.algorithm1_k} -> {new.algorithm1_k}")
-    va, vb = analysis.verdicts(old), analysis.verdicts(new)
+    va, vb = verdicts(old), verdicts(new)
     soft = borderline(old, new, tol)
     # A row written before the worst case was searched decides none of its claims: their
     # absence is the older version's, not a difference (AtlasRow.LATER).
-    unsearched = set(analysis.WORST_MEASURED) if None in (old.worst_case, new.worst_case) \
+    unsearched = set(effects.WORST_MEASURED) if None in (old.worst_case, new.worst_case) \
         else set()
     for c in sorted((set(va) | set(vb)) - unsearched):
         if va.get(c) != vb.get(c) and c not in soft:

@@ -37,6 +37,7 @@ from softland.study.atlas import analysis
 from softland.study.atlas.row import FAILED, AtlasRow
 from softland.study.atlas.space import BASELINE, CONFIGURATIONS, SEED, TRIALS, tasks_for
 from softland.study.atlas.task import evaluate, version
+from softland.study.atlas.verdicts import verdicts
 from softland.study.cli import UsageError
 
 log = logging.getLogger(__name__)
@@ -62,7 +63,7 @@ def is_current(row: dict | None, current: str) -> bool:
 def replaced(old: dict, new: dict) -> dict[str, object]:
     """What a recomputation changed in a row: the version it replaced and, per claim the
     row decides, the verdicts that differ (old, new)."""
-    before, after = analysis.verdicts(old), analysis.verdicts(new)
+    before, after = verdicts(old), verdicts(new)
     changed = {c: [before.get(c), after.get(c)] for c in sorted(set(before) | set(after))
                if before.get(c) != after.get(c)}
     return {"version": old.get("version"), "verdicts_changed": changed}
