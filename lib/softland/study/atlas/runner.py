@@ -165,6 +165,39 @@ class SchedulerUnreachableError(ConnectionError):
     """``--scheduler ADDRESS`` names no reachable dask scheduler."""
 
 
+def _stored_and_pending(tasks: list[tuple[str, dict]], keys: list[str], cache_dir: Path,
+                        current: str, refresh: bool, refresh_within: float | None
+                        ) -> tuple[dict[int, dict], list[int]]:
+    """The stored rows to read (by task index) and the tasks to compute: a row is read
+    unless it is missing, or ``refresh`` asks for a row of another version than
+    ``current`` (and, with ``refresh_within``, one whose stored run took at most so long)."""
+    rows: dict[int, dict] = {}
+    pending = []
+    for i, ((row_id, _), key) in enumerate(zip(tasks, keys)):
+        old = read_row(cache_dir / f"{key}.json")
+        took = None if old is None else old.get("seconds")
+        stale = refresh and old is not None and not is_current(old, current) and (
+            refresh_within is None or (took is not None and float(took) <= refresh_within))
+        if old is not None and not stale:
+            # The key is the configuration, not its name: the row carries the task's id.
+            rows[i] = {**old, "id": row_id}
+        else:
+            pending.append(i)
+    return rows, pending
+
+
+def _connect(scheduler: str):
+    """A dask Client of the running scheduler at ``scheduler``; an address where none
+    answers is a :class:`SchedulerUnreachableError` naming it."""
+    from dask.distributed import Client
+
+    try:
+        return Client(scheduler)
+    except OSError as err:  # unreachable or not a scheduler: name the argument
+        raise SchedulerUnreachableError(
+            f"scheduler {scheduler!r}: no dask scheduler answers there ({err})") from err
+
+
 def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None = None,
               workers: int | None = None, cache_dir: Path | None = None,
               out=sys.stderr, refresh: bool = False,
@@ -187,19 +220,9 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
 
     current = version()
     cache_dir = Path(cache_dir or paths.ATLAS_ROWS)
-    rows: dict[int, dict] = {}
-    pending = []
     keys = [row_key(values, trials) for _, values in tasks]
-    for i, ((row_id, _), key) in enumerate(zip(tasks, keys)):
-        old = read_row(cache_dir / f"{key}.json")
-        took = None if old is None else old.get("seconds")
-        stale = refresh and old is not None and not is_current(old, current) and (
-            refresh_within is None or (took is not None and float(took) <= refresh_within))
-        if old is not None and not stale:
-            # The key is the configuration, not its name: the row carries the task's id.
-            rows[i] = {**old, "id": row_id}
-        else:
-            pending.append(i)
+    rows, pending = _stored_and_pending(tasks, keys, cache_dir, current, refresh,
+                                        refresh_within)
     total, cached, t0 = len(tasks), len(rows), time.perf_counter()
     cost = {i: expected_cost(tasks[i][1]) for i in pending}
     cost_done, cost_left = 0.0, float(sum(cost.values()))
@@ -217,12 +240,7 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
         futures: dict = {}
         try:
             if scheduler:
-                try:
-                    client = Client(scheduler)
-                except OSError as err:  # unreachable or not a scheduler: name the argument
-                    raise SchedulerUnreachableError(
-                        f"scheduler {scheduler!r}: no dask scheduler answers there ({err})"
-                    ) from err
+                client = _connect(scheduler)
             else:
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
                                        processes=True, host="127.0.0.1",
