@@ -323,6 +323,12 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
               if any(c.get(k, "sampled") != ledger.get(k, "sampled")
                      for k in ("constraints", "often", "sign", "trajectories"))
               for i in c["ids"]}
+    # Of those, the ones some reading with the Monte Carlo's random trials reproduces.
+    others_sampled = {i for c in readings.get("cells", [])
+                      if c.get("trajectories", "sampled") == "sampled"
+                      and any(c.get(k, "sampled") != ledger.get(k, "sampled")
+                              for k in ("constraints", "often", "sign"))
+                      for i in c["ids"]}
     # Corollary 2 is sufficient, not necessary: W outside E(W*), C certified all the same.
     outside = [r for r in rows if is_sobol(r)
                and (r.get("decided") or {}).get("weight_exists") == claims.NOT_REPRODUCED
@@ -332,7 +338,7 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
                                 for r in outside)}
     return {"present": True, "atlas": atlas, "rows": len(rows), "points": points,
             "sufficient": sufficient,
-            "other_readings": len(others),
+            "other_readings": len(others), "other_readings_sampled": len(others_sampled),
             "ok": len(ok), "not_simulated": len(rows) - atlas["failed"] - len(ok),
             "versions": versions, "refreshed": atlas.get("refreshed") or {},
             "last_run": run if run and run.get("seconds") else None, "scale": scale,
