@@ -34,12 +34,7 @@ ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
 NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
              "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py", "notebooks/atlas.py",
              "notebooks/baselines.py"]
-#: The notebooks that draw a case study's Fig. 1-3 (run again for the paper-like case).
-CASE_NOTEBOOKS = NOTEBOOKS[1:4]
 ATLAS_JSON = Path("figures/data/atlas.json")
-#: The cases the atlas picks (softland.study.paths.CASES without the baseline; nox does not
-#: import the package, so the names are repeated here and a test checks they agree).
-ATLAS_CASES = ("paper_like", "fig2_as_printed", "fig3_as_printed", "every_claim")
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 BENCH_LOCK = "requirements/bench.lock"
 VIEWER_LOCK = "requirements/viewer.lock"
@@ -89,27 +84,13 @@ def _run_notebooks(session: nox.Session, notebooks=NOTEBOOKS, html: Path = NOTEB
 
 def _atlas_cases(session: nox.Session) -> None:
     """The atlas's cases: the paper-like configuration and the picks of the figure
-    selection rules (softland.study.cases), each with its pipeline and Fig. 1-3 notebooks,
-    once atlas.json exists and names a configuration other than the baseline's (the atlas
+    selection rules, each with its pipeline and Fig. 1-3 notebooks, side by side on the
+    machine's cores (softland.study.case_figures), once atlas.json exists (the atlas
     itself is ``nox -s atlas``, hours, not part of this session)."""
     if not ATLAS_JSON.exists():
         session.log("figures/data/atlas.json not written yet: no atlas cases")
         return
-    for case in ATLAS_CASES:
-        # Only the marked line: silent output also carries stderr (the warning of a case
-        # that does not qualify, which is drawn all the same).
-        out = session.run("python", "-c", "from softland.study.cases import unavailable; "
-                          f"print('UNAVAILABLE:', unavailable({case!r}) or '')",
-                          silent=True, env=ENV)
-        why = [line.split(":", 1)[1].strip() for line in str(out).splitlines()
-               if line.startswith("UNAVAILABLE:")]
-        if why and why[-1]:
-            session.log(f"no case {case}: {why[-1]}")
-            continue
-        session.run("python", "-m", "softland.study", "pipeline", "--case", case,
-                    env={**ENV, "SOFTLAND_CASE": case})
-        _run_notebooks(session, CASE_NOTEBOOKS, NOTEBOOK_HTML / case,
-                       {**NOTEBOOK_ENV, "SOFTLAND_CASE": case})
+    session.run("python", "-m", "softland.study", "cases", env=ENV)
 
 
 def _record(session: nox.Session, install_s: float, t0: float) -> None:

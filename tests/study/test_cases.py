@@ -199,13 +199,18 @@ def test_a_configuration_two_rules_pick_is_drawn_once(tree):
     assert cases.selected("fig3_as_printed").atlas_id == "sobol_001"
 
 
-def test_nox_knows_every_atlas_case():
+def test_the_case_notebooks_are_the_figure_notebooks_of_nox_in_their_order():
+    """The cases run the Fig. 1-3 notebooks nox runs for the baseline, in its order (Fig.
+    1's computes what Fig. 2's loads)."""
     import ast
 
+    from softland.study.case_figures import CASE_NOTEBOOKS
+
     tree_ = ast.parse((Path(__file__).parents[2] / "noxfile.py").read_text())
-    names = [n for n in ast.walk(tree_) if isinstance(n, ast.Assign)
-             and any(getattr(t, "id", None) == "ATLAS_CASES" for t in n.targets)]
-    assert ast.literal_eval(names[0].value) == paths.CASES[1:]
+    (node,) = [n for n in ast.walk(tree_) if isinstance(n, ast.Assign)
+               and any(getattr(t, "id", None) == "NOTEBOOKS" for t in n.targets)]
+    notebooks = ast.literal_eval(node.value)
+    assert [nb for nb in notebooks if nb in CASE_NOTEBOOKS] == list(CASE_NOTEBOOKS)
     assert paths.FIGURE_CASES == paths.CASES[2:]
 
 
