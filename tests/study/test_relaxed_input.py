@@ -1,77 +1,15 @@
-"""Algorithm 1: growth of U, the containment test, the returned set, failure modes."""
+"""Algorithm 1 at case-study values (the core's tests of it are tests/core/test_relaxed_input.py,
+on the same plant as data): a foundation that fails, and that plant is the case study's."""
 
 from __future__ import annotations
 
-import dataclasses
-import itertools
-
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from softland.relaxed_input import algorithm1, minkowski_hull
-from softland.rounding import RoundingRule
+from softland.relaxed_input import algorithm1
 from softland.study.case_study import CaseStudy
 from softland.study.vehicle import polytopic_cover
 from softland.synthesis import InfeasibleDesignError
-from softland.tolerances import DEFAULT
-
-GEOM = 1e-9  # vertices from float cdd on unit-scale sets
-
-
-def test_history_is_consistent(offline):
-    alg1 = offline.algorithm1
-    hist = alg1.history
-    assert alg1.chosen.contained
-    # The chosen iteration is the last one that passes, and everything before it passed.
-    assert all(it.contained for it in hist[: alg1.chosen.k + 1])
-    assert alg1.chosen is [it for it in hist if it.contained][-1]
-    if alg1.stop_reason == "error_set_not_contained":
-        assert not hist[-1].contained and hist[-1].max_wWw > 1.0
-    for it in hist:
-        # U_k grows: U_k inside U_{k+1}; U_0 = conv(Q).
-        assert it.U.contains(alg1.Q, GEOM).all()
-        assert (it.max_wWw <= 1.0 + DEFAULT.containment) == it.contained
-    for a, b in itertools.pairwise(hist):
-        assert b.U.contains_polytope(a.U, GEOM)
-
-
-def test_max_wWw_recomputed_independently(offline):
-    """Recompute the error set with the iteration's W* and the value of Corollary 2."""
-    for it in offline.algorithm1.history:
-        E = RoundingRule(offline.algorithm1.Q, it.design.W).error_set(it.U)
-        value = max(float(w @ it.design.W @ w) for w in E.vertices)
-        assert value == pytest.approx(it.max_wWw, rel=1e-9)
-
-
-def test_update_is_conv_of_Q_plus_W(offline):
-    """Each vertex of U_{k+1} is q + w for some q in Q and vertex w of W_k."""
-    Q = offline.algorithm1.Q
-    for a, b in itertools.pairwise(offline.algorithm1.history):
-        sums = (Q[:, None, :] + a.error_set.vertices[None]).reshape(-1, 2)
-        for v in b.U.vertices:
-            assert np.min(np.max(np.abs(sums - v), axis=1)) <= 1e-9
-        assert np.all(b.U.contains(sums, GEOM))
-
-
-@settings(max_examples=50)
-@given(st.lists(st.floats(0, 1), min_size=12, max_size=12))
-def test_rounding_errors_of_requested_inputs_lie_in_E_Wstar(offline, weights):
-    """For u anywhere in the chosen U, the error of the designed rule lies in E(W*)."""
-    alg1 = offline.algorithm1
-    V = alg1.U.vertices
-    lam = np.asarray(weights[: len(V)]) + 1e-12
-    u = (lam / lam.sum()) @ V
-    w = alg1.rule.error(u[None])[0]
-    assert w @ alg1.design.W @ w <= 1.0 + 1e-9
-    assert alg1.error_set.contains(w[None], GEOM)[0]
-
-
-def test_iteration_cap_stops_with_reason(case, cover):
-    tol = dataclasses.replace(DEFAULT, max_algorithm1_iterations=1)
-    res = algorithm1(case.Q, cover, case.X, tol)
-    assert res.stop_reason == "max_iterations" and len(res.history) == 1
 
 
 def test_infeasible_at_U0_raises():
@@ -81,9 +19,16 @@ def test_infeasible_at_U0_raises():
         algorithm1(case.Q, polytopic_cover(case), case.X)
 
 
-def test_minkowski_hull_of_box(offline):
-    E = offline.algorithm1.error_set
-    H = minkowski_hull(np.array([[0.0, 0.0], [1.0, 0.0]]), E)
-    # Support function of conv(Q + E) = max_q q'd + h_E(d).
-    d = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.3, -0.7]])
-    assert np.allclose(H.support(d), np.maximum(0.0, d[:, 0]) + E.support(d), atol=1e-12)
+def test_the_core_tests_plant_is_the_case_studys(case, cover, offline):
+    """tests/core's fixture reads the plant from design.json: the same vertex systems,
+    X and Q as the study builds (to 1e-12), and its Algorithm 1 the study's."""
+    import json
+
+    from softland.study import paths
+
+    d = json.loads(paths.DESIGN.read_text())
+    assert np.allclose([s["A"] for s in d["vertex_systems"]], cover.A, rtol=0, atol=1e-12)
+    assert np.allclose([s["B"] for s in d["vertex_systems"]], cover.B, rtol=0, atol=1e-12)
+    assert np.allclose(d["X"]["A"], case.X.A, atol=1e-12) and np.allclose(d["X"]["b"], case.X.b)
+    assert np.array_equal(np.array(d["Q"], dtype=float), case.Q)
+    assert offline.algorithm1.chosen.k == d["algorithm1_chosen_k"]
