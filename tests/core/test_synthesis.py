@@ -1,4 +1,5 @@
-"""Problem (10): certificate, the properties of Theorem 1, the line search, bad inputs."""
+"""Problem (10) on the case study's plant (the core fixture ``plant``): certificate, the
+properties of Theorem 1, the line search, bad inputs."""
 
 from __future__ import annotations
 
@@ -24,13 +25,18 @@ TOL = 1e-7
 
 
 @pytest.fixture(scope="module")
-def U0(case):
-    return Polytope.from_vertices(case.Q)
+def cover(plant):
+    return plant.cover
 
 
 @pytest.fixture(scope="module")
-def design0(case, cover, U0):
-    return design_weight(cover, case.X, U0)
+def U0(plant):
+    return Polytope.from_vertices(plant.Q)
+
+
+@pytest.fixture(scope="module")
+def design0(plant, cover, U0):
+    return design_weight(cover, plant.X, U0)
 
 
 def _ellipsoid_boundary(P, num=64):
@@ -48,16 +54,16 @@ def test_certificate_holds(design0):
     assert np.all(np.linalg.eigvalsh(design0.P) > 0)
 
 
-def test_ellipsoid_in_state_and_input_sets(case, U0, design0):
+def test_ellipsoid_in_state_and_input_sets(plant, U0, design0):
     """E(P*) inside X (10c) and F* E(P*) inside U (10d): support functions and samples."""
     Xinv = np.linalg.inv(design0.P)
     # Support of E(P) in direction h is sqrt(h' P^-1 h).
-    assert np.all(np.sqrt(np.einsum("ij,jk,ik->i", case.X.A, Xinv, case.X.A))
-                  <= case.X.b * (1 + TOL))
+    assert np.all(np.sqrt(np.einsum("ij,jk,ik->i", plant.X.A, Xinv, plant.X.A))
+                  <= plant.X.b * (1 + TOL))
     G = U0.A @ design0.F
     assert np.all(np.sqrt(np.einsum("ij,jk,ik->i", G, Xinv, G)) <= U0.b * (1 + TOL))
     x = _ellipsoid_boundary(design0.P)
-    assert np.all(case.X.contains(x, tol=1e-7))
+    assert np.all(plant.X.contains(x, tol=1e-7))
     assert np.all(U0.contains(x @ design0.F.T, tol=1e-7))
 
 
@@ -88,9 +94,9 @@ def test_ellipsoid_is_invariant_under_time_varying_xi_and_errors(cover, design0,
         assert x @ P @ x <= 1.0 + 1e-7
 
 
-def test_line_search_agrees_with_a_dense_grid(case, cover, U0, design0):
+def test_line_search_agrees_with_a_dense_grid(plant, cover, U0, design0):
     """The golden-section optimum is not beaten by a 25-point grid (by more than 2e-3)."""
-    prob = Problem10(cover, case.X, U0)
+    prob = Problem10(cover, plant.X, U0)
     grid = [prob.solve(a)[0] for a in np.linspace(0.02, 0.98, 25)]
     assert design0.logdet_Y >= max(grid) - 2e-3
     evaluated = [p["logdet_Y"] for p in design0.alpha_curve if p["logdet_Y"] is not None]
@@ -120,20 +126,20 @@ def test_infeasible_problem_raises_clear_error():
         design_weight(sys1, X, U)
 
 
-def test_bad_inputs(case, cover, U0):
-    shifted = Polytope.from_halfspaces(case.X.A, case.X.b - 10.0, bounded=False)
+def test_bad_inputs(plant, cover, U0):
+    shifted = Polytope.from_halfspaces(plant.X.A, plant.X.b - 10.0, bounded=False)
     with pytest.raises(ValueError, match="interior of X"):
         Problem10(cover, shifted, U0)
     with pytest.raises(ValueError, match="R\\^2"):
-        Problem10(cover, case.X, Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0]))
+        Problem10(cover, plant.X, Polytope.from_halfspaces([[1.0], [-1.0]], [1.0, 1.0]))
     nan_U = Polytope(U0.A, np.where(np.arange(len(U0.b)) == 0, np.nan, U0.b))
     with pytest.raises(ValueError, match="rows of U must be finite"):
-        Problem10(cover, case.X, nan_U)
+        Problem10(cover, plant.X, nan_U)
     with pytest.raises(ValueError, match="working must index range"):
-        Problem10(cover, case.X, U0, working=[0, len(cover)])
+        Problem10(cover, plant.X, U0, working=[0, len(cover)])
     with pytest.raises(ValueError, match="rows must index range"):
-        Problem10(cover, case.X, U0, rows=[-1])
-    prob = Problem10(cover, case.X, U0)
+        Problem10(cover, plant.X, U0, rows=[-1])
+    prob = Problem10(cover, plant.X, U0)
     # alpha = 0 or 1 leaves a diagonal block of (10b) zero: no design, whatever the solver says.
     for alpha in (0.0, 1.0, -0.5, float("nan")):
         with pytest.raises(ValueError, match="alpha in \\(0, 1\\)"):
@@ -142,9 +148,9 @@ def test_bad_inputs(case, cover, U0):
         prob.active(0.5)
 
 
-def test_the_design_reports_the_lmis_active_at_alpha_star(case, cover, U0, design0):
+def test_the_design_reports_the_lmis_active_at_alpha_star(plant, cover, U0, design0):
     """The working set returned is that of alpha*, not of the last alpha the search tried."""
-    prob = Problem10(cover, case.X, U0)
+    prob = Problem10(cover, plant.X, U0)
     _, sol, _ = prob.solve(design0.alpha)
     cert = sol[3]
     active = tuple(np.flatnonzero(cert.invariance < DEFAULT.sdp_active).tolist())
@@ -153,12 +159,12 @@ def test_the_design_reports_the_lmis_active_at_alpha_star(case, cover, U0, desig
 
 
 @pytest.fixture(scope="module")
-def full_and_reduced(case, cover, U0, design0):
+def full_and_reduced(plant, cover, U0, design0):
     """Problem (10) at alpha* with every LMI (10b) handed to Clarabel, and with the
     working set that the line search ended with."""
-    full = Problem10(cover, case.X, U0)
+    full = Problem10(cover, plant.X, U0)
     value_full, sol_full, _ = full._solve_working(design0.alpha)  # all 44 LMIs
-    reduced = Problem10(cover, case.X, U0, working=design0.working)
+    reduced = Problem10(cover, plant.X, U0, working=design0.working)
     value_red, sol_red, _ = reduced.solve(design0.alpha)
     return (value_full, sol_full), (value_red, sol_red), reduced
 
@@ -177,19 +183,19 @@ def test_working_set_solves_the_full_problem(cover, design0, full_and_reduced):
     assert np.max(np.abs(W_red - W_full)) <= 1e-4 * np.max(np.abs(W_full))
 
 
-def test_working_set_grows_from_one_system(case, cover, U0, design0, full_and_reduced):
+def test_working_set_grows_from_one_system(plant, cover, U0, design0, full_and_reduced):
     """Started from a single LMI (10b), the violated ones are added until none is."""
     (v_full, _), _, _ = full_and_reduced
-    prob = Problem10(cover, case.X, U0, working=[0])
+    prob = Problem10(cover, plant.X, U0, working=[0])
     value, sol, _ = prob.solve(design0.alpha)
     assert sol[3].margin >= -TOL
     assert value == pytest.approx(v_full, abs=1e-7)
     assert set(design0.working) <= set(range(len(cover)))
 
 
-def test_vectorized_certificate_matches_the_block_matrices(case, cover, U0, design0):
+def test_vectorized_certificate_matches_the_block_matrices(plant, cover, U0, design0):
     """Certificate's batched eigenvalues against (10b) and (10d) assembled by np.block."""
-    prob = Problem10(cover, case.X, U0)
+    prob = Problem10(cover, plant.X, U0)
     a, X, Y, Z = design0.alpha, np.linalg.inv(design0.P), np.linalg.inv(design0.W), \
         design0.F @ np.linalg.inv(design0.P)
     cert = prob.certificate(a, X, Y, Z)
@@ -234,26 +240,26 @@ OPTS = {"max_iter": 200, "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1
 
 
 @pytest.mark.parametrize("working, rows", [((0, 1, 2, 3), (0, 1)), ((5, 17, 40), (0, 1, 2, 3))])
-def test_a_template_slice_is_the_reduced_problem(case, cover, U0, design0, working, rows):
+def test_a_template_slice_is_the_reduced_problem(plant, cover, U0, design0, working, rows):
     """Slicing the compiled template to a working set gives the optimum of that reduced
     problem compiled on its own (log det Y to 1e-7, W to 1e-4 relative: the objective
     is flat at the optimum)."""
-    template = Template10(cover, case.X)
+    template = Template10(cover, plant.X)
     value, (_, Y, _), status = template.solve(design0.alpha, U0, working, rows, OPTS)
-    ref_value, ref_Y = _direct_problem10(cover, case.X, U0, design0.alpha, working, rows)
+    ref_value, ref_Y = _direct_problem10(cover, plant.X, U0, design0.alpha, working, rows)
     assert status == "optimal"
     assert value == pytest.approx(ref_value, abs=1e-7)
     W, ref_W = np.linalg.inv(Y), np.linalg.inv(ref_Y)
     assert np.max(np.abs(W - ref_W)) <= 1e-4 * np.max(np.abs(ref_W))
 
 
-def test_a_template_solve_does_not_depend_on_its_history_or_capacity(case, cover, U0, design0):
+def test_a_template_solve_does_not_depend_on_its_history_or_capacity(plant, cover, U0, design0):
     """A fresh template and a larger one that solved other problems first give the same
     solution (the sliced data are the same cone for cone): to 1e-12."""
     a, working, rows = design0.alpha, design0.working, (0, 1, 2, 3)
-    fresh = Template10(cover, case.X)
+    fresh = Template10(cover, plant.X)
     _, (X1, Y1, Z1), _ = fresh.solve(a, U0, working, rows, OPTS)
-    used = Template10(cover, case.X, capacity=24)
+    used = Template10(cover, plant.X, capacity=24)
     used.solve(0.2, U0, range(len(cover)), rows, OPTS)
     used.solve(a, U0, (0,), (1,), OPTS)
     _, (X2, Y2, Z2), _ = used.solve(a, U0, working, rows, OPTS)
@@ -261,18 +267,18 @@ def test_a_template_solve_does_not_depend_on_its_history_or_capacity(case, cover
         assert np.max(np.abs(M1 - M2)) <= 1e-12 * max(1.0, np.max(np.abs(M1)))
 
 
-def test_a_template_too_small_for_the_rows_is_an_error_naming_them(case, cover, U0):
-    template = Template10(cover, case.X, capacity=2)
+def test_a_template_too_small_for_the_rows_is_an_error_naming_them(plant, cover, U0):
+    template = Template10(cover, plant.X, capacity=2)
     with pytest.raises(ValueError, match="rows of U"):
         template.solve(0.5, U0, (0,), (0, 1, 2), OPTS)
     template.reserve(3)
     assert template.capacity >= 3
 
 
-def test_the_input_working_set_changes_the_cost_not_the_optimum(case, cover, U0, design0):
+def test_the_input_working_set_changes_the_cost_not_the_optimum(plant, cover, U0, design0):
     """Started from one row of U (10d), the violated rows join until none is: the same
     optimum as with every row (log det Y to 1e-7)."""
-    one = design_weight(cover, case.X, U0, rows_hint=(0,))
+    one = design_weight(cover, plant.X, U0, rows_hint=(0,))
     assert abs(one.alpha - design0.alpha) <= DEFAULT.alpha_tol
     assert one.logdet_Y == pytest.approx(design0.logdet_Y, abs=1e-7)
     assert one.certificate.margin >= -TOL
