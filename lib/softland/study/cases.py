@@ -202,11 +202,6 @@ def atlas_entry(name: str = "paper_like", atlas_path: Path | None = None) -> dic
     return entry
 
 
-def paper_like_entry(atlas_path: Path | None = None) -> dict[str, object]:
-    """The ``paper_like`` entry of ``atlas.json`` (:func:`atlas_entry`)."""
-    return atlas_entry("paper_like", atlas_path)
-
-
 def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     """The case named ``name`` (default: ``$SOFTLAND_CASE``, else 'baseline').
 

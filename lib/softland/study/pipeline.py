@@ -38,7 +38,7 @@ from softland.study.cli import UsageError
 from softland.study.design import load_design, write_design
 from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
-from softland.study.trial_picks import flip_fractions
+from softland.study.trial_picks import flip_fractions, trial_field
 from softland.study.trials import TUNINGS
 
 DATA = paths.DATA
@@ -96,17 +96,15 @@ def tracking(trajectories: list, Q: np.ndarray) -> dict[str, dict[str, float]]:
     errs inside conv(Q) (a scale to read the mean against, not a threshold)."""
     out = {}
     for j, name in enumerate(CHANNELS):
-        err = np.concatenate([np.abs(np.asarray(_get(t, "u"))[:, j]
-                                     - np.asarray(_get(t, "q"))[:, j]) for t in trajectories])
+        err = np.concatenate([np.abs(np.asarray(trial_field(t, "u"))[:, j]
+                                     - np.asarray(trial_field(t, "q"))[:, j])
+                              for t in trajectories])
         levels = np.unique(Q[:, j])
         out[name] = {"mean_abs_error": float(err.mean()),
                      "half_spacing": float(np.min(np.diff(levels)) / 2.0),
                      "steps": int(err.size)}
     return out
 
-
-def _get(t, key):
-    return t[key] if isinstance(t, dict) else getattr(t, key)
 
 
 def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], list]:

@@ -138,8 +138,9 @@ def discussion_facts(d: dict, mc: dict, atlas: dict | None, bench: dict | None) 
     them, the online step's corrected and total steps, and the step time against its
     targets (``speed``: None when both are met)."""
     both = (*mc["runs"], *mc["runs_time_varying"])
-    named = [r for r in (atlas or {}).get("rows", [])
-             if not str(r["id"]).startswith("sobol_") and r.get("runs")]
+    from softland.study.atlas.space import is_sobol
+
+    named = [r for r in (atlas or {}).get("rows", []) if not is_sobol(r) and r.get("runs")]
     violations = [{"id": r["id"], "tuning": t, "count": v["violated_X"], "trials": v["trials"]}
                   for r in named for t in TUNINGS
                   if (v := _run(r["runs"], "naive", t))["violated_X"]]
@@ -319,15 +320,12 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
         figure_cases.append(entry)
     readings = atlas.get("readings") or {}
     ledger = readings.get("ledger") or {}
-    others = {i for c in readings.get("cells", [])
-              if any(c.get(k, "sampled") != ledger.get(k, "sampled")
-                     for k in ("constraints", "often", "sign", "trajectories"))
-              for i in c["ids"]}
+    other_cells = [c for c in readings.get("cells", [])
+                   if any(c.get(k, "sampled") != ledger.get(k, "sampled")
+                          for k in ("constraints", "often", "sign", "trajectories"))]
+    others = {i for c in other_cells for i in c["ids"]}
     # Of those, the ones some reading with the Monte Carlo's random trials reproduces.
-    others_sampled = {i for c in readings.get("cells", [])
-                      if c.get("trajectories", "sampled") == "sampled"
-                      and any(c.get(k, "sampled") != ledger.get(k, "sampled")
-                              for k in ("constraints", "often", "sign"))
+    others_sampled = {i for c in other_cells if c.get("trajectories", "sampled") == "sampled"
                       for i in c["ids"]}
     # Corollary 2 is sufficient, not necessary: W outside E(W*), C certified all the same.
     outside = [r for r in rows if is_sobol(r)
