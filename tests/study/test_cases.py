@@ -477,6 +477,9 @@ def test_fig2_limits_show_where_a_trial_leaves_X_not_where_it_runs_to(tree):
     (_, x1), _ = case.fig2_limits(runs)
     assert x1 == pytest.approx(6.0 - 0.05 * far)
     assert x1 < 19.0
+    bad = np.array([[-40.0, 5.0, 0.0], [np.nan, 1.0, 0.0]])
+    with pytest.raises(ValueError, match="trajectories: a trial has non-finite states"):
+        case.fig2_limits({("designed", "fast"): [_inside(bad)]})
 
 
 def test_a_case_figure_names_its_case_row_choices_and_farthest_values(tree):

@@ -123,6 +123,8 @@ class Case:
         if self.name == "baseline":
             return BASELINE_FIG2_LIMITS
         x = [np.asarray(trial_field(t, "x")) for trials in trajectories.values() for t in trials]
+        if not all(np.isfinite(a).all() for a in x):  # min/max would skip a NaN silently
+            raise ValueError("trajectories: a trial has non-finite states")
         far = min([self.study.start_positions[0], *(float(a[0, 0]) for a in x)])
         designed = [np.asarray(trial_field(t, "x")) for (rule, _), trials in trajectories.items()
                     if rule == "designed" for t in trials]
