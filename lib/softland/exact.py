@@ -274,6 +274,13 @@ def _pull_into_U(u: np.ndarray, UA: np.ndarray, Ub: np.ndarray,
     return None
 
 
+def _numerators_denominators(keys: list) -> tuple[np.ndarray, np.ndarray]:
+    """The exact points N / d of ``keys`` as a 3 x len(keys) array of N and the d's."""
+    Nm = np.array([k[:3] for k in keys], dtype=object).T
+    dv = np.array([k[3] for k in keys], dtype=object)
+    return Nm, dv
+
+
 def _invariance_slack(P: _ExactPolytope, keys: list, Ud: tuple[np.ndarray, int],
                       systems: PolytopicSystem, D, Wv: np.ndarray | None):
     """Exact min over vertices, systems, rows of K_C - H_C(A_i v + B_i u) - h_W - |H_C| D.
@@ -281,8 +288,7 @@ def _invariance_slack(P: _ExactPolytope, keys: list, Ud: tuple[np.ndarray, int],
     Returns (min slack as a Fraction, all slacks >= 0). ``Ud`` holds the inputs, one
     column per vertex, as a dyadic array.
     """
-    Nm = np.array([k[:3] for k in keys], dtype=object).T
-    dv = np.array([k[3] for k in keys], dtype=object)
+    Nm, dv = _numerators_denominators(keys)
     U_int, c = Ud
     H, K, e = P.H, P.K, P.e
     absH = np.abs(H)
@@ -344,6 +350,112 @@ def _share_float_images(listed: np.ndarray, match: list, missing: set):
     return match, len(matched) - len(set(matched)), missing
 
 
+def _checked_inputs(inputs, count: int, m: int) -> np.ndarray:
+    """The certificate's inputs u_j as a finite (count, m) float array (else ValueError)."""
+    try:
+        inputs = np.asarray(inputs, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"inputs must be an array of numbers, got {inputs!r}") from err
+    if inputs.shape != (count, m):
+        raise ValueError(f"inputs must have shape ({count}, {m}) (one input per "
+                         f"listed vertex of C), got {inputs.shape}")
+    if not np.isfinite(inputs).all():
+        raise ValueError("inputs must be finite (a vertex without an input has no "
+                         "certificate to recheck)")
+    return inputs
+
+
+def _unmatched_and_merged(match: list) -> tuple[int, int]:
+    """Step 1's tally: listed vertices with no exact vertex, and repeats of a matched one."""
+    unmatched = sum(k is None for k in match)
+    matched = [k for k in match if k is not None]
+    return unmatched, len(matched) - len(set(matched))
+
+
+def _listing_notes(unmatched: int, merged: int) -> list[str]:
+    """Step 1's differences between the listed and the exact vertices, in words."""
+    notes = []
+    if unmatched:
+        notes.append(f"{unmatched} listed vertices match no exact vertex")
+    if merged:
+        notes.append(f"{merged} listed vertices merge into others")
+    return notes
+
+
+def _pair_with_closure(listed: np.ndarray, match: list, merged: int, exact: set):
+    """Step 2's comparison of the matched vertices with vert(C) (the closure ``exact``).
+
+    Returns the match (repeated listed points shared among exact vertices of one float
+    image, :func:`_share_float_images`), how many listed points still merge, and the
+    exact vertices no listed point matches.
+    """
+    missing = exact - {k for k in match if k is not None}
+    if merged and missing:
+        # Distinct exact vertices closer than a float's rounding (C can have edges of
+        # ~1e-16, between nearly coincident rows) have one float image: each of its
+        # listed copies stands for one of them, as the float enumeration listed them.
+        match, merged, missing = _share_float_images(listed, match, missing)
+    return match, merged, missing
+
+
+def _vertex_inputs(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
+                   keys: list, match: list, inputs: np.ndarray) -> np.ndarray:
+    """Step 3's input per exact vertex: its listed vertex's u_j, else the float vertex LP's.
+
+    Row j is for ``keys[j]``; of several listed vertices matching one exact vertex the
+    first gives its input; NaN where the float LP has none.
+    """
+    by_key = {}
+    for k, u in zip(match, inputs):
+        if k is not None and k not in by_key:
+            by_key[k] = u
+    U_in = np.full((len(keys), inputs.shape[1]), np.nan)
+    lost = [j for j, k in enumerate(keys) if k not in by_key]
+    for j, k in enumerate(keys):
+        if k in by_key:
+            U_in[j] = by_key[k]
+    if lost:
+        U_in[lost] = _float_inputs(C, model, U, W, np.array([_float_point(keys[j])
+                                                               for j in lost]))
+    return U_in
+
+
+def _inputs_into_U(U_in: np.ndarray, U: Polytope) -> tuple[int, int]:
+    """Step 3's u in U exactly: each row of ``U_in`` kept, pulled into U or set to U's centre.
+
+    In place: an input outside U is pulled into it (:func:`_pull_into_U`); one that is
+    not finite or cannot be pulled becomes the centre of U's vertices. Returns (inputs
+    pulled into U, vertices left without an input in U).
+    """
+    (UA, Ub), _ = _common(_dyadic(U.A), _dyadic(U.b))
+    centre = np.mean(np.asarray(U.vertices, dtype=float), axis=0)
+    pulled, no_input = 0, 0
+    for j in range(len(U_in)):
+        u = U_in[j]
+        if not np.all(np.isfinite(u)):
+            no_input += 1
+            U_in[j] = centre
+            continue
+        Vd, ev = _dyadic(u)
+        if np.all(UA @ Vd <= Ub * (1 << ev)):
+            continue
+        pulled += 1
+        v = _pull_into_U(u, UA, Ub, centre)
+        if v is None:
+            no_input += 1
+            U_in[j] = centre
+        else:
+            U_in[j] = v
+    return pulled, no_input
+
+
+def _vertices_in(X: Polytope, keys: list) -> bool:
+    """Whether every exact vertex N / d satisfies X's rows exactly (X.A N <= X.b d)."""
+    (XA, Xb), _ = _common(_dyadic(X.A), _dyadic(X.b))
+    Nm, dv = _numerators_denominators(keys)
+    return bool(np.all(XA @ Nm <= Xb.reshape(-1, 1) * dv[None, :]))
+
+
 def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
                       inputs: np.ndarray, X: Polytope | None = None,
                       cover: PolytopicSystem | None = None,
@@ -383,84 +495,32 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
     t0 = time.perf_counter()
     P = _ExactPolytope(C)
     listed = np.asarray(C.vertices, dtype=float)
-    m = U.dim
-    try:
-        inputs = np.asarray(inputs, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"inputs must be an array of numbers, got {inputs!r}") from err
-    if inputs.shape != (len(listed), m):
-        raise ValueError(f"inputs must have shape ({len(listed)}, {m}) (one input per "
-                         f"listed vertex of C), got {inputs.shape}")
-    if not np.isfinite(inputs).all():
-        raise ValueError("inputs must be finite (a vertex without an input has no "
-                         "certificate to recheck)")
-    reasons = []
-    # 1. listed -> exact vertex.
+    inputs = _checked_inputs(inputs, len(listed), U.dim)
+    # 1. Vertices: the exact vertex nearest each listed one.
     match = [P.vertex_near(x, active) for x in listed]
-    unmatched = sum(k is None for k in match)
+    unmatched, merged = _unmatched_and_merged(match)
+    # 2. Completeness: vert(C) is the closure of one exact vertex under adjacency pivots.
     matched = [k for k in match if k is not None]
-    merged = len(matched) - len(set(matched))
-    if unmatched:
-        reasons.append(f"{unmatched} listed vertices match no exact vertex")
-    if merged:
-        reasons.append(f"{merged} listed vertices merge into others")
-    # 2. closure under adjacency pivots.
     exact = _closure(P, matched[0]) if matched else None
     if exact is None:
         return ExactCertificate(False, -np.inf, 0, time.perf_counter() - t0, len(listed),
                                 False, unmatched, merged,
                                 reason="no vertex matched or C is unbounded",
-                                notes="; ".join(reasons))
-    missing = exact - set(matched)
-    if merged and missing:
-        # Distinct exact vertices closer than a float's rounding (C can have edges of
-        # ~1e-16, between nearly coincident rows) have one float image: each of its
-        # listed copies stands for one of them, as the float enumeration listed them.
-        match, merged, missing = _share_float_images(listed, match, missing)
-        reasons = [r for r in reasons if "merge into others" not in r]
-        if merged:
-            reasons.append(f"{merged} listed vertices merge into others")
-        matched = [k for k in match if k is not None]
-    stray = set(matched) - exact  # impossible for exact vertices; kept as a guard
+                                notes="; ".join(_listing_notes(unmatched, merged)))
+    match, merged, missing = _pair_with_closure(listed, match, merged, exact)
+    # Impossible for exact vertices (each is in the closure); kept as a guard.
+    stray = {k for k in match if k is not None} - exact
+    reasons = _listing_notes(unmatched, merged)
     if missing:
         reasons.append(f"{len(missing)} exact vertices are not listed")
-    # 3. inputs: the listed vertex's, or the float LP's for a vertex the list misses.
-    by_key = {}
-    for k, u in zip(match, inputs):
-        if k is not None and k not in by_key:
-            by_key[k] = u
+    # 3. Invariance (12): an input in U exactly per exact vertex, then every successor.
     keys = sorted(exact)
-    U_in = np.full((len(keys), inputs.shape[1]), np.nan)
-    lost = [j for j, k in enumerate(keys) if k not in by_key]
-    for j, k in enumerate(keys):
-        if k in by_key:
-            U_in[j] = by_key[k]
-    if lost:
-        U_in[lost] = _float_inputs(C, model, U, W, np.array([_float_point(keys[j])
-                                                               for j in lost]))
-    (UA, Ub), _ = _common(_dyadic(U.A), _dyadic(U.b))
-    centre = np.mean(np.asarray(U.vertices, dtype=float), axis=0)
-    pulled, no_input = 0, 0
-    for j in range(len(keys)):
-        u = U_in[j]
-        if not np.all(np.isfinite(u)):
-            no_input += 1
-            U_in[j] = centre
-            continue
-        Vd, ev = _dyadic(u)
-        if np.all(UA @ Vd <= Ub * (1 << ev)):
-            continue
-        pulled += 1
-        v = _pull_into_U(u, UA, Ub, centre)
-        if v is None:
-            no_input += 1
-            U_in[j] = centre
-        else:
-            U_in[j] = v
+    U_in = _vertex_inputs(C, model, U, W, keys, match, inputs)
+    pulled, no_input = _inputs_into_U(U_in, U)
     if pulled:
         reasons.append(f"{pulled} inputs are outside U (pulled into U)")
     proof = []
-    if stray:  # cannot happen: a matched point is an exact vertex, hence in the closure
+    if stray:
         proof.append(f"{len(stray)} matched points are outside the closure")
     if no_input:
         proof.append(f"{no_input} vertices have no input in U")
@@ -471,10 +531,7 @@ def exact_certificate(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope
         proof.append("some successor leaves C")
     in_X = None
     if X is not None:
-        (XA, Xb), _ = _common(_dyadic(X.A), _dyadic(X.b))
-        Nm = np.array([k[:3] for k in keys], dtype=object).T
-        dv = np.array([k[3] for k in keys], dtype=object)
-        in_X = bool(np.all(XA @ Nm <= Xb.reshape(-1, 1) * dv[None, :]))
+        in_X = _vertices_in(X, keys)
         if not in_X:
             proof.append("C is not inside X")
     cover_holds = cover_low = None
