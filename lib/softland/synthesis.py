@@ -442,6 +442,65 @@ def _rel_min_eig(M: np.ndarray) -> np.ndarray:
     return ev[..., 0] / np.maximum(np.max(np.abs(ev), axis=-1), 1e-300)
 
 
+def _hint_bracket(g, alpha_hint: float, lo: float, hi: float, r: float):
+    """The points hint +- r, extended by r while the best is an end: (grid, values, best).
+
+    ``g`` is log det Y of (10) at an alpha (memoized); the points stay in [lo, hi].
+    """
+    pts = [max(lo, alpha_hint - r), alpha_hint, min(hi, alpha_hint + r)]
+    # Walk outward while the best point is an end of the bracket (and not a bound).
+    while True:
+        best = int(np.argmax([g(a) for a in pts]))
+        if best == 0 and pts[0] > lo and math.isfinite(g(pts[0])):
+            pts.insert(0, max(lo, pts[0] - r))
+        elif best == len(pts) - 1 and pts[-1] < hi and math.isfinite(g(pts[-1])):
+            pts.append(min(hi, pts[-1] + r))
+        else:
+            break
+    return np.array(pts), [g(a) for a in pts], best
+
+
+def _grid_bracket(g, lo: float, hi: float, count: int):
+    """log det Y of (10) on ``count`` equispaced alphas in [lo, hi]: (grid, values, best)."""
+    grid = np.linspace(lo, hi, count)
+    # Middle first: the first solve, with every LMI, then leaves the small working set
+    # of a typical alpha (near alpha = lo most LMIs are active). Same values either way.
+    for a in sorted(grid, key=lambda a: abs(a - 0.5 * (lo + hi))):
+        g(float(a))
+    values = [g(float(a)) for a in grid]
+    return grid, values, int(np.argmax(values))
+
+
+def _golden_section(g, a: float, b: float, alpha_tol: float) -> None:
+    """Golden-section search for the maximum of log det Y on [a, b], to width alpha_tol.
+
+    log det Y is taken unimodal on the bracket; the evaluations land in ``g``'s memo.
+    """
+    invphi = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - invphi * (b - a), a + invphi * (b - a)
+    while b - a > alpha_tol:
+        if g(c) >= g(d):
+            b, d = d, c
+            c = b - invphi * (b - a)
+        else:
+            a, c = c, d
+            d = a + invphi * (b - a)
+
+
+def _best_design(cache: dict, prob: Problem10, t0: float) -> EllipsoidalDesign:
+    """W* = Y^-1, P* = X^-1, F* = Z X^-1 at the best solved alpha, with the curve."""
+    alpha_star = max(cache, key=lambda k: cache[k][0])
+    value, sol, _ = cache[alpha_star]
+    Xs, Ys, Zs, cert = sol  # only certified solutions enter the cache as finite values
+    P, W = np.linalg.inv(Xs), np.linalg.inv(Ys)
+    curve = [{"alpha": k, "logdet_Y": v[0] if math.isfinite(v[0]) else None, "status": v[2]}
+             for k, v in sorted(cache.items())]
+    return EllipsoidalDesign(
+        alpha=alpha_star, W=0.5 * (W + W.T), P=0.5 * (P + P.T), F=Zs @ P, logdet_Y=value,
+        certificate=cert, alpha_curve=curve, solves=len(cache),
+        seconds=time.perf_counter() - t0, working=prob.active(alpha_star)[0])
+
+
 def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
                   tol: Tolerances = DEFAULT, alpha_hint: float | None = None,
                   working_hint=None, template: Template10 | None = None,
@@ -502,47 +561,14 @@ def design_weight(systems: PolytopicSystem, X: Polytope, U: Polytope,
     lo, hi = tol.alpha_bounds
     grid, values, best = None, None, -1
     if alpha_hint is not None:
-        r = tol.alpha_hint_radius
-        pts = [max(lo, alpha_hint - r), alpha_hint, min(hi, alpha_hint + r)]
-        # Walk outward while the best point is an end of the bracket (and not a bound).
-        while True:
-            best = int(np.argmax([g(a) for a in pts]))
-            if best == 0 and pts[0] > lo and math.isfinite(g(pts[0])):
-                pts.insert(0, max(lo, pts[0] - r))
-            elif best == len(pts) - 1 and pts[-1] < hi and math.isfinite(g(pts[-1])):
-                pts.append(min(hi, pts[-1] + r))
-            else:
-                break
-        grid, values = np.array(pts), [g(a) for a in pts]
+        grid, values, best = _hint_bracket(g, alpha_hint, lo, hi, tol.alpha_hint_radius)
     if grid is None or not 0 < best < len(grid) - 1 or not math.isfinite(values[best]):
-        grid = np.linspace(lo, hi, tol.alpha_grid)
-        # Middle first: the first solve, with every LMI, then leaves the small working set
-        # of a typical alpha (near alpha = lo most LMIs are active). Same values either way.
-        for a in sorted(grid, key=lambda a: abs(a - 0.5 * (lo + hi))):
-            g(float(a))
-        values = [g(float(a)) for a in grid]
-        best = int(np.argmax(values))
+        grid, values, best = _grid_bracket(g, lo, hi, tol.alpha_grid)
     if not math.isfinite(values[best]):
         raise InfeasibleDesignError(
             f"problem (10) is infeasible (or failed) for every alpha on the grid {grid.round(3)}; "
             "the constraints X and U leave no room for an invariant ellipsoid")
-    a, b = float(grid[max(best - 1, 0)]), float(grid[min(best + 1, len(grid) - 1)])
-    invphi = (math.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - invphi * (b - a), a + invphi * (b - a)
-    while b - a > tol.alpha_tol:
-        if g(c) >= g(d):
-            b, d = d, c
-            c = b - invphi * (b - a)
-        else:
-            a, c = c, d
-            d = a + invphi * (b - a)
-    alpha_star = max(cache, key=lambda k: cache[k][0])
-    value, sol, _ = cache[alpha_star]
-    Xs, Ys, Zs, cert = sol  # only certified solutions enter the cache as finite values
-    P, W = np.linalg.inv(Xs), np.linalg.inv(Ys)
-    curve = [{"alpha": k, "logdet_Y": v[0] if math.isfinite(v[0]) else None, "status": v[2]}
-             for k, v in sorted(cache.items())]
-    return EllipsoidalDesign(
-        alpha=alpha_star, W=0.5 * (W + W.T), P=0.5 * (P + P.T), F=Zs @ P, logdet_Y=value,
-        certificate=cert, alpha_curve=curve, solves=len(cache),
-        seconds=time.perf_counter() - t0, working=prob.active(alpha_star)[0])
+    # Bracket the best point by its neighbours and refine.
+    _golden_section(g, float(grid[max(best - 1, 0)]), float(grid[min(best + 1, len(grid) - 1)]),
+                    tol.alpha_tol)
+    return _best_design(cache, prob, t0)
