@@ -30,7 +30,11 @@ class GeometryError(RuntimeError):
     """A polyhedral computation failed its own consistency check."""
 
 
-def _normalize(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def normalize_rows(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``A x <= b`` scaled to unit Euclidean norm, as :class:`Polytope` keeps them.
+
+    The set is unchanged; a zero row of ``A`` is a ValueError (it has no direction).
+    """
     norms = np.linalg.norm(A, axis=1)
     if np.any(norms == 0.0):
         raise ValueError("an inequality row of A is zero")
@@ -262,10 +266,10 @@ class Polytope:
         Bounded sets go through Qhull (:func:`intersect_halfspaces`); an unbounded set
         (``bounded=False``) keeps no vertices and is made irredundant by cdd's LPs.
         """
-        A, b = _normalize(np.atleast_2d(np.asarray(A, dtype=float)),
+        A, b = normalize_rows(np.atleast_2d(np.asarray(A, dtype=float)),
                           np.asarray(b, dtype=float).reshape(-1))
         if not bounded:
-            return cls(*_normalize(*irredundant(A, b)))
+            return cls(*normalize_rows(*irredundant(A, b)))
         V, rows = intersect_halfspaces(A, b, tol)
         return cls(A[rows], b[rows], distinct_points(V, tol))
 

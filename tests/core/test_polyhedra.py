@@ -14,7 +14,13 @@ from hypothesis.extra import numpy as hnp
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
-from softland.polyhedra import GeometryError, Polytope, distinct_rows, vertices_of
+from softland.polyhedra import (
+    GeometryError,
+    Polytope,
+    distinct_rows,
+    normalize_rows,
+    vertices_of,
+)
 from softland.tolerances import DEFAULT
 
 # Coordinates of the random clouds are in [-1, 1]; Qhull's equations are accurate to
@@ -308,6 +314,15 @@ def test_unnormalized_rows_are_normalized(r, c):
     corners = c + r * np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=float)
     assert _same_point_sets(poly.vertices, corners, TOL * (1 + np.abs(corners).max()))
 
+
+
+def test_normalize_rows_scales_each_row_and_refuses_a_zero_row():
+    # Rows of norm 5 and 2 (exact in float): each row and its bound divided by its norm.
+    A, b = normalize_rows(np.array([[3.0, 4.0], [0.0, -2.0]]), np.array([5.0, 1.0]))
+    np.testing.assert_array_equal(A, [[0.6, 0.8], [0.0, -1.0]])
+    np.testing.assert_array_equal(b, [1.0, 0.5])
+    with pytest.raises(ValueError, match="row of A is zero"):
+        normalize_rows(np.array([[1.0, 0.0], [0.0, 0.0]]), np.ones(2))
 
 # --------------------------------------------------------------------------- failures
 

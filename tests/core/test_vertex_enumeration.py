@@ -25,10 +25,10 @@ from softland import (
     algorithm2,
     certify,
     enumerate_vertices,
+    exact_certificate,
     reduce_cover,
 )
-from softland.exact import ACTIVE, _closure, _ExactPolytope
-from softland.polyhedra import GeometryError, _normalize, intersect_halfspaces
+from softland.polyhedra import GeometryError, intersect_halfspaces, normalize_rows
 from softland.rounding import validate_input_set
 
 
@@ -89,7 +89,7 @@ PYRAMID = (np.array([[0, 0, -1], [2, 0, 1], [-2, 0, 1], [0, 2, 1], [0, -2, 1],
 def test_qhull_merges_the_vertices_of_a_tiny_facet_and_the_enumeration_finds_them():
     """The cut corner's 3 vertices lie 1.4e-14 apart; Qhull lists one of them."""
     A, b = cube_with_cut_corner(1e-14)
-    V, _ = intersect_halfspaces(*_normalize(A, b), DEFAULT)
+    V, _ = intersect_halfspaces(*normalize_rows(A, b), DEFAULT)
     enum = enumerate_vertices(A, b)
     assert as_fractions(enum) == brute_force_vertices(A, b)
     assert len(enum.exact) == 10 and len(V) == 8  # Qhull's list is 2 short
@@ -122,14 +122,28 @@ def test_the_pyramid_apex_is_one_degenerate_vertex():
     assert (0, 0, 1, 1) in enum.exact  # the apex (0, 0, 1) exactly
 
 
+def recheck(A, b, listed):
+    """softland.exact's recheck of {A x <= b} listing ``listed``, for x+ = x / 2."""
+    model = ReducedModel.exact(PolytopicSystem(np.array([0.5 * np.eye(3)]),
+                                               np.zeros((1, 3, 1))))
+    U = Polytope(np.array([[1.0], [-1.0]]), np.ones(2), np.array([[-1.0], [1.0]]))
+    return exact_certificate(Polytope(A, b, listed), model, U, None,
+                             np.zeros((len(listed), 1)))
+
+
 def test_a_generic_3d_set_agrees_with_the_definition_and_with_softland_exact():
     A, b = generic_3d_set(24, 3)
     enum = enumerate_vertices(A, b)
     ref = brute_force_vertices(A, b)
     assert as_fractions(enum) == ref and len(ref) > 20
-    P = _ExactPolytope(Polytope(A, b))
-    closure = _closure(P, P.vertex_near(enum.vertices[0], ACTIVE))
-    assert {tuple(Fraction(N, k[-1]) for N in k[:-1]) for k in closure} == ref
+    # softland.exact's pivots from one vertex reach as many vertices as the definition...
+    one = recheck(A, b, enum.vertices[:1])
+    assert one.vertices == len(ref) and one.missing_vertices == len(ref) - 1
+    # ... and the same ones: each listed float matches a distinct exact vertex (a point of
+    # the set with three independent active rows, so one of ref) and the pivots' closure
+    # is exactly the matched set.
+    full = recheck(A, b, enum.vertices)
+    assert full.listed_complete and full.vertices == len(ref)
 
 
 # -- the 2-D tutorial plant of notebooks/00_your_plant.py ----------------------------------
@@ -173,8 +187,8 @@ def test_the_certificate_fails_on_a_set_that_is_not_invariant(tutorial):
 def test_the_certificate_lists_qhulls_gaps_apart_from_its_verdict():
     """C = the cut cube carrying Qhull's 8-vertex list; x+ = x / 2 keeps it invariant."""
     A, b = cube_with_cut_corner(1e-14)
-    V, _ = intersect_halfspaces(*_normalize(A, b), DEFAULT)
-    An, bn = _normalize(A, b)
+    V, _ = intersect_halfspaces(*normalize_rows(A, b), DEFAULT)
+    An, bn = normalize_rows(A, b)
     C = Polytope(An, bn, V)
     model = ReducedModel.exact(PolytopicSystem(np.array([0.5 * np.eye(3)]),
                                                np.zeros((1, 3, 1))))
