@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 from softland.exact import exact_certificate
-from softland.invariance import certify
+from softland.invariance import ReducedModel, certify
 from softland.polyhedra import Polytope
 from softland.study import paths
 from softland.study.design import load_design
+from softland.systems import PolytopicSystem
+from softland.vertex_enumeration import enumerate_vertices
 
 
 @pytest.fixture(scope="module")
@@ -60,16 +62,32 @@ def test_design_json_records_the_recheck(committed):
 
 
 def test_exact_vertices_with_one_float_image_are_each_listed_once():
-    """Two exact vertices 1e-20 apart round to the same floats: the float enumeration lists
-    that point twice, once for each; the recheck pairs the copies with both vertices
-    instead of calling one copy merged and one vertex missing. A third copy stays merged."""
-    from softland.exact import _share_float_images
+    """The cube [-1, 1]^3 cut by x + y - 2 z <= 1e-20: the cut passes 1e-20 from the
+    corners (1, 1, 1) and (-1, -1, -1), so edges of ~1e-20 end there and 2, resp. 3,
+    exact vertices round to the same floats. The float enumeration lists each such point
+    once per exact vertex; the recheck pairs the copies with the vertices instead of
+    calling a copy merged and a vertex missing. A further copy stays merged, and a copy
+    is not paired with a missing vertex of another float image."""
+    A = np.vstack([np.eye(3), -np.eye(3), [[1.0, 1.0, -2.0]]])
+    b = np.r_[np.ones(6), 1e-20]
+    V = enumerate_vertices(A, b).vertices
+    assert len(V) == 10 and len({tuple(v) for v in V.tolist()}) == 7
+    model = ReducedModel.exact(PolytopicSystem(np.array([0.5 * np.eye(3)]),
+                                               np.zeros((1, 3, 1))))
+    U = Polytope(np.array([[1.0], [-1.0]]), np.ones(2), np.array([[-1.0], [1.0]]))
 
-    k1, k2 = (1, 2, 3, 1), (10**20 + 1, 2 * 10**20, 3 * 10**20, 10**20)
-    listed = np.array([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]])
-    match, merged, missing = _share_float_images(listed, [k1, k1], {k2})
-    assert sorted(match) == sorted([k1, k2]) and merged == 0 and missing == set()
-    far = (2, 2, 3, 1)  # a missing vertex with another float image is not taken
-    match, merged, missing = _share_float_images(np.vstack([listed, listed[:1]]),
-                                                 [k1, k1, k1], {k2, far})
-    assert merged == 1 and missing == {far}
+    def recheck(listed):
+        return exact_certificate(Polytope(A, b, listed), model, U, None,
+                                 np.zeros((len(listed), 1)))
+
+    every = recheck(V)
+    assert every.listed_complete and every.vertices == 10
+    assert every.merged_listed == 0 and every.missing_vertices == 0
+    corner = next(i for i, v in enumerate(V.tolist()) if v == [1.0, 1.0, 1.0])
+    extra = recheck(np.vstack([V, V[corner]]))  # a third copy of (1, 1, 1)
+    assert extra.merged_listed == 1 and extra.missing_vertices == 0
+    assert extra.notes == "1 listed vertices merge into others"
+    # A vertex of its own float image, (1, -1, -5e-21), left out: the copy does not take it.
+    far = next(i for i, v in enumerate(V.tolist()) if v[:2] == [1.0, -1.0] and v[2] < 0)
+    apart = recheck(np.vstack([np.delete(V, far, axis=0), V[corner]]))
+    assert apart.merged_listed == 1 and apart.missing_vertices == 1
