@@ -163,7 +163,10 @@ def full_and_reduced(plant, cover, U0, design0):
     """Problem (10) at alpha* with every LMI (10b) handed to Clarabel, and with the
     working set that the line search ended with."""
     full = Problem10(cover, plant.X, U0)
-    value_full, sol_full, _ = full._solve_working(design0.alpha)  # all 44 LMIs
+    # A first solve hands Clarabel every LMI (10b) and (10d) (all 44 systems).
+    assert full.working == tuple(range(len(cover)))
+    assert full.rows == tuple(range(len(U0.b)))
+    value_full, sol_full, _ = full.solve(design0.alpha)
     reduced = Problem10(cover, plant.X, U0, working=design0.working)
     value_red, sol_red, _ = reduced.solve(design0.alpha)
     return (value_full, sol_full), (value_red, sol_red), reduced
