@@ -113,7 +113,7 @@ print(np.c_[case.X.A, case.X.b].round(4))
 # %%
 validate_input_set(case.Q, tol)
 cover = polytopic_cover(case, tol)
-samples = sample_parameters(case, np.random.default_rng(case.seed), 200)
+samples = sample_parameters(case, np.random.default_rng(case.monte_carlo.seed), 200)
 corners = corner_models(case)
 inside_corners = [cover.contains_model(A, B, tol) for A, B in zip(corners.A, corners.B)]
 inside_samples = [cover.contains_model(*discrete_model(case, *p), tol) for p in samples]
@@ -177,8 +177,8 @@ plt.show()
 
 # %%
 designed, naive = alg1.rule, RoundingRule(case.Q, np.eye(case.Q.shape[1]))
-box = np.random.default_rng(case.seed).uniform(alg1.U.vertices.min(0), alg1.U.vertices.max(0),
-                                               (40, 2))
+box = np.random.default_rng(case.monte_carlo.seed).uniform(alg1.U.vertices.min(0),
+                                                           alg1.U.vertices.max(0), (40, 2))
 u = box[alg1.U.contains(box)][:8]
 q_d, q_n = designed(u), naive(u)
 w_d = designed.error(u)

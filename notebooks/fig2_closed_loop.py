@@ -92,8 +92,9 @@ print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atl
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 TRIAL_STEPS = 30  # steps of the one trial simulated below (15 s at the baseline's dt)
 SHOWN_STEPS = 8  # of which these are written out, from the first unsaturated request
-print(f"{case.trials} trials per (rule, tuning), seed {case.seed}, horizon N = {case.horizon}, "
-      f"starts in y0 in {case.start_positions} m; tunings (diagonal state weight on "
+print(f"{case.monte_carlo.trials} trials per (rule, tuning), seed {case.monte_carlo.seed}, "
+      f"horizon N = {case.horizon}, "
+      f"starts in y0 in {case.monte_carlo.start_positions} m; tunings (diagonal state weight on "
       "[y, y', x_q], diagonal input weight on [u_e, u_a]):",
       {k: {"state": t.Q, "input": t.R} for k, t in tunings(case).items()})
 
@@ -203,8 +204,9 @@ print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices"
 # %%
 A_nom, B_nom = nominal_model(case)
 mpc = QuantizedMPC(A_nom, B_nom, case.X, alg1.U, C_xu, tunings(case)["slow"])
-x = initial_states(case, rci.C, np.random.default_rng(case.seed), case.trials)[0]
-p = sample_parameters(case, np.random.default_rng([case.seed, 0]), 1)[0]
+x = initial_states(case, rci.C, np.random.default_rng(case.monte_carlo.seed),
+                   case.monte_carlo.trials)[0]
+p = sample_parameters(case, np.random.default_rng([case.monte_carlo.seed, 0]), 1)[0]
 A_true, B_true = discrete_model(case, *p)
 print("true (m, b, k_a, k_e) =", np.round(p, 3).tolist())
 print(" k | x = (y, y', x_q)           | u0              | q            | w               "
@@ -246,7 +248,7 @@ design = design_for(case, tol, paths.DESIGN)
 # The realization the atlas scored the case with: parameters fixed per trial, or redrawn
 # every step (`chosen.time_varying`; the baseline's Fig. 2 has them fixed).
 runs = run(design, case, time_varying=chosen.time_varying)
-rows = [r.to_json() for r in summarize(runs, case.visible_violation, case.X)]
+rows = [r.to_json() for r in summarize(runs, case.judging.visible_violation, case.X)]
 print("rule      tuning | violated X (ran away; edge: worst m, m/s) | left C | fallback | "
       "corrected | landed  | mean time [s]")
 # A distance "-": no shift of that coordinate alone re-enters X from the crossings' states.

@@ -30,9 +30,10 @@
 # > $u_e$ depending on the requested input $u_a$ to the pneumatic actuator.
 #
 # The paper does not say which trial it shows. For every case, the baseline's too, the
-# ledger's `fig3_rule` chooses it from the stored trials (`median_flip_fast`: the designed
-# rule's fast-tuning trial with the median sign-flip fraction, the lower median for an even
-# count, then the lowest index; `softland.study.trial_picks.median_flip_trial`): a typical trial,
+# Fig. 3 reading (`softland.study.readings.READINGS`) chooses it from the stored trials
+# (`softland.study.trial_picks.fig3_pick`: the designed rule's fast-tuning trial with the
+# median sign-flip fraction, the lower median for an even count, then the lowest index;
+# `softland.study.trial_picks.median_flip_trial`): a typical trial,
 # not the one that looks most like the paper's. This notebook re-simulates that
 # trial from its seed, exactly as the Monte Carlo does, and checks it against the trial
 # the pipeline stored.
@@ -64,7 +65,7 @@ chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.C
 case, paths = chosen.study, chosen.paths  # the ledger; the case's files
 tol = DEFAULT
 stored_runs = load_trajectories(paths.TRAJECTORIES)  # every trial the pipeline stored
-rule, tuning, trial = chosen.fig3_trial(stored_runs)  # the ledger's fig3_rule, on these trials
+rule, tuning, trial = chosen.fig3_trial(stored_runs)  # the Fig. 3 reading, on these trials
 print(f"case {chosen.name!r}" + (f" (atlas row {chosen.atlas_id})" if chosen.atlas_id else "")
       + f": data in {paths.DATA}, figures in {paths.FIGURES}")
 print(f"Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning "
@@ -82,9 +83,11 @@ print(f"Fig. 3 shows trial {trial} of the {rule} rule with the {tuning} tuning "
 design = design_for(case, tol, paths.DESIGN)
 mpc = QuantizedMPC(*nominal_model(case), case.X, design.U, design.C_xu, tunings(case)[tuning])
 rr = RoundingRule(design.Q, rule_weight(design, rule))
-x0 = initial_states(case, design.C, np.random.default_rng(case.seed), case.trials)[trial]
+x0 = initial_states(case, design.C, np.random.default_rng(case.monte_carlo.seed),
+                    case.monte_carlo.trials)[trial]
 traj = simulate_vehicle(controller(case, mpc, rr), case, case.X, design.C, x0,
-                        np.random.default_rng([case.seed, trial]), case.max_steps,
+                        np.random.default_rng([case.monte_carlo.seed, trial]),
+                        case.monte_carlo.max_steps,
                         time_varying=chosen.time_varying)
 print(f"x0 = {np.round(x0, 3).tolist()}, true (m, b, k_a, k_e) at the first step = "
       f"{np.round(traj.params[0], 3).tolist()}")
@@ -128,7 +131,7 @@ print(f"q_e of opposite sign to u_e != 0 in {sign_flips(traj.u, traj.q):.1%} of 
 # $u_a$ beyond conv(Q) (the table above shows such steps), where every rounding error is
 # large.
 # The slow tuning's trials show no sign flips at the baseline; flips, where they occur,
-# come with the fast tuning, which is why `fig3_rule` draws from it.
+# come with the fast tuning, which is why the Fig. 3 reading draws from it.
 
 # %%
 stored = stored_runs[(rule, tuning)][trial]

@@ -409,7 +409,8 @@ def agreement_states(design, vehicle):
         x0s = initial_states(case, design.C, np.random.default_rng(5), 20)
         ctrl = controller(case, mpc, rule)
         out[t] = np.vstack([simulate_vehicle(ctrl, case, case.X, design.C, x0,
-                                             np.random.default_rng([5, i]), case.max_steps,
+                                             np.random.default_rng([5, i]),
+                                             case.monte_carlo.max_steps,
                                              warm_start=True).x[:-1]
                             for i, x0 in enumerate(x0s)])
     rng = np.random.default_rng(6)

@@ -20,9 +20,8 @@ from softland.study.trials import RunSummary
 
 
 def test_the_baseline_point_is_the_ledger():
-    a, b = atlas.configure(atlas.BASELINE), CaseStudy()
-    assert {f.name for f in dataclasses.fields(b) if getattr(a, f.name) != getattr(b, f.name)} \
-        == set()
+    a, b = atlas.configure(atlas.BASELINE).parameters(), CaseStudy().parameters()
+    assert {name for name in b if a[name] != b[name]} == set()
 
 
 @pytest.mark.parametrize("dim", atlas.DIMENSIONS, ids=lambda d: d.name)
@@ -70,8 +69,8 @@ def test_named_rows_change_only_what_their_label_says(row_id, over, why):
         assert atlas.configure(over).gamma_max == float(re.search(
             r"gamma_max (?:= |stays )?([0-9.]+)", row_id + " " + why).group(1))
     case = atlas.configure(over)
-    changed = {f.name for f in dataclasses.fields(CaseStudy)
-               if getattr(case, f.name) != getattr(CaseStudy(), f.name)}
+    ours, ledger_values = case.parameters(), CaseStudy().parameters()
+    changed = {name for name, value in ours.items() if value != ledger_values[name]}
     assert row_id in NAMED_CHANGES, f"named row {row_id!r} has no entry in NAMED_CHANGES"
     assert changed == NAMED_CHANGES[row_id]
     if row_id.startswith("sweep: intervals x"):  # each half-width scaled around its centre
@@ -714,11 +713,12 @@ def test_the_atlas_baseline_row_is_the_figures_pipelines_monte_carlo():
     from softland.study.montecarlo import run
 
     row = next(r for r in _committed_rows() if r["id"] == "baseline")
-    case = dataclasses.replace(CaseStudy(), trials=atlas.TRIALS)
+    case = dataclasses.replace(CaseStudy(), monte_carlo=dataclasses.replace(
+        CaseStudy().monte_carlo, trials=atlas.TRIALS))
     runs = run(load_design(paths.DESIGN), case)
     for r in row["runs"]:
         ours = RunSummary.of(r["controller"], r["tuning"], runs[(r["controller"], r["tuning"])],
-                             case.visible_violation, case.X).to_json()
+                             case.judging.visible_violation, case.X).to_json()
         floats = ("sign_flip_fraction", "max_violation", "worst_position_m",
                   "worst_velocity_m_per_s")
         assert {k: ours[k] for k in r if k not in floats} == \

@@ -73,7 +73,7 @@ def test_baseline_is_the_default_and_keeps_todays_files(tree):
     assert chosen.paths.TRAJECTORIES == paths.DATA / "trajectories.npz"
     assert chosen.paths.figure("fig1") == paths.FIGURES / "fig1.png"
     assert chosen.paths.figure("fig2", "pdf") == paths.FIGURES / "fig2.pdf"
-    # Fig. 3: the ledger's fig3_rule, as for every case.
+    # Fig. 3: the Fig. 3 reading's trial, as for every case.
     runs = {("designed", "fast"): [trial(f, steps=10) for f in (0.4, 0.1, 0.2)]}
     assert chosen.fig3_trial(runs) == ("designed", "fast", 2)
     assert chosen.fig2_limits({}) == ((-55.0, 4.0), (-1.2, 9.0))
@@ -94,7 +94,9 @@ def test_paper_like_from_the_atlas(tree, monkeypatch):
     monkeypatch.setenv(cases.ENV_VAR, "paper_like")
     chosen = cases.selected()
     assert chosen.name == "paper_like" and chosen.atlas_id == "sobol_000"
-    assert chosen.study == dataclasses.replace(atlas.configure(NEAR), trials=atlas.TRIALS)
+    near = atlas.configure(NEAR)
+    assert chosen.study == dataclasses.replace(
+        near, monte_carlo=dataclasses.replace(near.monte_carlo, trials=atlas.TRIALS))
     assert chosen.study.dt == 0.25
     assert chosen.qualifies is True and chosen.values == NEAR
     assert chosen.paths.DATA == tree / "data" / "paper_like"
@@ -116,10 +118,11 @@ def test_paper_like_is_the_case_the_atlas_evaluated(tree):
     chosen = cases.selected("paper_like")
     expected = atlas.configure({k: v for k, v in values.items() if k != "_rci_xq_max"})
     assert chosen.study.rci_xq_max == 1.0 and expected.rci_xq_max == 1.5
-    assert chosen.study == CaseStudy(**{**expected.parameters(), "rci_xq_max": 1.0,
-                                        "trials": atlas.TRIALS})
+    assert chosen.study == dataclasses.replace(
+        expected, rci_xq_max=1.0,
+        monte_carlo=dataclasses.replace(expected.monte_carlo, trials=atlas.TRIALS))
     assert chosen.study.gamma_max == 0.2 and chosen.study.horizon == 12
-    assert chosen.study.max_steps == 1200  # the atlas's 300 s at dt = 0.25 s
+    assert chosen.study.monte_carlo.max_steps == 1200  # the atlas's 300 s at dt = 0.25 s
     assert chosen.atlas_id == "|x_q| <= 1.0"
 
 
@@ -272,29 +275,28 @@ def test_paper_like_fig3_picks_the_designed_fast_median(tree):
     runs = {("designed", "fast"): [trial(f) for f in (0.1, 0.5, 0.3)],
             ("naive", "fast"): [trial(f) for f in (0.9, 0.0, 0.2)],
             ("designed", "slow"): [trial(0.0)] * 3}
-    assert chosen.study.fig3_rule == "median_flip_fast"
     assert chosen.fig3_trial(runs) == ("designed", "fast", 2)
     with pytest.raises(KeyError, match="designed, fast"):
         chosen.fig3_trial({("designed", "slow"): runs[("designed", "slow")]})
 
 
-def test_fig3_rules_reason_is_true_of_the_committed_monte_carlo(case):
-    """The ledger's reason for fig3_rule against the baseline's data: the slow tuning does
+def test_fig3_readings_reason_is_true_of_the_committed_monte_carlo(case):
+    """The Fig. 3 reading's reason against the baseline's data: the slow tuning does
     request u_a outside conv(Q) (728 of its 5,417 steps when this was written; the claim is
     only 'some'), and none of its designed-rule trials flips q_e (montecarlo.json). The
     trials are recomputed from the committed design with the pipeline's seeds (no
     trajectories.npz is committed) and must be the committed ones: same steps and flips."""
     from softland.study import montecarlo
-    from softland.study.case_study import ledger
     from softland.study.design import load_design
+    from softland.study.readings import READINGS
     from softland.study.trials import RunSummary
 
-    reason = {r["name"]: r["reason"] for r in ledger(case)}["fig3_rule"]
+    (reason,) = [r["reason"] for r in READINGS if r["passage"].startswith("Fig. 3: ")]
     design = load_design(paths.DESIGN)
     stored = {(r["controller"], r["tuning"]): r
               for r in json.loads(paths.MONTECARLO.read_text())["runs"]}
     slow = montecarlo.run(design, case, rules=("designed",))[("designed", "slow")]
-    again = RunSummary.of("designed", "slow", slow, case.visible_violation, case.X)
+    again = RunSummary.of("designed", "slow", slow, case.judging.visible_violation, case.X)
     assert again.steps == stored[("designed", "slow")]["steps"]
     assert again.sign_flip_fraction == stored[("designed", "slow")]["sign_flip_fraction"]
     u_a = np.concatenate([t.u for t in slow])[:, 1]  # u = [u_e, u_a]
@@ -329,11 +331,12 @@ def fake_stages(monkeypatch):
 
     def montecarlo_json(design, case):
         calls["montecarlo"].append(case)
-        fixed = {(r, t): [_fake_trajectory(f, -case.start_positions[0])
+        fixed = {(r, t): [_fake_trajectory(f, -case.monte_carlo.start_positions[0])
                           for f in (0.4, 0.1, 0.2, 0.3)]
                  for r in ("designed", "naive") for t in ("fast", "slow")}
-        rows = [{"controller": r, "tuning": t, "trials": case.trials, "violated_X": 0, "left_C": 0,
-                 "reached_target": case.trials} for (r, t) in fixed]
+        rows = [{"controller": r, "tuning": t, "trials": case.monte_carlo.trials,
+                 "violated_X": 0, "left_C": 0,
+                 "reached_target": case.monte_carlo.trials} for (r, t) in fixed]
         return {"runs": rows, "runs_time_varying": rows}, fixed, fixed
 
     def write_recording(path, runs, *planes, selected, worst=None, witness=None):
@@ -359,8 +362,9 @@ def test_pipeline_paper_like_writes_into_its_own_directory(tree, fake_stages, ca
     cli.main(["pipeline", "--case", "paper_like"])
     data = tree / "data" / "paper_like"
     assert [p for p, _ in fake_stages["design"]] == [data / "design.json"]
-    assert fake_stages["montecarlo"] == [dataclasses.replace(atlas.configure(NEAR),
-                                                             trials=atlas.TRIALS)]
+    near = atlas.configure(NEAR)
+    assert fake_stages["montecarlo"] == [dataclasses.replace(
+        near, monte_carlo=dataclasses.replace(near.monte_carlo, trials=atlas.TRIALS))]
     assert fake_stages["recording"] == []  # the recording is the baseline's only
     assert fake_stages["worst_case"] == []  # so is the worst case
     assert (data / "montecarlo.json").exists() and (data / "trajectories.npz").exists()
@@ -460,7 +464,7 @@ def test_fig2_limits_follow_the_starts_and_the_designed_rule_not_a_runaway(tree)
     runaway = np.array([[-40.0, 5.0, 0.0], [-8000.0, 30.0, 0.0]])
     runs = {("designed", "fast"): [_inside(start)], ("naive", "fast"): [_inside(runaway)]}
     (x0, x1), (v0, v1) = case.fig2_limits(runs)
-    assert x0 == pytest.approx(1.1 * min(case.study.start_positions[0], -40.0))
+    assert x0 == pytest.approx(1.1 * min(case.study.monte_carlo.start_positions[0], -40.0))
     assert x1 == 4.0 and v0 == -1.2  # no trial overshoots the target here
     assert v1 == pytest.approx(11.0)  # 10 % above the designed rule's fastest sample
 
@@ -473,7 +477,7 @@ def test_fig2_limits_show_where_a_trial_leaves_X_not_where_it_runs_to(tree):
     landing = np.array([[-40.0, 5.0, 0.0], [0.5, 0.0, 0.0]])
     leaves = np.array([[-40.0, 5.0, 0.0], [6.0, 1.0, 0.0], [19.0, 3.0, 0.0]])
     runs = {("designed", "fast"): [_inside(landing)], ("naive", "fast"): [_inside(leaves, 1)]}
-    far = min(case.study.start_positions[0], -40.0)
+    far = min(case.study.monte_carlo.start_positions[0], -40.0)
     (_, x1), _ = case.fig2_limits(runs)
     assert x1 == pytest.approx(6.0 - 0.05 * far)
     assert x1 < 19.0

@@ -123,7 +123,7 @@ def test_held_steps_are_counted_as_fallback_steps(design, case):
     held = sum(s == "held" for s in tr.status)
     assert tr.status[0] == "held" and held >= 1
     assert tr.fallback_steps == held + sum(s == "fallback" for s in tr.status)
-    (summary,) = summarize({("designed", "fast"): [tr]}, case.visible_violation, case.X)
+    (summary,) = summarize({("designed", "fast"): [tr]}, case.judging.visible_violation, case.X)
     assert summary.fallback_steps == tr.fallback_steps
 
 
@@ -140,7 +140,7 @@ def test_bad_input_is_refused_clearly(design, case):
 
 def test_summary_counts(design, case):
     runs = run(design, case, trials=3)
-    rows = [r.to_json() for r in summarize(runs, case.visible_violation, case.X)]
+    rows = [r.to_json() for r in summarize(runs, case.judging.visible_violation, case.X)]
     assert {(r["controller"], r["tuning"]) for r in rows} == set(runs)
     for r in rows:
         trajs = runs[(r["controller"], r["tuning"])]
@@ -169,7 +169,7 @@ def test_committed_monte_carlo_is_what_the_committed_design_gives(case):
     data = Path(__file__).resolve().parents[2] / "figures/data"
     committed = json.loads((data / "montecarlo.json").read_text())["runs"]
     fresh = [r.to_json() for r in summarize(run(load_design(data / "design.json"), case),
-                                            case.visible_violation, case.X)]
+                                            case.judging.visible_violation, case.X)]
     assert [r.keys() for r in fresh] == [r.keys() for r in committed]
     for f, c in zip(fresh, committed, strict=True):
         for key, value in c.items():  # counts exactly, floats to round-off across machines

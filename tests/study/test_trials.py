@@ -62,11 +62,12 @@ def test_paired_controllers_see_the_same_states_and_plants(design, case, time_va
 
 
 def test_the_seed_is_the_case_studys_unless_given(design, case):
-    """seed=None is case.seed (the committed data's); another seed draws other states."""
+    """seed=None is case.monte_carlo.seed (the committed data's); another seed draws other
+    states."""
     loops = _loops(design, case, [("designed", "slow")])
     own = run_paired(loops, case, design.C, trials=2)
-    same = run_paired(loops, case, design.C, trials=2, seed=case.seed)
-    other = run_paired(loops, case, design.C, trials=2, seed=case.seed + 1)
+    same = run_paired(loops, case, design.C, trials=2, seed=case.monte_carlo.seed)
+    other = run_paired(loops, case, design.C, trials=2, seed=case.monte_carlo.seed + 1)
     key = ("designed", "slow")
     assert all(np.array_equal(a.x, b.x) for a, b in zip(own[key], same[key], strict=True))
     assert not np.array_equal(own[key][0].x[0], other[key][0].x[0])
@@ -87,7 +88,7 @@ def test_a_summary_counts_what_its_trajectories_show(design, case):
     """Every count of RunSummary.of against a direct count on the trajectories, with a
     visible-violation threshold that splits the naive rule's violations (or not)."""
     runs = montecarlo.run(design, case, trials=4)
-    for visible in (0.0, case.visible_violation):
+    for visible in (0.0, case.judging.visible_violation):
         for s in summarize(runs, visible, case.X):
             trajs = runs[s.key]
             margins = [np.min(t.margin_X) for t in trajs]

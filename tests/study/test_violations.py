@@ -35,7 +35,7 @@ def test_inside_is_zero_and_an_unrepairable_coordinate_is_infinite():
 
 
 def test_the_summary_counts_runaways_apart_and_keeps_the_units_apart():
-    X, v = CASE.X, CASE.visible_violation
+    X, v = CASE.X, CASE.judging.visible_violation
 
     def trial(xs):
         xs = np.array(xs, dtype=float)

@@ -139,7 +139,7 @@ def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[di
         us = 1e6 * np.concatenate([t.solve_s for t in trajs])
         rel = costs[(name, tname)] / costs[("designed", tname)] - 1.0
         rows.append({
-            **RunSummary.of(name, tname, trajs, case.visible_violation, case.X).to_json(),
+            **RunSummary.of(name, tname, trajs, case.judging.visible_violation, case.X).to_json(),
             "time_varying": time_varying,
             "cost_mean": float(np.mean(costs[(name, tname)])),
             "cost_vs_designed": float(np.mean(rel)),
@@ -165,7 +165,8 @@ def baselines_json(design: Design, case: CaseStudy, trials: int | None = None) -
         rows += summarize(runs, case, tv, cover)
         seconds["time_varying" if tv else "fixed"] = time.perf_counter() - t1
     return {
-        "seed": case.seed, "trials": case.trials if trials is None else trials,
+        "seed": case.monte_carlo.seed,
+        "trials": case.monte_carlo.trials if trials is None else trials,
         "controllers": {
             "designed": "MPC (11) + rule (7) with W*",
             "naive": "MPC (11) + nearest neighbour (W = I)",

@@ -89,7 +89,7 @@ def closed_loop_states(mpc: QuantizedMPC, design, case: CaseStudy, count: int = 
     rule = RoundingRule(design.Q, design.W_star)
     ctrl = controller(case, mpc, rule)
     return np.vstack([simulate_vehicle(ctrl, case, case.X, design.C, x0,
-                                       np.random.default_rng([seed, i]), case.max_steps,
+                                       np.random.default_rng([seed, i]), case.monte_carlo.max_steps,
                                        warm_start=True).x[:-1]
                       for i, x0 in enumerate(uniform_in(design.C, rng, count))])
 

@@ -36,6 +36,12 @@ def _report(value, unit: str, equation: str, reason: str):
     return _p(value, unit, equation, reason, stage="report")
 
 
+def _check_choices(obj, choices: dict[str, tuple[str, ...]]) -> None:
+    for name, allowed in choices.items():
+        if getattr(obj, name) not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}, got {getattr(obj, name)!r}")
+
+
 _FEASIBLE = (
     "a configuration for which the whole offline design is feasible (Algorithm 1 passes "
     "at U_0); a starting point, not tuned to make a claim hold"
@@ -43,8 +49,81 @@ _FEASIBLE = (
 
 
 @dataclass(frozen=True)
+class MonteCarlo:
+    """How the Monte Carlo draws and runs its trials: starts, plants, counts, seed, length.
+
+    Each value says which trials are run, none how one trial runs (that is the closed
+    loop's, in :class:`CaseStudy`).
+    """
+
+    start_positions: tuple[float, float] = _online(
+        (-50.0, -30.0), "m", "Monte Carlo", "landings start 30-50 m before the target, far "
+        "from it and well inside X_rci (y >= -100 m)")
+    trials: int = _online(100, "1", "Monte Carlo", "100 seeded trials per (rounding rule, "
+                     "tuning): a violation in 1 % of the trials shows with probability 63 %")
+    max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "
+                        "landing's duration at gamma_min")
+    seed: int = _online(20261214, "1", "Monte Carlo", "fixed seed: identical results on rerun")
+    start_speed: str = _online(
+        "middle_half", "(choice)", "Monte Carlo",
+        "initial velocity at the drawn position (filter at rest): uniform in the middle half "
+        "of C's velocity interval ('middle_half'), far from both edges of the cone; the atlas "
+        "also starts in the upper quarter ('upper_quarter') and on C's upper boundary "
+        "('upper_boundary'), where a rounding error pushes straight out")
+    parameter_sampling: str = _online(
+        "uniform", "(choice)", "Monte Carlo",
+        "true (m, b, k_a, k_e) uniform in the intervals (the paper names no distribution); "
+        "the atlas also draws only the box's corners ('vertices'), the extreme plants")
+
+    def __post_init__(self) -> None:
+        _check_choices(self, {"start_speed": ("middle_half", "upper_quarter", "upper_boundary"),
+                              "parameter_sampling": ("uniform", "vertices")})
+
+
+@dataclass(frozen=True)
+class Judging:
+    """Thresholds that turn the results into verdicts and figures' readings (none is an
+    input of the design or of a trial)."""
+
+    often_fraction: float = _report(
+        0.25, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
+        "the paper's 'often' for the sign flips of q_e has no number; a quarter of the steps "
+        "is what a reader sees as often in a plot like Fig. 3 (the claim is then reproduced)")
+    sometimes_fraction: float = _report(
+        0.05, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
+        "below often_fraction but from one step in twenty the flips are still noticeable: "
+        "the claim is then partly reproduced")
+
+    visible_violation: float = _report(
+        0.05, "m/s (distance to X's unit-norm rows)", "Fig. 2(b)",
+        "the paper's 'violated the constraints' is read off a plot; a violation of X by "
+        "0.05 m/s is about 3 px in figures/fig2.png (10 m/s over ~700 px), the smallest a "
+        "reader sees: the atlas records violations beyond it as well as any at all")
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.sometimes_fraction <= self.often_fraction <= 1.0
+                and self.often_fraction > 0.0):
+            raise ValueError(f"need 0 <= sometimes_fraction <= often_fraction <= 1 and "
+                             f"often_fraction > 0, got "
+                             f"sometimes_fraction={self.sometimes_fraction!r}, "
+                             f"often_fraction={self.often_fraction!r}")
+        if not (math.isfinite(self.visible_violation) and self.visible_violation >= 0.0):
+            raise ValueError(f"visible_violation must be finite and >= 0, got "
+                             f"{self.visible_violation!r}")
+
+
+@dataclass(frozen=True)
 class CaseStudy:
-    """Parameters of the transportation system of Sec. 4, eqs. (1), (3), (4), (14)."""
+    """Parameters of the transportation system of Sec. 4, eqs. (1), (3), (4), (14).
+
+    The plant, the offline design's choices and the closed loop's, with the Monte Carlo's
+    settings (:class:`MonteCarlo`, ``monte_carlo``) and the verdicts' thresholds
+    (:class:`Judging`, ``judging``) as fields of their own. The horizon N, the tunings,
+    ``after_exit`` and ``target_velocity_tol`` stay here: they define what one trial does
+    (the MPC (11), its fallback, the target set T that ends a landing), so a single
+    simulated landing depends on them, while the Monte Carlo's values only say which
+    landings are run and how many.
+    """
 
     m_min: float = _p(36.0, "t", "(1)",
                       "a 40 t automated vehicle, mass known to +-10 %; " + _FEASIBLE)
@@ -109,62 +188,20 @@ class CaseStudy:
         0.05, "m/s", "T (Problem 1)", "the target set asks y' = 0, which quantized inputs hit "
         "with probability zero; at 0.05 m/s the vehicle moves 2.5 cm per sample and the "
         "holding brake (Sec. 2.2) takes over")
-    start_positions: tuple[float, float] = _online(
-        (-50.0, -30.0), "m", "Monte Carlo", "landings start 30-50 m before the target, far "
-        "from it and well inside X_rci (y >= -100 m)")
-    trials: int = _online(100, "1", "Monte Carlo", "100 seeded trials per (rounding rule, "
-                     "tuning): a violation in 1 % of the trials shows with probability 63 %")
-    sweep_trials: int = _online(50, "1", "sweep", "trials per (rule, tuning) in each sweep "
-                                "configuration: each one also reruns the whole design")
-    max_steps: int = _online(600, "samples", "Monte Carlo", "300 s: ten times the slowest "
-                        "landing's duration at gamma_min")
-    seed: int = _online(20261214, "1", "Monte Carlo", "fixed seed: identical results on rerun")
-    start_speed: str = _online(
-        "middle_half", "(choice)", "Monte Carlo",
-        "initial velocity at the drawn position (filter at rest): uniform in the middle half "
-        "of C's velocity interval ('middle_half'), far from both edges of the cone; the atlas "
-        "also starts in the upper quarter ('upper_quarter') and on C's upper boundary "
-        "('upper_boundary'), where a rounding error pushes straight out")
-    parameter_sampling: str = _online(
-        "uniform", "(choice)", "Monte Carlo",
-        "true (m, b, k_a, k_e) uniform in the intervals (the paper names no distribution); "
-        "the atlas also draws only the box's corners ('vertices'), the extreme plants")
+    monte_carlo: MonteCarlo = field(default_factory=MonteCarlo)
     after_exit: str = _online(
         "fallback", "(choice)", "closed loop",
         "when (11) is infeasible (the state left C, possible only for a rule the guarantee "
         "does not cover): the soft-constrained QP ('fallback'); the atlas also holds the "
         "last requested input ('hold'), what a controller without a fallback does")
 
-    often_fraction: float = _report(
-        0.25, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
-        "the paper's 'often' for the sign flips of q_e has no number; a quarter of the steps "
-        "is what a reader sees as often in a plot like Fig. 3 (the claim is then reproduced)")
-    sometimes_fraction: float = _report(
-        0.05, "1 (fraction of steps with u_e != 0)", "Sec. 4 on Fig. 3",
-        "below often_fraction but from one step in twenty the flips are still noticeable: "
-        "the claim is then partly reproduced")
 
-    visible_violation: float = _report(
-        0.05, "m/s (distance to X's unit-norm rows)", "Fig. 2(b)",
-        "the paper's 'violated the constraints' is read off a plot; a violation of X by "
-        "0.05 m/s is about 3 px in figures/fig2.png (10 m/s over ~700 px), the smallest a "
-        "reader sees: the atlas records violations beyond it as well as any at all")
-    fig3_rule: str = _report(
-        "median_flip_fast", "(rule)", "Fig. 3",
-        "which trial a case's Fig. 3 shows (the baseline's too): the designed-rule trial "
-        "of the fast tuning whose sign-flip rate is the median over its trials (lower "
-        "median on ties, then the lowest index). Not the slow tuning: it requests u_a "
-        "outside conv(Q) too (|u_a| > 1), but none of its designed-rule trials in the "
-        "baseline Monte Carlo flips q_e, so its median trial would show no flip")
+    judging: Judging = field(default_factory=Judging)
 
     def __post_init__(self) -> None:
         choices = {"relaxed_input": ("last_passing", "conv_q", "first_failing"),
-                   "start_speed": ("middle_half", "upper_quarter", "upper_boundary"),
-                   "parameter_sampling": ("uniform", "vertices"),
-                   "after_exit": ("fallback", "hold"), "fig3_rule": ("median_flip_fast",)}
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
+                   "after_exit": ("fallback", "hold")}
+        _check_choices(self, choices)
         for lo, hi in (("m_min", "m_max"), ("b_min", "b_max"), ("k_a_min", "k_a_max"),
                        ("k_e_min", "k_e_max")):
             if not 0.0 < getattr(self, lo) <= getattr(self, hi):
@@ -237,19 +274,32 @@ class CaseStudy:
 
     @property
     def units(self) -> dict[str, str]:
-        """Unit of every field, by name."""
-        return {f.name: f.metadata["unit"] for f in fields(self)}
+        """Unit of every value, by name (the nested settings' values by their own names)."""
+        return {f.name: f.metadata["unit"] for _, f in _values(self)}
 
     def parameters(self, stage: str | None = None) -> dict[str, object]:
-        """All values, or only those of one ``stage`` ("offline", "closed_loop", "report")."""
-        return {f.name: getattr(self, f.name) for f in fields(self)
+        """All values, or only those of one ``stage`` ("offline", "closed_loop", "report"),
+        by name: the nested settings' values (``monte_carlo``, ``judging``) flat, by their
+        own names."""
+        return {f.name: getattr(owner, f.name) for owner, f in _values(self)
                 if stage is None or f.metadata["stage"] == stage}
+
+
+def _values(case: CaseStudy):
+    """(owner, field) of every value: CaseStudy's own, and its settings' fields in place
+    of ``monte_carlo`` and ``judging`` (value names are unique across the three)."""
+    for f in fields(case):
+        value = getattr(case, f.name)
+        if isinstance(value, (MonteCarlo, Judging)):
+            yield from ((value, g) for g in fields(value))
+        else:
+            yield case, f
 
 
 def ledger(case: CaseStudy | None = None) -> list[dict[str, object]]:
     """The assumption ledger: one row per value, with unit, equation and reason."""
     case = CaseStudy() if case is None else case
     return [
-        {"name": f.name, "value": getattr(case, f.name), **f.metadata}
-        for f in fields(case)
+        {"name": f.name, "value": getattr(owner, f.name), **f.metadata}
+        for owner, f in _values(case)
     ]

@@ -3,14 +3,14 @@
 Every case has its own data and figures:
 
 - ``baseline``: the ledger's values (``CaseStudy()``), data in ``figures/data/``, figures
-  ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the trial the ledger's ``fig3_rule``
+  ``figures/fig1.png`` ... ``fig3.png``; Fig. 3 shows the trial the Fig. 3 reading
   picks, as for every case;
 - ``paper_like``: the claim atlas's paper-like configuration (the criterion is written in
   ``readings.READINGS``; :func:`softland.study.atlas.paper_like` applies it), read from
   ``figures/data/atlas.json`` key ``paper_like`` and mapped to a :class:`CaseStudy` by
   :func:`softland.study.atlas.configure`, as the atlas evaluated it; data in
   ``figures/data/paper_like/``, figures in ``figures/paper_like/``; Fig. 3 shows the trial
-  that the ledger's ``fig3_rule`` picks (:mod:`softland.study.trial_picks`). Not available
+  that the Fig. 3 reading picks (:func:`softland.study.trial_picks.fig3_pick`). Not available
   (:func:`unavailable` says why) before the atlas has run, or when its configuration is
   the baseline's own;
 - ``fig2_as_printed``, ``fig3_as_printed``, ``every_claim``: the picks of the selection
@@ -45,7 +45,7 @@ import numpy as np
 
 from softland.study import paths
 from softland.study.case_study import CaseStudy
-from softland.study.trial_picks import fig3_by_rule, trial_field
+from softland.study.trial_picks import fig3_pick, trial_field
 
 log = logging.getLogger(__name__)
 
@@ -104,12 +104,12 @@ class Case:
         return "runs_time_varying" if self.time_varying else "runs"
 
     def fig3_trial(self, trajectories: dict) -> tuple[str, str, int]:
-        """(rule, tuning, trial index) of Fig. 3: the ledger's ``fig3_rule`` applied to
+        """(rule, tuning, trial index) of Fig. 3: :func:`~softland.study.trial_picks.fig3_pick` on
         ``trajectories`` ((rule, tuning) -> list of trials, as
         :func:`softland.study.montecarlo.run` returns or
         :func:`softland.study.pipeline.load_trajectories` reads them back), for every case,
         the baseline's too (the readings' selection rule, written before it was drawn)."""
-        return fig3_by_rule(self.study.fig3_rule, trajectories)
+        return fig3_pick(trajectories)
 
     def fig2_limits(self, trajectories: dict) -> tuple[tuple[float, float], tuple[float, float]]:
         """(xlim, ylim) of Fig. 2: the baseline's fixed axes; for another case from 10 %
@@ -125,7 +125,7 @@ class Case:
         x = [np.asarray(trial_field(t, "x")) for trials in trajectories.values() for t in trials]
         if not all(np.isfinite(a).all() for a in x):  # min/max would skip a NaN silently
             raise ValueError("trajectories: a trial has non-finite states")
-        far = min([self.study.start_positions[0], *(float(a[0, 0]) for a in x)])
+        far = min([self.study.monte_carlo.start_positions[0], *(float(a[0, 0]) for a in x)])
         designed = [np.asarray(trial_field(t, "x")) for (rule, _), trials in trajectories.items()
                     if rule == "designed" for t in trials]
         fast = max([0.0, *(float(a[:, 1].max()) for a in designed)])
@@ -171,8 +171,7 @@ class Case:
         return {"case": self.name, "atlas_id": self.atlas_id, "values": self.values,
                 "distance": self.distance, "qualifies": self.qualifies,
                 "missed": list(self.missed), "criterion": self.criterion,
-                "time_varying": self.time_varying, "fig3_rule": self.study.fig3_rule,
-                "trials": self.study.trials}
+                "time_varying": self.time_varying, "trials": self.study.monte_carlo.trials}
 
 
 def case_name(name: str | None = None) -> str:
@@ -224,7 +223,9 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     missed = entry.get("missed") if name == "paper_like" else entry.get("misses")
     # The atlas's trial count: the same seeded trials as its row, so that at the same code
     # version the case's Monte Carlo repeats the row's counts.
-    study = dataclasses.replace(atlas.configure(entry["values"]), trials=atlas.TRIALS)
+    study = atlas.configure(entry["values"])
+    study = dataclasses.replace(
+        study, monte_carlo=dataclasses.replace(study.monte_carlo, trials=atlas.TRIALS))
     case = Case(name, study, paths.for_case(name),
                 atlas_id=None if entry.get("id") is None else str(entry["id"]),
                 values=dict(entry["values"]), distance=entry.get("distance"),

@@ -87,18 +87,18 @@ def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count
                    max_draws: int = 100_000, inset: float = 1e-3) -> np.ndarray:
     """States of C far from the target, for the Monte Carlo.
 
-    y0 is uniform in ``case.start_positions``; at that position, with the filter at rest
+    y0 is uniform in ``case.monte_carlo.start_positions``; at that position, with the filter at rest
     (x_q = 0), the velocity is drawn in C's velocity interval [v_lo, v_hi] as
-    ``case.start_speed`` says: uniform in its middle half ('middle_half'), in its upper
+    ``case.monte_carlo.start_speed`` says: uniform in its middle half ('middle_half'), in its upper
     quarter ('upper_quarter'), or on its upper end, moved inside by ``inset`` of the
     interval's length ('upper_boundary'; the uniform is still drawn, to keep the seeds
     paired). Positions where that slice of C is empty are redrawn; if C does not reach the
     start interval at all, a ValueError says so.
     """
     lo_f, hi_f = {"middle_half": (0.25, 0.75), "upper_quarter": (0.75, 1.0),
-                  "upper_boundary": (1.0 - inset, 1.0 - inset)}[case.start_speed]
+                  "upper_boundary": (1.0 - inset, 1.0 - inset)}[case.monte_carlo.start_speed]
     out = []
-    lo_y, hi_y = case.start_positions
+    lo_y, hi_y = case.monte_carlo.start_positions
     for _ in range(max_draws):
         if len(out) == count:
             return np.array(out)
@@ -114,5 +114,6 @@ def initial_states(case: CaseStudy, C: Polytope, rng: np.random.Generator, count
         else:  # v_hi - (1 - hi_f) d keeps the baseline's draws bit-identical
             v0 = rng.uniform(v_lo + lo_f * d, v_hi - (1.0 - hi_f) * d)
         out.append([y0, v0, 0.0])
-    raise ValueError(f"C (with x_q = 0) does not reach the start positions {case.start_positions}"
+    raise ValueError(f"C (with x_q = 0) does not reach the start positions "
+                     f"{case.monte_carlo.start_positions}"
                      f" m: {len(out)} of {count} initial states found in {max_draws} draws")

@@ -93,20 +93,21 @@ def montecarlo_json(design: Design, case: CaseStudy, backend: str = "daqp"):
     t1 = time.perf_counter()
     varying = cached(run, design, case, time_varying=True, backend=backend)
     t2 = time.perf_counter()
+    visible = case.judging.visible_violation
     data = {
-        "seed": case.seed,
-        "settings": {"trials": case.trials, "max_steps": case.max_steps, "dt": case.dt,
+        "seed": case.monte_carlo.seed,
+        "settings": {"trials": case.monte_carlo.trials,
+                     "max_steps": case.monte_carlo.max_steps, "dt": case.dt,
                      "horizon": case.horizon, "backend": backend,
-                     "start_positions": list(case.start_positions),
+                     "start_positions": list(case.monte_carlo.start_positions),
                      "target_velocity_tol": case.target_velocity_tol,
                      "tunings": {k: {"Q": list(v.Q), "R": list(v.R)}
                                  for k, v in tunings(case).items()},
                      "realization": "fixed per trial (runs); redrawn every step "
                                     "(runs_time_varying)"},
         "rules": rule_error_sets(design),
-        "runs": [r.to_json() for r in summarize(fixed, case.visible_violation, case.X)],
-        "runs_time_varying": [r.to_json() for r in summarize(varying, case.visible_violation,
-                                                                  case.X)],
+        "runs": [r.to_json() for r in summarize(fixed, visible, case.X)],
+        "runs_time_varying": [r.to_json() for r in summarize(varying, visible, case.X)],
         "seconds": {"fixed": t1 - t0, "time_varying": t2 - t1},
     }
     return data, fixed, varying

@@ -11,7 +11,7 @@ sensitivity sweep is the claim atlas's named rows, :func:`softland.study.atlas.n
 runs the claim atlas's paper-like configuration, read from ``figures/data/atlas.json``,
 with the case's own trial count, into ``figures/data/paper_like/``: ``design.json`` (same
 schema), ``montecarlo.json``, ``trajectories.npz`` and ``case.json`` (the atlas row's id and
-values, and the Fig. 3 trial its ``fig3_rule`` picks). The recording is the baseline's
+values, and the Fig. 3 trial the Fig. 3 reading picks). The recording is the baseline's
 only: the viewer shows one recording. Then the same notebooks draw the case's figures
 into ``figures/paper_like/``::
 
@@ -137,14 +137,15 @@ def command(args: argparse.Namespace) -> None:
     write_design(files.DESIGN, case, force=args.force)
     timings.strip(files.DESIGN)  # the design's wall times go to the untracked timings.json
     design = load_design(files.DESIGN)
-    data, fixed, varying = montecarlo_json(design, case)  # case.trials per (rule, tuning)
+    # case.monte_carlo.trials per (rule, tuning)
+    data, fixed, varying = montecarlo_json(design, case)
     timings.write(files.MONTECARLO, data)
     # The figures show the realization the atlas scored the case with.
     shown = varying if chosen.time_varying else fixed
     save_trajectories(files.TRAJECTORIES, shown)
     (files.DATA / "unlanded.json").write_text(json.dumps(unlanded(shown, case), indent=1) + "\n")
     (files.DATA / "violations.json").write_text(json.dumps(
-        violations.summary(shown, case.X, case.visible_violation), indent=1) + "\n")
+        violations.summary(shown, case.X, case.judging.visible_violation), indent=1) + "\n")
     fig3 = chosen.fig3_trial(shown)
     if chosen.name == "baseline":
         # The worst case at the baseline only (minutes; the atlas's cases do not draw it).

@@ -55,8 +55,8 @@ class Loop:
         self.ctrl = controller(case, mpc, RoundingRule(design.Q, rule_weight(design, rule)))
         self.case, self.design = case, design
         self.eps = Falsifier(self.ctrl, box_family(case), case.X).eps
-        lo = [v[0] for v in case.intervals.values()] + [case.start_positions[0], 0.0]
-        hi = [v[1] for v in case.intervals.values()] + [case.start_positions[1], 1.0]
+        lo = [v[0] for v in case.intervals.values()] + [case.monte_carlo.start_positions[0], 0.0]
+        hi = [v[1] for v in case.intervals.values()] + [case.monte_carlo.start_positions[1], 1.0]
         self.lower, self.upper = np.array(lo), np.array(hi)
         self.trials = self.steps = 0
 
@@ -74,7 +74,7 @@ class Loop:
             return np.array([np.inf])
         A, B = discrete_model(self.case, *p[:4])
         case, eps = self.case, self.eps
-        tr = simulate(self.ctrl, x0, lambda k: (A, B), case.max_steps, X=case.X,
+        tr = simulate(self.ctrl, x0, lambda k: (A, B), case.monte_carlo.max_steps, X=case.X,
                       stop=lambda x: in_target(case, x) or margin(case.X, x)[0] < -eps)
         self.trials += 1
         self.steps += tr.steps
@@ -134,7 +134,7 @@ def falsifier(loop: Loop, budget: int, seed: int) -> dict[str, object]:
     """The falsifier's corners from the Monte Carlo's starts (seeded by ``seed``), in
     order, until ``budget`` trials."""
     case, design = loop.case, loop.design
-    f = Falsifier(loop.ctrl, box_family(case), case.X, design.C, case.max_steps,
+    f = Falsifier(loop.ctrl, box_family(case), case.X, design.C, case.monte_carlo.max_steps,
                   stop=lambda x: in_target(case, x))
     per_start = len(f.family.candidates)
     starts = initial_states(case, design.C, np.random.default_rng(seed),
@@ -143,7 +143,7 @@ def falsifier(loop: Loop, budget: int, seed: int) -> dict[str, object]:
     for x0 in starts:
         for p in f.family.candidates:
             AB = f.family.model(p)
-            tr = simulate(loop.ctrl, x0, lambda k, AB=AB: AB, case.max_steps, X=case.X,
+            tr = simulate(loop.ctrl, x0, lambda k, AB=AB: AB, case.monte_carlo.max_steps, X=case.X,
                           stop=f._ends)
             costs.append(float(tr.margin_X.min()))
             steps += tr.steps
@@ -157,10 +157,10 @@ def designed_unfalsified(design: Design, case: CaseStudy, trials: int) -> dict[s
     out = {}
     for tuning in ("fast", "slow"):
         loop = Loop(design, case, "designed", tuning)
-        f = Falsifier(loop.ctrl, box_family(case), case.X, design.C, case.max_steps,
+        f = Falsifier(loop.ctrl, box_family(case), case.X, design.C, case.monte_carlo.max_steps,
                       stop=lambda x: in_target(case, x))
         t0, done, found, starts = time.perf_counter(), 0, 0, 0
-        rng = np.random.default_rng(case.seed)
+        rng = np.random.default_rng(case.monte_carlo.seed)
         while done < trials:
             (x0,) = initial_states(case, design.C, rng, 1)
             r = f.fixed(x0, maxiter=4, popsize=4, seed=starts)

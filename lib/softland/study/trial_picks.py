@@ -1,7 +1,8 @@
 """Which trial a figure shows, and whether a re-simulated trial is the stored one.
 
-Fig. 3 shows the trial the ledger's ``fig3_rule`` picks (:func:`fig3_by_rule`: the
-designed rule's fast-tuning trial with the median sign-flip fraction); the notebooks
+Fig. 3 shows the trial :func:`fig3_pick` picks (the designed rule's fast-tuning trial with
+the median sign-flip fraction; the Fig. 3 reading of
+:data:`softland.study.readings.READINGS` gives the reason); the notebooks
 re-simulate it and :func:`compare_trials` checks that it is the Monte Carlo's. Trials are
 :class:`softland.simulation.Trajectory` objects or the dicts of arrays the pipeline
 stores; :func:`trial_field` reads either.
@@ -69,7 +70,7 @@ def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:
 def median_flip_trial(trials, tol: Tolerances = DEFAULT) -> int:
     """Index of the trial whose sign-flip fraction is the median over ``trials``.
 
-    The ledger's rule (``fig3_rule``): for an even count the lower median (the
+    Fig. 3's rule (:func:`fig3_pick`): for an even count the lower median (the
     ``(n - 1) // 2``-th of the sorted fractions, 0-based), and of the trials with that
     fraction the lowest index. E.g. fractions [0.1, 0.5, 0.3] -> 2; [0.1, 0.5, 0.3, 0.2]
     -> 3 (lower median 0.2); [0.3, 0.1, 0.3] -> 0.
@@ -81,15 +82,17 @@ def median_flip_trial(trials, tol: Tolerances = DEFAULT) -> int:
     return fractions.index(median)
 
 
-#: Each ``CaseStudy.fig3_rule``: the (rule, tuning) whose trials it chooses from.
-FIG3_RULES = {"median_flip_fast": ("designed", "fast")}
+#: The (rule, tuning) whose trials Fig. 3 chooses from, for every case: the designed rule,
+#: the fast tuning (why not the slow one: the Fig. 3 reading of
+#: :data:`softland.study.readings.READINGS`).
+FIG3_TRIALS = ("designed", "fast")
 
 
-def fig3_by_rule(rule_name: str, trajectories: dict) -> tuple[str, str, int]:
-    """(rule, tuning, trial) that the ledger's ``fig3_rule`` picks from ``trajectories``."""
-    if rule_name not in FIG3_RULES:
-        raise ValueError(f"unknown fig3_rule {rule_name!r}; known: {sorted(FIG3_RULES)}")
-    rule, tuning = FIG3_RULES[rule_name]
+def fig3_pick(trajectories: dict) -> tuple[str, str, int]:
+    """(rule, tuning, trial) that Fig. 3 shows: of the :data:`FIG3_TRIALS` trials in
+    ``trajectories``, the :func:`median_flip_trial`."""
+    rule, tuning = FIG3_TRIALS
     if (rule, tuning) not in trajectories:
-        raise KeyError(f"fig3_rule {rule_name!r} needs the ({rule}, {tuning}) trials")
+        raise KeyError(f"Fig. 3's trial is picked from the ({rule}, {tuning}) trials, "
+                       f"which are missing")
     return rule, tuning, median_flip_trial(trajectories[(rule, tuning)])

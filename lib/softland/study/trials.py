@@ -70,12 +70,12 @@ def run_paired(loops: Mapping[tuple[str, str], QuantizedController], case: CaseS
         depend on it, starts every trial cold: :mod:`softland.falsify`).
     case : CaseStudy
         The case study: X, the start positions and speeds, the parameter intervals,
-        ``max_steps``; ``case.trials`` and ``case.seed`` unless given.
+        ``max_steps``; ``case.monte_carlo.trials`` and ``case.monte_carlo.seed`` unless given.
     C : Polytope
         The invariant set the initial states are drawn in and whose exits are recorded.
     trials, seed : int, optional
-        How many trials, and the seed of their draws (defaults: ``case.trials``,
-        ``case.seed``).
+        How many trials, and the seed of their draws (defaults: ``case.monte_carlo.trials``,
+        ``case.monte_carlo.seed``).
     time_varying : bool
         True parameters redrawn every step (xi time-varying, as (6) allows) instead of
         fixed per trial.
@@ -85,11 +85,11 @@ def run_paired(loops: Mapping[tuple[str, str], QuantizedController], case: CaseS
     dict
         (controller name, tuning) -> the trials' trajectories, in ``loops``' order.
     """
-    trials = case.trials if trials is None else trials
-    seed = case.seed if seed is None else seed
+    trials = case.monte_carlo.trials if trials is None else trials
+    seed = case.monte_carlo.seed if seed is None else seed
     x0s = initial_states(case, C, np.random.default_rng(seed), trials)
     return {key: [simulate_vehicle(ctrl, case, case.X, C, x0, np.random.default_rng([seed, i]),
-                                   case.max_steps, time_varying, warm_start=True)
+                                   case.monte_carlo.max_steps, time_varying, warm_start=True)
                   for i, x0 in enumerate(x0s)]
             for key, ctrl in loops.items()}
 

@@ -173,7 +173,8 @@ def nominal_model(case: CaseStudy) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sample_parameters(case: CaseStudy, rng: np.random.Generator, size: int) -> np.ndarray:
-    """Samples of (m, b, k_a, k_e), shape (size, 4), as ``case.parameter_sampling`` says.
+    """Samples of (m, b, k_a, k_e), shape (size, 4), as
+    ``case.monte_carlo.parameter_sampling`` says.
 
     'uniform': uniform in the intervals; 'vertices': each parameter at its lower or upper
     bound with probability 1/2 (a uniformly drawn corner of the box). Both draw the same
@@ -182,6 +183,6 @@ def sample_parameters(case: CaseStudy, rng: np.random.Generator, size: int) -> n
     lo = np.array([v[0] for v in case.intervals.values()])
     hi = np.array([v[1] for v in case.intervals.values()])
     r = rng.random((size, 4))
-    if case.parameter_sampling == "vertices":
+    if case.monte_carlo.parameter_sampling == "vertices":
         r = (r >= 0.5).astype(float)
     return lo + (hi - lo) * r

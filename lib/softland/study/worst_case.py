@@ -85,7 +85,7 @@ def falsifiers(design: Design, case: CaseStudy, rule: str, tuning: str
     box, cover = box_family(case), PlantFamily.cover(design.systems)
     stop = lambda x: in_target(case, x)  # noqa: E731
     return {reading: Falsifier(ctrl, cover if reading == "cover" else box, case.X, design.C,
-                               case.max_steps, stop=stop) for reading in READINGS}
+                               case.monte_carlo.max_steps, stop=stop) for reading in READINGS}
 
 
 def search_start(f: dict[str, Falsifier], x0: np.ndarray, search: dict | None = None
@@ -139,7 +139,7 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
     :data:`SEARCH`), as ``worst_case.json``."""
     trials = STARTS if trials is None else trials
     search = SEARCH if search is None else search
-    x0s = initial_states(case, design.C, np.random.default_rng(case.seed), trials)
+    x0s = initial_states(case, design.C, np.random.default_rng(case.monte_carlo.seed), trials)
     rows = []
     for rule in rules:
         for tuning in TUNINGS:
@@ -157,7 +157,8 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
             got = [f.share(x0, SHARE["points"], SHARE["seed"]) for x0 in x0s[:SHARE["starts"]]]
             box_share[tuning] = {"points": SHARE["points"], "share": [g[0] for g in got],
                                  "steps": sum(g[1] for g in got)}
-    return {"seed": case.seed, "starts": trials, "max_steps": case.max_steps,
+    return {"seed": case.monte_carlo.seed, "starts": trials,
+            "max_steps": case.monte_carlo.max_steps,
             "box": [list(v) for v in case.intervals.values()],
             "search": {k: v if isinstance(v, dict) else list(v) for k, v in search.items()},
             "share_settings": SHARE,

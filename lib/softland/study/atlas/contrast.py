@@ -42,7 +42,7 @@ def exclusion(rows: list[dict], often: float | None = None) -> dict[str, object]
     rows (means of per-row fractions) per level of Algorithm 1's k (the size of U) and per
     quartile of k_e/k_a (an empty group has None).
     """
-    often = CaseStudy().often_fraction if often is None else often
+    often = CaseStudy().judging.often_fraction if often is None else often
     # The Sobol points only, as holds_fraction: the named rows sit near the baseline.
     pairs = [(r, p) for r in rows
              if is_sobol(r) and (p := naive_crossings_and_flips(r)) is not None]

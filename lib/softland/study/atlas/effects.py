@@ -53,7 +53,7 @@ def measurement(row: AtlasRow | dict, claim: str) -> float:
                          f"measure {claim!r}")
     if count is None:
         flips = max(r.sign_flip_fraction for r in mine)
-        return min(1.0, flips / configure(row.values).often_fraction)
+        return min(1.0, flips / configure(row.values).judging.often_fraction)
     frac = sum(r.count(count) for r in mine) / sum(r.trials for r in mine)
     return 1.0 - frac if claim.startswith("designed_") else frac
 

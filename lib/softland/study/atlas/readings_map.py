@@ -41,7 +41,7 @@ TRAJECTORIES = ("sampled", *WORST_READINGS)
 WORST_CONSTRAINTS = {"X": "witness_X", "C": "witness_C"}
 #: The ledger's reading: X (the claims' default count), ``CaseStudy.often_fraction``, the
 #: opposite sign (:func:`softland.study.trials.sign_flips`), the sampled plants.
-LEDGER = ("X", CaseStudy().often_fraction, "opposite", "sampled")
+LEDGER = ("X", CaseStudy().judging.often_fraction, "opposite", "sampled")
 
 
 def _worst_held(row: AtlasRow) -> dict[str, set[str]] | None:

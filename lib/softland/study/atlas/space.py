@@ -101,11 +101,11 @@ DIMENSIONS: tuple[Dimension, ...] = (
               label="MPC horizon $N$ [samples]"),
     Dimension("start_distance", "log", "distance to go at the start [m]: positions drawn in "
               "[-d, -0.6 d] (ledger d = 50: -50 to -30 m); X_rci reaches -max(100, 2 d)",
-              -_B.start_positions[0], 10.0, 100.0,
+              -_B.monte_carlo.start_positions[0], 10.0, 100.0,
               label="distance to go at the start [m]"),
     Dimension("start_speed", "factor", "initial speed within C's velocity interval (ledger "
               "start_speed): the middle half, the upper quarter, or C's upper boundary",
-              _B.start_speed, levels=("middle_half", "upper_quarter", "upper_boundary"),
+              _B.monte_carlo.start_speed, levels=("middle_half", "upper_quarter", "upper_boundary"),
               label=r"initial speed within $\mathcal{C}$"),
     Dimension("tau_a", "log", "pneumatic time constant [s] (ledger 2): flips grow as tau_a/dt "
               "shrinks", _B.tau_a, 0.1, 3.0,
@@ -126,7 +126,8 @@ DIMENSIONS: tuple[Dimension, ...] = (
               "(ledger 0.1)", 0.1, 0.05, 0.2,
               label="actuator gain uncertainty, relative half-width [-]"),
     Dimension("parameter_sampling", "factor", "how the true plants are drawn (ledger "
-              "parameter_sampling)", _B.parameter_sampling, levels=("uniform", "vertices"),
+              "parameter_sampling)", _B.monte_carlo.parameter_sampling,
+              levels=("uniform", "vertices"),
               label="how the true plants are drawn"),
     Dimension("time_varying", "factor", "true parameters fixed per trial or redrawn every "
               "step (xi time-varying, as (6) allows)", False, levels=(False, True),

@@ -83,10 +83,11 @@ def configure(values: dict[str, object], base: CaseStudy | None = None) -> CaseS
         dt=v["dt"], horizon=v["N"],
         tuning_fast=(base.tuning_fast[0], R),
         tuning_slow=((v["position_over_velocity"] * q_v, q_v, 0.0), R),
-        start_positions=(-d, -0.6 * d), rci_y_min=-max(100.0, 2.0 * d),
-        start_speed=v["start_speed"], parameter_sampling=v["parameter_sampling"],
-        after_exit=v["after_exit"],
-        max_steps=math.ceil(HORIZON_S / v["dt"]))
+        rci_y_min=-max(100.0, 2.0 * d), after_exit=v["after_exit"],
+        monte_carlo=dataclasses.replace(
+            base.monte_carlo, start_positions=(-d, -0.6 * d), start_speed=v["start_speed"],
+            parameter_sampling=v["parameter_sampling"],
+            max_steps=math.ceil(HORIZON_S / v["dt"])))
     # A named row's private override of a ledger value that is not a dimension.
     if "_rci_xq_max" in v:
         case = dataclasses.replace(case, rci_xq_max=v["_rci_xq_max"])
@@ -153,10 +154,11 @@ def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
                      algorithm1_stop=raw["algorithm1_stop_reason"], max_wWw=raw["max_wWw"],
                      C_vertices=raw["algorithm2"]["vertices"],
                      design_s=raw["seconds"]["total_s"], design_cpu_s=design_cpu_s)
-        mc_case = dataclasses.replace(case, trials=trials)
+        mc_case = dataclasses.replace(
+            case, monte_carlo=dataclasses.replace(case.monte_carlo, trials=trials))
         trajs = run(design, mc_case, trials, time_varying=bool(values.get(
             "time_varying", False)))
-        runs = summarize(trajs, case.visible_violation, case.X)
+        runs = summarize(trajs, case.judging.visible_violation, case.X)
         found.update(runs=tuple(runs))
         worst = worst_case.atlas_rows(design, case)
         found.update(worst_case=tuple(worst), claims=_verdicts(raw, by_key(runs), worst))
