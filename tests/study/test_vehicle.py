@@ -97,7 +97,7 @@ def test_discrete_model_matches_cont2discrete(case):
         np.testing.assert_allclose(B, Bd, rtol=0, atol=1e-12)
 
 
-# --------------------------------------------------------------------------- _stacked
+# ------------------------------------------------------------------ zoh_decomposition
 
 def test_ratio_box_contains_every_realization(case):
     # Hand-derived: b/m ranges over [b_min/m_max, b_max/m_min], likewise k_a/m, k_e/m;
@@ -113,10 +113,10 @@ def test_ratio_box_contains_every_realization(case):
 
 
 @given(a=st.floats(0.001, 0.5), c_a=st.floats(-2.0, 2.0), c_e=st.floats(-2.0, 2.0))
-def test_stacked_decomposition_is_exact(case, a, c_a, c_e):
+def test_zoh_decomposition_is_exact(case, a, c_a, c_e):
     # ZOH(a, c_a, c_e) = M0(a) + c_a M_a(a) + c_e M_e(a), for any (c_a, c_e) (the
     # identity is structural, not restricted to the ratio box), a well beyond the box.
-    F, _ = model._stacked(a, case)
+    F, _ = model.zoh_decomposition(a, case)
     A, B = model.zoh(*model.continuous_matrices(a, c_a, c_e, case.tau_a), case.dt)
     M = F[0] + c_a * F[1] + c_e * F[2]
     # Entries are O(1) and each expm is accurate to ~1e-15; the combination adds three
@@ -126,7 +126,7 @@ def test_stacked_decomposition_is_exact(case, a, c_a, c_e):
 
 
 def _F_from_zoh(a: float, case) -> np.ndarray:
-    """[M0, M_a, M_e](a) from three plain ZOH evaluations (independent of _stacked)."""
+    """[M0, M_a, M_e](a) from three plain ZOH evaluations (not zoh_decomposition)."""
     def block(c_a, c_e):
         return np.hstack(model.zoh(*model.continuous_matrices(a, c_a, c_e, case.tau_a),
                                    case.dt))
@@ -135,8 +135,8 @@ def _F_from_zoh(a: float, case) -> np.ndarray:
 
 
 @given(a=st.floats(0.005, 0.2))
-def test_stacked_second_derivative_matches_finite_difference(case, a):
-    F, F2 = model._stacked(a, case)
+def test_zoh_decomposition_second_derivative_matches_finite_difference(case, a):
+    F, F2 = model.zoh_decomposition(a, case)
     np.testing.assert_allclose(F, _F_from_zoh(a, case), rtol=0, atol=1e-12)
     h = 1e-4
     fd = (_F_from_zoh(a + h, case) - 2 * _F_from_zoh(a, case) + _F_from_zoh(a - h, case)) / h**2

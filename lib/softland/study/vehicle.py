@@ -54,7 +54,7 @@ def ratio_box(case: CaseStudy) -> dict[str, tuple[float, float]]:
     }
 
 
-def _stacked(a: float, case: CaseStudy) -> tuple[np.ndarray, np.ndarray]:
+def zoh_decomposition(a: float, case: CaseStudy) -> tuple[np.ndarray, np.ndarray]:
     """F(a) = [M0(a), M_a(a), M_e(a)] with ZOH(a, c_a, c_e) = M0 + c_a M_a + c_e M_e.
 
     Each M is the (n, n+m) block [A | B]. The decomposition is exact: in the cascade
@@ -95,7 +95,7 @@ def polytopic_cover(case: CaseStudy, tol: Tolerances = DEFAULT) -> PolytopicSyst
 
     1. Every (m, b, k_a, k_e) in the intervals has (a, c_a, c_e) in the box
        :func:`ratio_box`, and ZOH = M0(a) + c_a M_a(a) + c_e M_e(a) (see
-       :func:`_stacked`). For fixed F(a) = (M0, M_a, M_e) the model is affine in
+       :func:`zoh_decomposition`). For fixed F(a) = (M0, M_a, M_e) the model is affine in
        (c_a, c_e), and for fixed (c_a, c_e) it is linear in F; so if F(a) lies in
        conv{pi_j}, the model lies in the hull of the |pi| x 4 systems built from
        each pi_j and each corner of the (c_a, c_e) box.
@@ -117,9 +117,9 @@ def polytopic_cover(case: CaseStudy, tol: Tolerances = DEFAULT) -> PolytopicSyst
     box = ratio_box(case)
     lo, hi = box["a"]
     h = hi - lo
-    F_lo, F2_lo = _stacked(lo, case)
-    F_hi, F2_hi = _stacked(hi, case)
-    _, F2_mid = _stacked(0.5 * (lo + hi), case)
+    F_lo, F2_lo = zoh_decomposition(lo, case)
+    F_hi, F2_hi = zoh_decomposition(hi, case)
+    _, F2_mid = zoh_decomposition(0.5 * (lo + hi), case)
     between = (np.minimum(F2_lo, F2_hi) - tol.monotone_slack <= F2_mid) & (
         F2_mid <= np.maximum(F2_lo, F2_hi) + tol.monotone_slack)
     if not np.all(between):
