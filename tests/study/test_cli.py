@@ -12,7 +12,7 @@ import pytest
 from softland.study import cli
 
 
-@pytest.mark.parametrize("name", sorted(set(cli.COMMANDS) - {"design"}))
+@pytest.mark.parametrize("name", sorted(cli.COMMANDS))
 def test_every_command_resolves_to_its_options_and_body(name, capsys):
     module = importlib.import_module(cli.COMMANDS[name][0])
     assert callable(module.add_arguments) and callable(module.command)
@@ -46,14 +46,3 @@ def test_a_body_s_usage_error_exits_2_with_its_message(capsys):
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and "--refresh-within: only with --refresh" in err
     assert err.startswith("usage: python -m softland.study atlas")
-
-
-def test_the_design_command_passes_its_options_to_the_design_modules_main(monkeypatch):
-    """softland.study.design keeps its own main (it is hashed into the atlas rows'
-    version): the command hands it every option, those starting with '-' too."""
-    from softland.study import design
-
-    seen = []
-    monkeypatch.setattr(design, "main", seen.append)
-    cli.main(["design", "--force", "--out", "x.json"])
-    assert seen == [["--force", "--out", "x.json"]]

@@ -79,18 +79,6 @@ def main(argv: list[str] | None = None) -> None:
     """Parse ``argv`` (default ``sys.argv[1:]``) and run its command."""
     argv = sys.argv[1:] if argv is None else list(argv)
     chosen = argv[0] if argv and argv[0] in COMMANDS else None
-    if chosen is not None:
-        m = importlib.import_module(COMMANDS[chosen][0])
-        if not hasattr(m, "add_arguments"):
-            # softland.study.design keeps its own argparse main: it is part of the atlas
-            # task's hashed code (softland.study.atlas.task.version), so moving its
-            # options here would change every stored row's version. Its options go to it.
-            prog, sys.argv[0] = sys.argv[0], f"python -m softland.study {chosen}"  # its usage line
-            try:
-                m.main(argv[1:])
-            finally:
-                sys.argv[0] = prog
-            return
     args = parser(chosen).parse_args(argv)
     try:
         args.body(args)

@@ -306,11 +306,14 @@ def design_for(case: CaseStudy | None = None, tol: Tolerances = DEFAULT,
     return Design.from_json(write_design(path, case, tol, force))
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description="Offline design of the softland case study")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``design`` command's options (:mod:`softland.study.cli`)."""
     parser.add_argument("--out", type=Path, default=DEFAULT_PATH)
     parser.add_argument("--force", action="store_true", help="recompute even on a cache hit")
-    args = parser.parse_args(argv)
+
+
+def command(args: argparse.Namespace) -> None:
+    """Write the design of the baseline case (cached by input hash) and print its summary."""
     logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
     data = write_design(args.out, force=args.force)
     a2 = data["algorithm2"]
@@ -319,7 +322,3 @@ def main(argv: list[str] | None = None) -> None:
           f"({data['algorithm1_stop_reason']}); C: {a2['iterations']} iterations, "
           f"{a2['facets']} facets, {a2['vertices']} vertices, certificate slack "
           f"{a2['certificate']['min_slack']:.2e}; {data['seconds']['total_s']:.1f} s")
-
-
-if __name__ == "__main__":
-    main()
