@@ -3,8 +3,11 @@
 The paper prints no numbers for its case study. Every value below is a choice of
 ours; each field carries its unit, the equation it feeds and the reason for the
 value in its metadata, so that :func:`ledger` can print (and the report can
-quote) the complete assumption ledger. Every reading of an ambiguous or garbled
-passage of the paper is in :data:`softland.study.readings.READINGS`.
+quote) the complete assumption ledger. :class:`CaseStudy` holds the plant and the
+design's and closed loop's choices; the Monte Carlo's settings (:class:`MonteCarlo`) and
+the verdicts' thresholds (:class:`Judging`) are two of its fields, their values in the
+ledger by their own names. Every reading of an ambiguous or garbled passage of the paper
+is in :data:`softland.study.readings.READINGS`.
 
 Units are tonnes (t), kilonewtons (kN), metres (m) and seconds (s), so that
 kN / t = m / s^2 and the matrices are of unit scale.
