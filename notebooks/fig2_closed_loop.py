@@ -61,7 +61,6 @@ from softland import (
     margin,
     reduce_cover,
 )
-from softland.invariance import phase_plane
 from softland.plotting import draw_histogram, draw_history
 from softland.study import cases, claims
 from softland.study.cache import cached, memoized
@@ -75,6 +74,7 @@ from softland.study.vehicle import (
     RATIO_BOX_CORNERS,
     discrete_model,
     nominal_model,
+    phase_plane,
     polytopic_cover,
     sample_parameters,
 )

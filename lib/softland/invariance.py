@@ -133,19 +133,26 @@ def _error_support(H: np.ndarray, B: np.ndarray, W: Polytope | None) -> np.ndarr
     return np.max(-(H @ B) @ W.vertices.T, axis=1)
 
 
-def _lift(H: np.ndarray, K: np.ndarray, model: ReducedModel, W: Polytope | None,
-          margin: float, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """The rows in (x, u) of the state rows H x <= K and of their successors (12)."""
+def lift_rows(H: np.ndarray, K: np.ndarray, model: ReducedModel, W: Polytope | None,
+              margin: float, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows in (x, u) of the successors (12) of the state rows H x <= K, then of the
+    rows themselves (unit rows): for each vertex system i,
+    H A_i x + H B_i u <= K - max_w(-H B_i w) - |H| D - margin, and H x <= K."""
     hD = np.abs(H) @ model.D
     rows, rhs = [], []
     for A, B in zip(model.systems.A, model.systems.B):
         rows.append(np.hstack([H @ A, H @ B]))
         rhs.append(K - _error_support(H, B, W) - hD - margin)
-    rows.append(np.hstack([H, np.zeros((len(K), m))]))
-    rhs.append(K)
     Al, bl = np.vstack(rows), np.concatenate(rhs)
     norms = np.linalg.norm(Al, axis=1)
-    return Al / norms[:, None], bl / norms
+    As, bs = _lift_state(H, K, m)
+    return np.vstack([Al / norms[:, None], As]), np.r_[bl / norms, bs]
+
+
+def _lift_state(H: np.ndarray, K: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rows H x <= K in (x, u) (unit rows)."""
+    norms = np.linalg.norm(H, axis=1)
+    return np.hstack([H, np.zeros((len(K), m))]) / norms[:, None], K / norms
 
 
 def _lift_U(U: Polytope, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +170,7 @@ def predecessor_lifted(Omega: Polytope, model: ReducedModel, U: Polytope, W: Pol
     every vertex system come first, then U's rows, then Omega's.
     """
     n, m = model.systems.n, model.systems.m
-    Al, bl = _lift(Omega.A, Omega.b, model, W, margin, m)
+    Al, bl = lift_rows(Omega.A, Omega.b, model, W, margin, m)
     k = len(Omega.b)
     Au, bu = _lift_U(U, n)
     return np.vstack([Al[:-k], Au, Al[-k:]]), np.r_[bl[:-k], bu, bl[-k:]]
@@ -235,17 +242,18 @@ class LiftedPolytope:
     few hundred rows about the cut) therefore finds every new vertex; the surviving
     vertices need none.
 
-    Tolerances (``tol.rci_cut``, relative to the vertices' scale): a vertex is cut if a
-    row of S exceeds it by more than the tolerance, a row is active at a vertex within
-    100 times it (a looser test only adds rows to L, which cannot lose a vertex), and a
-    candidate must satisfy every row within it. A face that S cuts by less than the
-    tolerance keeps its old vertex: after that step the vertex set's hull contains P ∩ S
-    and lies within the tolerance of it, but V is no longer exactly P's vertex set, and
-    from then on the argument above holds to the 100-fold activity margin rather than
-    exactly (measured on small plants without merging: the iterates stay within ~1 times
-    the tolerance of the full intersection's, without growing). The carried per-row
-    counts use the activity distance of the vertices' scale at each step. Neither can
-    certify a wrong set: the certificate enumerates C's vertices from its rows afresh.
+    Tolerances (``tol.rci_cut``, relative to the vertices' scale at :meth:`full`, held
+    while P is carried): a vertex is cut if a row of S exceeds it by more than the
+    tolerance, a row is active at a vertex within 100 times it (a looser test only adds
+    rows to L, which cannot lose a vertex), and a candidate must satisfy every row
+    within it. A face that S cuts by less than the tolerance keeps its old vertex: after
+    that step the vertex set's hull contains P ∩ S and lies within the tolerance of it,
+    but V is no longer exactly P's vertex set, and from then on the argument above holds
+    to the 100-fold activity margin rather than exactly (measured on small plants
+    without merging: the iterates stay within ~1 times the tolerance of the full
+    intersection's, without growing). The carried per-row counts all use that one
+    activity distance. Neither can certify a wrong set: the certificate enumerates C's
+    vertices from its rows afresh.
 
     Omega' ⊆ Omega holds only up to Qhull's facet merging (``tol.rci_merge``): a facet
     of Omega that merging replaced by one slightly outside it keeps its lifted rows, so
@@ -262,6 +270,11 @@ class LiftedPolytope:
     #: (beyond the bounding ones) active at none is redundant, since every facet of a
     #: bounded polytope holds vertices, and is dropped.
     count: np.ndarray
+    #: The vertices' scale at :meth:`full`, which the cut and activity tolerances are
+    #: relative to; held fixed while P is carried, so every count is taken at one
+    #: activity distance (a count made at one and decremented at another could drop a
+    #: row that still holds a vertex).
+    scale: float
 
     @classmethod
     def full(cls, Omega: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
@@ -269,9 +282,9 @@ class LiftedPolytope:
         """P of ``Omega`` by one halfspace intersection of all its rows (the reference)."""
         n, m = model.systems.n, model.systems.m
         Au, bu = _lift_U(U, n)
-        Ax, bx = _lift(X.A, X.b, model, W, margin, m)
-        Ao, bo = _lift(Omega.A, Omega.b, model, W, margin, m)
-        A, b = np.vstack([Au, Ax[-len(X.b):], Ao]), np.r_[bu, bx[-len(X.b):], bo]
+        Ax, bx = _lift_state(X.A, X.b, m)
+        Ao, bo = lift_rows(Omega.A, Omega.b, model, W, margin, m)
+        A, b = np.vstack([Au, Ax, Ao]), np.r_[bu, bx, bo]
         # Omega carries X's rows bit for bit (_project appends them): one copy of each.
         _, first = np.unique(np.c_[A, b], axis=0, return_index=True)
         first = np.sort(first)
@@ -279,8 +292,14 @@ class LiftedPolytope:
         # Bounded by construction: the rows include those of X and of U.
         V, _ = intersect_halfspaces(A, b, tol, rows=False, check_bounded=False)
         V = distinct_points(V, tol)
-        _, count = _scan(V, A, b, np.inf, _activity(tol, V))
-        return cls(A, b, V, np.c_[Omega.A, Omega.b], len(bu) + len(X.b), count)._tidy()
+        scale = max(1.0, float(np.max(np.abs(V))))
+        _, count = _scan(V, A, b, np.inf, _ACTIVE * tol.rci_cut * scale)
+        return cls(A, b, V, np.c_[Omega.A, Omega.b], len(bu) + len(X.b), count,
+                   scale)._tidy()
+
+    def activity(self, tol: Tolerances = DEFAULT) -> float:
+        """The distance within which a row counts as active at a vertex (see the class)."""
+        return _ACTIVE * tol.rci_cut * self.scale
 
     def _tidy(self) -> LiftedPolytope:
         """Without the redundant rows (beyond the bounding ones): those active at no vertex."""
@@ -313,8 +332,8 @@ class LiftedPolytope:
         m = self.V.shape[1] - Omega.dim
         if len(new) == 0:
             return self, {"method": "kept", "new_rows": 0, "cut_vertices": 0}
-        SA, Sb = _lift(Omega.A[new], Omega.b[new], model, W, margin, m)
-        eps, act = tol.rci_cut * _scale(self.V), _activity(tol, self.V)
+        SA, Sb = lift_rows(Omega.A[new], Omega.b[new], model, W, margin, m)
+        eps, act = tol.rci_cut * self.scale, self.activity(tol)
         info = {"new_rows": len(new)}
         # A share estimated on every k-th vertex first: a step bound to fall back then
         # skips the full scan (a third of a full intersection's time).
@@ -330,7 +349,8 @@ class LiftedPolytope:
         lifted = np.vstack([self.lifted, np.c_[Omega.A[new], Omega.b[new]]])
         A, b = np.vstack([self.A, SA]), np.r_[self.b, Sb]
         if not cut.any():
-            P = LiftedPolytope(A, b, self.V, lifted, self.bounding, np.r_[self.count, count_S])
+            P = LiftedPolytope(A, b, self.V, lifted, self.bounding, np.r_[self.count, count_S],
+                               self.scale)
             return P._tidy(), {**info, "method": "kept"}
         if cut.sum() > tol.rci_cut_fraction * len(self.V):
             return None, {**info, "method": "full", "why": "most vertices cut"}
@@ -352,7 +372,8 @@ class LiftedPolytope:
         worst, count_C = _scan(C, A, b, eps, act)
         C = C[worst <= eps]  # in P ∩ S (count_C counts these only)
         count = np.r_[self.count - on_cut, count_S] + count_C
-        P = LiftedPolytope(A, b, np.vstack([kept, C]), lifted, self.bounding, count)
+        P = LiftedPolytope(A, b, np.vstack([kept, C]), lifted, self.bounding, count,
+                           self.scale)
         info.update(method="cut", local_rows=len(Lb), new_vertices=len(C))
         return P._tidy(), info
 
@@ -377,14 +398,9 @@ def _scan(V: np.ndarray, A: np.ndarray, b: np.ndarray, eps: float, act: float
     return worst, count
 
 
-def _scale(V: np.ndarray) -> float:
-    return max(1.0, float(np.max(np.abs(V))))
-
-
-def _activity(tol: Tolerances, V: np.ndarray) -> float:
-    """The distance within which a row counts as active at a vertex of V (see
-    :class:`LiftedPolytope`)."""
-    return 100.0 * tol.rci_cut * _scale(V)
+#: A row counts as active at a vertex within this many times ``tol.rci_cut`` (see
+#: :class:`LiftedPolytope`: a looser test only adds rows to the local intersection).
+_ACTIVE = 100.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -663,6 +679,12 @@ def _iterate(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | No
             return Omega, iterations
         if len(new.b) > max_facets:
             raise _OutgrownError(k + 1, len(new.b), gap)
+    raise InvarianceError(_no_fixed_point(iterations, max_iterations, gap, tol, dt))
+
+
+def _no_fixed_point(iterations: list[dict[str, float]], max_iterations: int, gap: float,
+                    tol: Tolerances, dt: float | None) -> str:
+    """Why Algorithm 2 stopped at its cap: the gap left and its trend."""
     gaps = [it["gap"] for it in iterations[-11:]]
     rate = (gaps[-1] / gaps[0]) ** (1.0 / (len(gaps) - 1)) if len(gaps) > 1 and gaps[0] > 0 \
         else 1.0
@@ -671,9 +693,55 @@ def _iterate(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | No
              f"{len(gaps) - 1}, so about {math.ceil(math.log(tol.rci_stop / gap) / math.log(rate))}"
              f" more iterations would be needed" if rate < 1.0
              else "the gap stopped shrinking")
-    raise InvarianceError(
-        f"Algorithm 2 reached no fixed point within its cap of {max_iterations} iterations"
-        f"{ahead}: Omega still moves by {gap:.3g} > {tol.rci_stop:g}; {trend}")
+    return (f"Algorithm 2 reached no fixed point within its cap of {max_iterations} iterations"
+            f"{ahead}: Omega still moves by {gap:.3g} > {tol.rci_stop:g}; {trend}")
+
+
+def _levels(tol: Tolerances) -> list[tuple[Tolerances, int, bool]]:
+    """(settings, facet cap, coarse) of Algorithm 2's two levels: the ledger's settings,
+    then margin, merge and stop all ``tol.rci_coarse`` times larger."""
+    f = tol.rci_coarse
+    coarse = dataclasses.replace(tol, rci_margin=f * tol.rci_margin, rci_merge=f * tol.rci_merge,
+                                 rci_stop=f * tol.rci_stop)
+    return [(tol, tol.rci_max_facets, False), (coarse, tol.rci_max_facets_coarse, True)]
+
+
+def _level(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
+           run: Tolerances, max_iterations: int, max_facets: int, dt: float | None,
+           incremental: bool, coarse: bool
+           ) -> tuple[RCISet | None, InvarianceCertificate, float]:
+    """One level of :func:`algorithm2`: the iteration to a fixed point and its certificate,
+    once more with a doubled margin if it fails.
+
+    Returns the certified set (None if both fail), the last certificate and the margin it
+    was computed with; :class:`_OutgrownError` past ``max_facets``.
+    """
+    margin = run.rci_margin
+    for attempt in range(2):
+        Omega, iterations = _iterate(model, X_rci, U, W, run, margin, max_iterations,
+                                     max_facets, dt, incremental)
+        # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside the
+        # copy predecessor() appends; C carries each row once (the iterates are left as
+        # they were, so C is the same set with the same vertices).
+        Omega = _one_copy(Omega, X_rci, run)
+        try:
+            cert = certify(Omega, model, U, W, X_rci, run)
+        except GeometryError as err:
+            raise InvarianceError(f"Algorithm 2: the certificate's exact vertex "
+                                  f"enumeration of C failed ({err})") from err
+        log.info("Algorithm 2: %d iterations, %d facets, %d vertices (%d listed by "
+                 "Qhull), min slack %.2e%s", len(iterations), len(Omega.b),
+                 len(cert.slack), len(Omega.vertices), cert.min_slack,
+                 " (coarse settings)" if coarse else "")
+        if cert.holds:
+            return (RCISet(Omega, X_rci, cert, iterations, margin, 0.0, run.rci_merge,
+                           run.rci_stop, coarse), cert, margin)
+        if attempt == 0:
+            log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack "
+                        "%.2e) with margin %.1e; recomputing with margin %.1e",
+                        cert.min_slack, cert.X_slack, margin, 2 * margin)
+            margin *= 2.0
+    return None, cert, margin
 
 
 def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | None,
@@ -690,11 +758,17 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
 
     Qhull's cost follows the size of Omega (at small sample periods its facets grow
     by ~20 per iteration over 100+ iterations). When Omega_k passes
-    ``tol.rci_max_facets`` facets, the iteration restarts with margin, merge radius and
-    stop all ``tol.rci_coarse`` times larger (a logged fallback, recorded in the result
-    as ``coarse``): fewer, merged facets, a C smaller by about the larger margin, the
-    same certificate. Past ``tol.rci_max_facets_coarse`` facets as well, the
-    description of C outgrows the method and :class:`InvarianceError` says so.
+    ``tol.rci_max_facets`` facets, the iteration restarts from X_rci with margin, merge
+    and stop all ``tol.rci_coarse`` times larger (a logged fallback, recorded in the
+    result as ``coarse``): fewer, merged facets, a C smaller by about the larger margin,
+    the same certificate. Going on from the ledger level's last iterate instead would be
+    sound (it holds the coarse maximal RCI set), but it saves almost no iterations (their
+    number follows the look-ahead the set needs, not the start) and carries that
+    iterate's hundreds of facets through every coarse iteration (measured at dt = 0.104
+    s: 118 iterations against 121, 62 of them full intersections against 44, with 345
+    facets from the first iteration against 23). Past
+    ``tol.rci_max_facets_coarse`` facets as well, the description of C outgrows the
+    method and :class:`InvarianceError` says so.
 
     Parameters
     ----------
@@ -732,39 +806,12 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
     max_iterations = tol.rci_max_iterations if max_iterations is None else max_iterations
     if int(max_iterations) != max_iterations or max_iterations < 1:
         raise ValueError(f"max_iterations must be a positive integer; got {max_iterations!r}")
-    f = tol.rci_coarse
-    levels = [(tol, tol.rci_max_facets, False),
-              (dataclasses.replace(tol, rci_margin=f * tol.rci_margin,
-                                   rci_merge=f * tol.rci_merge, rci_stop=f * tol.rci_stop),
-               tol.rci_max_facets_coarse, True)]
+    levels, f = _levels(tol), tol.rci_coarse
     for level, (run, max_facets, coarse) in enumerate(levels):
         last = level + 1 == len(levels)
-        margin = run.rci_margin
         try:
-            for attempt in range(2):
-                Omega, iterations = _iterate(model, X_rci, U, W, run, margin,
-                                             int(max_iterations), max_facets, dt, incremental)
-                # Omega_0 = X_rci: a hull facet that reproduces a row of X_rci sits beside
-                # the copy predecessor() appends; C carries each row once (the iterates are
-                # left as they were, so C is the same set with the same vertices).
-                Omega = _one_copy(Omega, X_rci, run)
-                try:
-                    cert = certify(Omega, model, U, W, X_rci, run)
-                except GeometryError as err:
-                    raise InvarianceError(f"Algorithm 2: the certificate's exact vertex "
-                                          f"enumeration of C failed ({err})") from err
-                log.info("Algorithm 2: %d iterations, %d facets, %d vertices (%d listed by "
-                         "Qhull), min slack %.2e%s", len(iterations), len(Omega.b),
-                         len(cert.slack), len(Omega.vertices), cert.min_slack,
-                         " (coarse settings)" if coarse else "")
-                if cert.holds:
-                    return RCISet(Omega, X_rci, cert, iterations, margin,
-                                  time.perf_counter() - t0, run.rci_merge, run.rci_stop, coarse)
-                if attempt == 0:
-                    log.warning("Algorithm 2: certificate failed (min slack %.2e, X slack "
-                                "%.2e) with margin %.1e; recomputing with margin %.1e",
-                                cert.min_slack, cert.X_slack, margin, 2 * margin)
-                    margin *= 2.0
+            rci, cert, margin = _level(model, X_rci, U, W, run, int(max_iterations),
+                                       max_facets, dt, incremental, coarse)
         except _OutgrownError as out:
             if not last:
                 log.warning("Algorithm 2: Omega has %d facets > %d at iteration %d (gap %.2e); "
@@ -776,6 +823,8 @@ def algorithm2(model: ReducedModel, X_rci: Polytope, U: Polytope, W: Polytope | 
                 f"(> {max_facets}) at iteration {out.k} with margin, merge and stop x{f:g}, "
                 f"still {out.gap:.3g} from a fixed point; each iteration's Qhull "
                 f"enumeration grows with the facets") from None
+        if rci is not None:
+            return dataclasses.replace(rci, seconds=time.perf_counter() - t0)
         if not last:
             log.warning("Algorithm 2: C fails its certificate (min slack %.2e) even with "
                         "margin %.1e; trying margin, merge and stop x%g", cert.min_slack,
@@ -797,11 +846,3 @@ def admissible_set(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | 
     V, rows = intersect_halfspaces(Al, bl, tol, check_bounded=False)
     return Polytope(Al[rows], bl[rows], V)
 
-
-def phase_plane(X_rci: Polytope, C: Polytope) -> tuple[Polytope, Polytope]:
-    """Fig. 2's background: X_rci and C projected onto (position, velocity).
-
-    X = S x R projects onto the cone S (4); X_rci is S cut at the position bound, which
-    is what a plot can show of the unbounded wedge.
-    """
-    return X_rci.project([0, 1]), C.project([0, 1])

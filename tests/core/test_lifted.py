@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from softland import DEFAULT, Polytope, PolytopicSystem, ReducedModel, algorithm2
-from softland.invariance import LiftedPolytope, _activity, _lift, predecessor
+from softland.invariance import LiftedPolytope, lift_rows, predecessor
 from softland.polyhedra import distinct_points, intersect_halfspaces
 
 # Without merging, Omega_{k+1} is inside Omega_k to round-off: the cut is then exact.
@@ -40,7 +40,7 @@ def same_points(P: np.ndarray, Q: np.ndarray, tol: float = MATCH) -> tuple[float
 
 def recount(P: LiftedPolytope, tol=EXACT) -> np.ndarray:
     """Per row of P, its vertices within the activity tolerance, counted afresh."""
-    act = _activity(tol, P.V)
+    act = P.activity(tol)
     return np.sum(P.V @ P.A.T - P.b >= -act, axis=0)
 
 
@@ -71,8 +71,8 @@ def test_the_cut_has_the_vertices_of_a_full_intersection_of_its_rows(seed):
     P = LiftedPolytope.full(Omegas[0], model, U, W, X, 0.0, EXACT)
     cuts = 0
     for k, Omega in enumerate(Omegas[1:], start=1):
-        rows_before = np.vstack([P.A, _lift(Omega.A, Omega.b, model, W, 0.0, 1)[0]])
-        rhs_before = np.r_[P.b, _lift(Omega.A, Omega.b, model, W, 0.0, 1)[1]]
+        rows_before = np.vstack([P.A, lift_rows(Omega.A, Omega.b, model, W, 0.0, 1)[0]])
+        rhs_before = np.r_[P.b, lift_rows(Omega.A, Omega.b, model, W, 0.0, 1)[1]]
         cut, info = P.cut(Omega, model, W, 0.0, EXACT)
         if cut is None:  # the fallback: the caller intersects afresh, as today
             assert info["method"] == "full"
@@ -164,3 +164,65 @@ def test_algorithm2_incremental_and_full_return_the_same_certified_set(seed):
     assert np.max(full.C.vertices @ inc.C.A.T - inc.C.b) <= bound
     assert abs(len(inc.iterations) - len(full.iterations)) <= 1
     assert any(it["method"] == "cut" for it in inc.iterations)
+
+
+def _polygon_prism(corners: int):
+    """B = 0 and Omega a regular polygon with ``corners`` corners of circumradius 1: P is
+    Omega x U, with 2 * corners vertices."""
+    model, _, U = _prism()
+    t = 2 * np.pi * (np.arange(corners) + 0.5) / corners
+    H = np.c_[np.cos(t), np.sin(t)]
+    Omega = Polytope.from_halfspaces(H, np.full(corners, np.cos(np.pi / corners)))
+    return model, Omega, U
+
+
+def test_a_cut_estimated_on_a_sample_to_cut_most_vertices_falls_back_unscanned():
+    """Past twice the sample size the cut share is first estimated on every k-th vertex:
+    x1 <= -0.5 cuts two thirds of a 2,400-corner prism's 4,800 vertices, so the step
+    falls back without the full scan; x1 <= 0.9 cuts a seventh and is cut locally, with
+    the vertices of a full intersection of the same rows."""
+    model, Omega, U = _polygon_prism(2400)
+    P = LiftedPolytope.full(Omega, model, U, None, Omega, 0.0, EXACT)
+    assert len(P.V) == 4800
+    most = Polytope.from_halfspaces(np.vstack([Omega.A, [1.0, 0.0]]), np.r_[Omega.b, -0.5])
+    cut, info = P.cut(most, model, None, 0.0, EXACT)
+    assert cut is None and info["method"] == "full" and "sample" in info["why"]
+    assert info["cut_share"] == pytest.approx(2 / 3, abs=0.01)
+    assert "cut_vertices" not in info  # the full scan did not run
+    few = Polytope.from_halfspaces(np.vstack([Omega.A, [1.0, 0.0]]), np.r_[Omega.b, 0.9])
+    cut, info = P.cut(few, model, None, 0.0, EXACT)
+    assert info["method"] == "cut"
+    assert info["cut_vertices"] == pytest.approx(4800 * np.arccos(0.9) / np.pi, abs=4)
+    ref = LiftedPolytope.full(few, model, U, None, Omega, 0.0, EXACT)
+    assert len(cut.V) == len(ref.V) and max(same_points(cut.V, ref.V)) <= MATCH
+
+
+def test_a_failed_local_intersection_falls_back_with_qhulls_first_line(monkeypatch):
+    """Qhull's error in the local step is not joggled away: the step falls back to the
+    full intersection and says why in Qhull's first line, and Algorithm 2 still returns
+    the set the full iteration returns."""
+    import softland.invariance as invariance
+    from softland.polyhedra import GeometryError
+
+    model, X, U = _prism()
+    P = LiftedPolytope.full(X, model, U, None, X, 0.0, EXACT)
+    real = invariance.intersect_halfspaces
+
+    def failing(A, b, tol, **kw):
+        if kw.get("joggle") is False:  # only the local step passes joggle=False
+            raise GeometryError("QH6271 qhull precision error\nlong diagnostic dump")
+        return real(A, b, tol, **kw)
+
+    monkeypatch.setattr(invariance, "intersect_halfspaces", failing)
+    half = Polytope.from_halfspaces(np.vstack([X.A, [1.0, 0.0]]), np.r_[X.b, -0.5])
+    cut, info = P.cut(half, model, None, 0.0, EXACT)
+    assert cut is None and info["method"] == "full"
+    assert info["why"] == "local intersection: QH6271 qhull precision error"
+    model, X, U, W = plant(0)
+    inc = algorithm2(model, X, U, W, DEFAULT)
+    full = algorithm2(model, X, U, W, DEFAULT, incremental=False)
+    assert all(it["method"] in ("full", "kept") for it in inc.iterations)
+    assert inc.certificate.holds and len(inc.iterations) == len(full.iterations)
+    # Both intersect all rows at every step: one set, to round-off.
+    assert np.max(inc.C.vertices @ full.C.A.T - full.C.b) <= 1e-9
+    assert np.max(full.C.vertices @ inc.C.A.T - inc.C.b) <= 1e-9

@@ -214,13 +214,19 @@ def test_reduction_box_bounds_the_residual(offline):
 def test_certificate_row_generation_matches_the_full_vertex_lps():
     """certify solves each vertex LP on a working set of rows; on the committed C its
     slacks equal those of the full LP (every row, scipy's HiGHS) to the LP tolerance."""
-    from softland.invariance import _invariance_rows
     from softland.study.design import load_design
 
     d = load_design()
     cert = certify(d.C, d.reduced, d.U, d.error_set, d.X_rci)
     assert cert.holds
-    G, R0, RA = _invariance_rows(d.C, d.reduced, d.error_set)
+    # The LP's rows written out from (12), apart from the library's own stacking: for
+    # every vertex system, H_C B_i u + s <= K_C - max_w(-H_C B_i w) - |H_C| D - H_C A_i v.
+    H, K, sys = d.C.A, d.C.b, d.reduced.systems
+    hD = np.abs(H) @ d.reduced.D
+    G = np.vstack([H @ B for B in sys.B])
+    R0 = np.concatenate([K - np.max(-(H @ B) @ d.error_set.vertices.T, axis=1) - hD
+                         for B in sys.B])
+    RA = np.vstack([H @ A for A in sys.A])
     A_ub = np.block([[G, np.ones((len(G), 1))], [d.U.A, np.zeros((len(d.U.b), 1))]])
     picks = np.r_[np.argmin(cert.slack), np.linspace(0, len(cert.points) - 1, 7, dtype=int)]
     for j in picks:

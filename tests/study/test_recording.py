@@ -8,12 +8,12 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
-from softland.invariance import phase_plane
 from softland.polyhedra import polygon
 from softland.study import paths
 from softland.study.design import load_design
 from softland.study.montecarlo import run
 from softland.study.recording import APPLICATION_ID, TIMELINE, VELOCITY_SCALE, write_recording
+from softland.study.vehicle import phase_plane
 
 
 # -- readers of an .rrd file: rerun's chunk API, for these tests only ---------------------

@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-from softland.invariance import phase_plane
 from softland.simulation import Trajectory
 from softland.study import paths, timings, violations, worst_case
 from softland.study.cases import CaseNotAvailableError, selected
@@ -40,6 +39,7 @@ from softland.study.montecarlo import montecarlo_json
 from softland.study.recording import write_recording
 from softland.study.trial_picks import flip_fractions, trial_field
 from softland.study.trials import TUNINGS
+from softland.study.vehicle import phase_plane
 
 DATA = paths.DATA
 

@@ -23,6 +23,7 @@ import itertools
 import numpy as np
 from scipy.linalg import expm
 
+from softland.polyhedra import Polytope
 from softland.study.case_study import CaseStudy
 from softland.systems import PolytopicSystem, zoh
 from softland.tolerances import DEFAULT, Tolerances
@@ -186,3 +187,12 @@ def sample_parameters(case: CaseStudy, rng: np.random.Generator, size: int) -> n
     if case.monte_carlo.parameter_sampling == "vertices":
         r = (r >= 0.5).astype(float)
     return lo + (hi - lo) * r
+
+
+def phase_plane(X_rci: Polytope, C: Polytope) -> tuple[Polytope, Polytope]:
+    """Fig. 2's background: X_rci and C projected onto (position, velocity).
+
+    The state is x = [y, y', x_q]: X = S x R projects onto the cone S (4); X_rci is S cut
+    at the position bound, which is what a plot can show of the unbounded wedge.
+    """
+    return X_rci.project([0, 1]), C.project([0, 1])

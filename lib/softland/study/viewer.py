@@ -244,13 +244,13 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
     the file equals the one ``nox -s figures`` writes, without touching ``figures/data``.
     """
 
-    from softland.invariance import phase_plane
     from softland.study import worst_case
     from softland.study.case_study import CaseStudy
     from softland.study.cases import selected
     from softland.study.design import load_design
     from softland.study.montecarlo import run
     from softland.study.recording import write_recording
+    from softland.study.vehicle import phase_plane
 
     case, design = CaseStudy(), load_design(paths.DESIGN)
     runs = run(design, case)
