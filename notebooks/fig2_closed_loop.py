@@ -69,7 +69,8 @@ from softland.study.design import design_for, relaxed_input_set
 from softland.study.figures import fig2_counts, figure2, tuning_labels
 from softland.study.montecarlo import run
 from softland.study.report import load
-from softland.study.trials import summarize, tunings
+from softland.study.summary import summarize
+from softland.study.trials import tunings
 from softland.study.vehicle import (
     RATIO_BOX_CORNERS,
     discrete_model,

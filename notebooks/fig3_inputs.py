@@ -58,7 +58,8 @@ from softland.study.figures import figure3
 from softland.study.montecarlo import rule_weight
 from softland.study.pipeline import load_trajectories, tracking
 from softland.study.report import load
-from softland.study.trials import sign_flips, tunings
+from softland.study.summary import sign_flips
+from softland.study.trials import tunings
 from softland.study.vehicle import nominal_model
 
 chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
@@ -100,7 +101,7 @@ print(f"{traj.steps} steps ({traj.steps * case.dt:.1f} s), reached the target: "
 #
 # The first steps, then the averages over the trial: how far $q$ is from $u$ per
 # actuator, and how often $q_e$ has the sign opposite to a nonzero $u_e$
-# (`trials.sign_flips`, the measure the report uses).
+# (`summary.sign_flips`, the measure the report uses).
 
 # %%
 print(" k |  u_e    u_a   | q_e  q_a  |  w_e    w_a")

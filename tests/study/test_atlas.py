@@ -16,7 +16,7 @@ import pytest
 from softland.study import atlas, claims, cli
 from softland.study.atlas import runner
 from softland.study.case_study import CaseStudy
-from softland.study.trials import RunSummary
+from softland.study.summary import RunSummary
 
 
 def test_the_baseline_point_is_the_ledger():

@@ -289,7 +289,7 @@ def test_fig3_readings_reason_is_true_of_the_committed_monte_carlo(case):
     from softland.study import montecarlo
     from softland.study.design import load_design
     from softland.study.readings import READINGS
-    from softland.study.trials import RunSummary
+    from softland.study.summary import RunSummary
 
     (reason,) = [r["reason"] for r in READINGS if r["passage"].startswith("Fig. 3: ")]
     design = load_design(paths.DESIGN)

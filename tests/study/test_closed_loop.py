@@ -18,7 +18,8 @@ from softland.study.closed_loop import controller, initial_states, margin
 from softland.study.closed_loop import simulate_vehicle as simulate
 from softland.study.design import load_design
 from softland.study.montecarlo import rule_error_sets, run
-from softland.study.trials import summarize, tunings
+from softland.study.summary import summarize
+from softland.study.trials import tunings
 from softland.study.vehicle import nominal_model
 
 FEAS = 1e-8  # DAQP primal tolerance is 1e-9; rows are unit-norm

@@ -11,7 +11,7 @@ from softland.study.atlas import BASELINE
 from softland.study.atlas import figure_cases as fc
 from softland.study.atlas import readings_map as rm
 from softland.study.atlas.space import distance
-from softland.study.trials import RunSummary
+from softland.study.summary import RunSummary
 
 REPRODUCED = "reproduced"
 

@@ -99,8 +99,8 @@ def test_the_row_version_covers_what_a_row_runs_and_nothing_else():
     assert {"mpc/condensed.py", "mpc/working_set.py", "mpc/recovery.py", "mpc/status.py",
             "mpc/tuning.py", "mpc/controller.py", "rounding.py", "invariance.py",
             "synthesis.py", "relaxed_input.py", "simulation.py", "exact.py", "polyhedra.py",
-            "tolerances.py", "study/design.py", "study/closed_loop.py",
-            "study/montecarlo.py", "study/claims.py", "study/vehicle.py",
+            "tolerances.py", "study/design.py", "study/closed_loop.py", "study/trials.py",
+            "study/summary.py", "study/montecarlo.py", "study/claims.py", "study/vehicle.py",
             "study/case_study.py", "study/atlas/task.py"} <= names
     assert not names & {"miqp.py", "plotting.py", "__init__.py", "mpc/__init__.py",
                         "study/baselines.py", "study/report.py", "study/figures.py",

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from softland.study.case_study import CaseStudy
-from softland.study.violations import components, shift_to, summary
+from softland.study.violations import components, ran_away, shift_to, summary
 
 CASE = CaseStudy()  # X: gamma_min (x_min - y) <= y' <= gamma_max (x_max - y)
 
@@ -63,3 +63,12 @@ def test_a_non_finite_or_mis_shaped_state_is_an_error_naming_it():
     for bad in (np.array([np.nan, 1.0, 0.0]), np.array([np.inf, 1.0, 0.0]), np.zeros(2)):
         with pytest.raises(ValueError, match="x must be a finite state"):
             shift_to(CASE.X, bad, 0)
+
+
+def test_a_runaway_ends_beyond_X_and_a_crossing_comes_back():
+    """ran_away reads the last state: a crossing of X's edge that returns is not a
+    runaway, nor is a trial that ends outside X by less than the threshold."""
+    assert ran_away(np.array([0.5, -0.3, -0.4]), 0.1)       # ends 0.4 outside
+    assert not ran_away(np.array([0.5, -0.3, 0.2]), 0.1)    # crossed and came back
+    assert not ran_away(np.array([0.5, -0.3, -0.05]), 0.1)  # ends outside, not visibly
+    assert not ran_away(np.array([]), 0.1)

@@ -9,8 +9,9 @@ Built on the core :mod:`softland` and never imported by it:
 - :mod:`~softland.study.design`: the offline design as one :class:`Design`, cached in
   ``figures/data/design.json`` by a hash of its inputs;
 - :mod:`~softland.study.closed_loop`, :mod:`~softland.study.trials`,
-  :mod:`~softland.study.montecarlo`: trials on sampled true plants, the one paired-trial
-  runner and run summary, the Monte Carlo;
+  :mod:`~softland.study.summary`, :mod:`~softland.study.montecarlo`: trials on sampled
+  true plants, the one paired-trial runner, the run summary every data file records, the
+  Monte Carlo;
 - :mod:`~softland.study.worst_case`, :mod:`~softland.study.search_bench`: the falsifier on
   both rules (the worst case of Fig. 2's claims), and the search against uniform sampling
   and psy-taliro;

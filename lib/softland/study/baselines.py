@@ -44,7 +44,8 @@ from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import controller
 from softland.study.design import Design
 from softland.study.montecarlo import coverage
-from softland.study.trials import RunSummary, run_paired, tunings
+from softland.study.summary import RunSummary
+from softland.study.trials import run_paired, tunings
 from softland.study.vehicle import nominal_model
 
 CONTROLLERS = ("designed", "naive", "hessian", "miqp")
@@ -124,7 +125,7 @@ def run(design: Design, case: CaseStudy, trials: int | None = None,
 
 def summarize(runs, case: CaseStudy, time_varying: bool, cover: dict) -> list[dict]:
     """One row per (controller, tuning) in the ``baselines.json`` schema: its
-    :class:`~softland.study.trials.RunSummary` (the counts ``montecarlo.json`` and the
+    :class:`~softland.study.summary.RunSummary` (the counts ``montecarlo.json`` and the
     atlas rows record, in the same words) and what only the baselines compare.
 
     ``cost_vs_designed`` is the mean over trials of cost / (the designed rule's cost on the

@@ -3,7 +3,7 @@
 The design's rules take the dictionary of ``figures/data/design.json`` (as
 :func:`softland.study.report.load` reads it), or its numbers (:func:`weight_verdict`,
 :func:`certificate_verdict`); the Monte Carlo's rules take the runs' counts: a mapping
-(controller, tuning) -> :class:`~softland.study.trials.RunSummary` (:func:`runs` reads it
+(controller, tuning) -> :class:`~softland.study.summary.RunSummary` (:func:`runs` reads it
 from ``montecarlo.json``, the atlas's rows carry it), and the name of the count that
 reads "violates the constraints" (``violated_X`` by default; the atlas also reads
 ``violated_X_visible`` and ``left_C``). Each returns a :class:`Claim`: what the paper
@@ -22,7 +22,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from softland.study.trials import TUNINGS, RunSummary, by_key
+from softland.study.summary import RunSummary, by_key
+from softland.study.trials import TUNINGS
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not reproduced"
 #: The runs the Monte Carlo claims read: (controller, tuning) -> summary.

@@ -14,8 +14,8 @@ from softland.plotting import draw_cells, draw_error_sets, draw_phase_plane_sets
 from softland.polyhedra import Polytope
 from softland.rounding import RoundingRule
 from softland.study.atlas import decided, is_sobol, measurement
+from softland.study.summary import sign_flips
 from softland.study.trial_picks import trial_field as _field
-from softland.study.trials import sign_flips
 
 
 def figure1(Q: np.ndarray, W_star: np.ndarray, U: Polytope, caption: str | None = None):
@@ -124,7 +124,7 @@ def figure3(traj, dt: float, rule: str, tuning: str, trial: int, caption: str | 
 
     ``traj`` is a Trajectory or a dict with arrays ``u`` and ``q``; ``rule``, ``tuning``
     and ``trial`` name it in the title, with the fraction of its steps in which q_e has
-    the sign opposite to a nonzero u_e (:func:`softland.study.trials.sign_flips`, the
+    the sign opposite to a nonzero u_e (:func:`softland.study.summary.sign_flips`, the
     measure of the claim), under ``caption`` (the case,
     :meth:`softland.study.cases.Case.caption`). ``tracking`` (per channel 'e', 'a': the
     trial's ``mean_abs_error`` and the levels' ``half_spacing``, as

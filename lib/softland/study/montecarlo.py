@@ -4,7 +4,7 @@ The paper's two rules (:data:`~softland.study.trials.RULES`) on
 :func:`softland.study.trials.run_paired`'s trials: every (rule, tuning) pair sees the
 same initial states and the same true parameters (trial i draws them from
 ``np.random.default_rng([seed, i])``), so the rules are compared on paired trials. Each
-pair is a :class:`~softland.study.trials.RunSummary` in ``montecarlo.json``'s ``runs``
+pair is a :class:`~softland.study.summary.RunSummary` in ``montecarlo.json``'s ``runs``
 (its ``controller`` is the rule's name).
 """
 
@@ -21,7 +21,8 @@ from softland.simulation import Trajectory
 from softland.study.case_study import CaseStudy
 from softland.study.closed_loop import controller
 from softland.study.design import Design
-from softland.study.trials import RULES, run_paired, summarize, tunings
+from softland.study.summary import summarize
+from softland.study.trials import RULES, run_paired, tunings
 from softland.study.vehicle import nominal_model
 from softland.tolerances import DEFAULT
 

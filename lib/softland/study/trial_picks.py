@@ -60,9 +60,9 @@ def compare_trials(stored, resimulated, tol: float = RESIMULATION_TOL) -> dict[s
 
 
 def flip_fractions(trials, tol: Tolerances = DEFAULT) -> list[float]:
-    """Each trial's sign-flip fraction (:func:`softland.study.trials.sign_flips`:
+    """Each trial's sign-flip fraction (:func:`softland.study.summary.sign_flips`:
     steps with u_e != 0 whose q_e has the opposite sign), the measure the report uses."""
-    from softland.study.trials import sign_flips
+    from softland.study.summary import sign_flips
 
     return [sign_flips(trial_field(t, "u"), trial_field(t, "q"), tol=tol) for t in trials]
 

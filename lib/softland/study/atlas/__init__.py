@@ -25,7 +25,7 @@ large space. The atlas samples that space, one module per concept:
 - :mod:`~softland.study.atlas.schedule`: the atlas's wall time on N workers, on paper;
 
 :mod:`~softland.study.atlas.row` is a row's schema (:class:`AtlasRow`: the outcome, the
-error type, the runs as :class:`softland.study.trials.RunSummary`), and
+error type, the runs as :class:`softland.study.summary.RunSummary`), and
 :mod:`~softland.study.atlas.agreement` says when two computations of a row agree
 (the tolerances a new code version's rows are held to).
 

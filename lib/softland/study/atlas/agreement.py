@@ -16,7 +16,7 @@ from softland.study import claims
 from softland.study.atlas import effects
 from softland.study.atlas.row import AtlasRow
 from softland.study.atlas.verdicts import verdicts
-from softland.study.trials import RunSummary, by_key
+from softland.study.summary import RunSummary, by_key
 from softland.tolerances import DEFAULT
 
 #: The counts of a run compared within ``count`` (out of its trials).

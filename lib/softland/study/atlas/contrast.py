@@ -9,7 +9,8 @@ import numpy as np
 from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import BASELINE, is_sobol
 from softland.study.case_study import CaseStudy
-from softland.study.trials import TUNINGS, by_key
+from softland.study.summary import by_key
+from softland.study.trials import TUNINGS
 
 #: A second flip threshold beside the ledger's 'often': flips in a tenth of the steps are
 #: frequent enough to see in a Fig. 3 trial, so the contrast is not an artefact of where

@@ -27,7 +27,8 @@ from softland.study.atlas.readings_map import CONSTRAINTS, LEDGER, SIGNS
 from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import distance
 from softland.study.atlas.task import PAPER_CLAIMS
-from softland.study.trials import TUNINGS, by_key
+from softland.study.summary import by_key
+from softland.study.trials import TUNINGS
 
 #: The rules, in the order the report shows them, with what each figure must show.
 RULES = {

@@ -26,7 +26,8 @@ from softland.study import claims
 from softland.study.atlas.row import OK, AtlasRow
 from softland.study.case_study import CaseStudy
 from softland.study.claims import WORST_READINGS
-from softland.study.trials import TUNINGS, by_key
+from softland.study.summary import by_key
+from softland.study.trials import TUNINGS
 
 #: The readings of "the constraints": the name of the trial count each one reads.
 CONSTRAINTS = {"X": "violated_X", "X visibly": "violated_X_visible", "C": "left_C"}
@@ -40,7 +41,7 @@ TRAJECTORIES = ("sampled", *WORST_READINGS)
 #: The readings of "the constraints" the worst case records: the search's field for each.
 WORST_CONSTRAINTS = {"X": "witness_X", "C": "witness_C"}
 #: The ledger's reading: X (the claims' default count), ``CaseStudy.often_fraction``, the
-#: opposite sign (:func:`softland.study.trials.sign_flips`), the sampled plants.
+#: opposite sign (:func:`softland.study.summary.sign_flips`), the sampled plants.
 LEDGER = ("X", CaseStudy().judging.often_fraction, "opposite", "sampled")
 
 

@@ -5,7 +5,7 @@ its :meth:`~AtlasRow.to_json` in ``figures/data/atlas_rows/`` and the analysis a
 agreement read rows back through :meth:`~AtlasRow.of`. A failure is a row with
 ``design == "failed"`` and its error's type in ``error`` (what the analysis reads, never
 parsed back from ``reason``, which is for a person). Its runs are the same
-:class:`~softland.study.trials.RunSummary` that ``montecarlo.json`` and
+:class:`~softland.study.summary.RunSummary` that ``montecarlo.json`` and
 ``baselines.json`` record.
 
 The committed rows are in this schema (a test reads every one back unchanged): the rows
@@ -20,7 +20,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from softland.study.trials import RunSummary
+from softland.study.summary import RunSummary
 
 #: What :func:`softland.study.atlas.analysis.atlas_json` adds to a row in ``atlas.json``
 #: (the claims it decides, their measurements): the analysis's, not the row's, and left

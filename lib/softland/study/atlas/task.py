@@ -25,7 +25,7 @@ from softland.study import claims, provenance
 from softland.study.atlas.row import FAILED, OK, AtlasRow
 from softland.study.atlas.space import BASELINE
 from softland.study.case_study import CaseStudy
-from softland.study.trials import by_key, summarize
+from softland.study.summary import by_key, summarize
 from softland.tolerances import DEFAULT
 
 #: The modules a row runs: this task and, through its imports, the offline design, the
@@ -128,7 +128,7 @@ PAPER_CLAIMS = ("weight_exists", "invariant_set_certified", "designed_keeps_X",
 def evaluate(row_id: str, values: dict[str, object], trials: int) -> AtlasRow:
     """One configuration: the design with its certificate, the paired Monte Carlo
     (:func:`softland.study.montecarlo.run`, one
-    :class:`~softland.study.trials.RunSummary` per (rule, tuning)), the worst-case search
+    :class:`~softland.study.summary.RunSummary` per (rule, tuning)), the worst-case search
     (:func:`softland.study.worst_case.atlas_rows`), the claims. Never raises: a failure
     is a row with ``design == "failed"`` and its error type."""
     from softland.study import worst_case

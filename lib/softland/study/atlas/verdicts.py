@@ -10,7 +10,7 @@ from __future__ import annotations
 from softland.study import claims
 from softland.study.atlas.row import OK, AtlasRow
 from softland.study.atlas.space import BASELINE, is_sobol
-from softland.study.trials import by_key
+from softland.study.summary import by_key
 
 #: A failed design that decides a claim, by its error. InfeasibleDesignError: Algorithm 1
 #: found no U_k to return (W_0 not inside E(W_0*) at U_0 = conv(Q), or problem (10)
