@@ -209,6 +209,23 @@ def naive_rule_worst_case(wc: dict, reading: str = "fixed") -> Claim:
                                sum(r["starts"] for r in rows)))
 
 
+#: Each worst-case claim's name (the atlas's and the readings map's) -> the rule it is
+#: about and the reading of "every trajectory" it is judged under (None: the designed
+#: rule's claim, which every reading's witness contradicts).
+WORST_CASE_CLAIMS = {
+    "designed_keeps_X_worst": ("designed", None),
+    **{f"naive_violates_X_worst{'' if reading == 'fixed' else '_' + reading}": ("naive", reading)
+       for reading in WORST_READINGS},
+}
+
+
+def worst_case_verdicts(design: dict, wc: dict) -> dict[str, str]:
+    """The verdict of every claim of :data:`WORST_CASE_CLAIMS`, by name."""
+    return {name: (designed_rule_worst_case(design, wc) if rule == "designed"
+                   else naive_rule_worst_case(wc, reading)).verdict
+            for name, (rule, reading) in WORST_CASE_CLAIMS.items()}
+
+
 def worst_case_claims(design: dict, wc: dict | None) -> list[Claim]:
     """The two claims about every trajectory, judged in the worst case (none without
     ``worst_case.json``)."""

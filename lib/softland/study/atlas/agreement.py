@@ -121,7 +121,7 @@ def differences(old: AtlasRow | dict, new: AtlasRow | dict, tol: RowAgreement = 
     soft = borderline(old, new, tol)
     # A row written before the worst case was searched decides none of its claims: their
     # absence is the older version's, not a difference (AtlasRow.LATER).
-    unsearched = set(effects.WORST_MEASURED) if None in (old.worst_case, new.worst_case) \
+    unsearched = set(claims.WORST_CASE_CLAIMS) if None in (old.worst_case, new.worst_case) \
         else set()
     for c in sorted((set(va) | set(vb)) - unsearched):
         if va.get(c) != vb.get(c) and c not in soft:

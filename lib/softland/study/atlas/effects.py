@@ -23,13 +23,6 @@ MEASURED = {"designed_keeps_X": ("designed", "violated_X"),
              "naive_leaves_C": ("naive", "left_C")}
 
 
-#: The worst-case search's field each worst-case claim counts, and whose searches under
-#: which reading of 'every trajectory' (softland.study.worst_case.ATLAS_KEYS).
-WORST_MEASURED = {"designed_keeps_X_worst": ("designed", "fixed", "witness_X"),
-                  "naive_violates_X_worst": ("naive", "fixed", "witness_X"),
-                  "naive_violates_X_worst_varying": ("naive", "varying", "witness_X"),
-                  "naive_violates_X_worst_cover": ("naive", "cover", "witness_X")}
-
 
 def measurement(row: AtlasRow | dict, claim: str) -> float:
     """A claim's measurement in one configuration, in [0, 1], larger where it holds better.
@@ -41,7 +34,7 @@ def measurement(row: AtlasRow | dict, claim: str) -> float:
     witness outside X (for the designed rule under every reading: the fraction without);
     for the design claims, 1 if reproduced else 0.
     """
-    if claim in WORST_MEASURED:
+    if claim in claims.WORST_CASE_CLAIMS:
         return _worst_measurement(AtlasRow.of(row), claim)
     if claim not in MEASURED and claim != "sign_flips_often":
         return float(decided(row)[claim] == claims.REPRODUCED)
@@ -59,15 +52,15 @@ def measurement(row: AtlasRow | dict, claim: str) -> float:
 
 
 def _worst_measurement(row: AtlasRow, claim: str) -> float:
-    rule, reading, count = WORST_MEASURED[claim]
+    rule, reading = claims.WORST_CASE_CLAIMS[claim]
     mine = [w for w in row.worst_case or () if w["controller"] == rule
-            and (rule == "designed" or w["reading"] == reading)]
+            and reading in (None, w["reading"])]
     if not mine:
         raise ValueError(f"row {row.id!r} has no worst-case search of the {rule} rule to "
                          f"measure {claim!r}")
     if rule == "designed":  # a witness under any reading counts against it
-        return 1.0 - sum(w[count] > 0 for w in mine) / len(mine)
-    return sum(w[count] for w in mine) / sum(w["starts"] for w in mine)
+        return 1.0 - sum(w["witness_X"] > 0 for w in mine) / len(mine)
+    return sum(w["witness_X"] for w in mine) / sum(w["starts"] for w in mine)
 
 
 def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[str, object]]:

@@ -101,12 +101,7 @@ def _verdicts(design: dict, runs: claims.Runs, worst: list[dict] | None = None
     (the count each reading names), and the two claims about every trajectory in the
     worst case (``worst``: the search's rows), the naive rule's under each reading of
     'every trajectory'."""
-    wc = {"rows": worst} if worst else None
-    in_the_worst_case = {} if wc is None else {
-        "designed_keeps_X_worst": claims.designed_rule_worst_case(design, wc).verdict,
-        **{f"naive_violates_X_worst{'' if reading == 'fixed' else '_' + reading}":
-           claims.naive_rule_worst_case(wc, reading).verdict
-           for reading in claims.WORST_READINGS}}
+    in_the_worst_case = claims.worst_case_verdicts(design, {"rows": worst}) if worst else {}
     return {
         "weight_exists": claims.weight_exists(design).verdict,
         "invariant_set_certified": claims.invariant_set_certified(design).verdict,
