@@ -188,12 +188,21 @@ def atlas_entry(name: str = "paper_like", atlas_path: Path | None = None) -> dic
     ``cases[name]`` (a selection rule of :mod:`softland.study.atlas.figure_cases`);
     :class:`CaseNotAvailableError` if the file is missing or the entry has no configuration."""
     path = paths.ATLAS if atlas_path is None else Path(atlas_path)
+    return _entry(name, _read_atlas(name, path), path)
+
+
+def _read_atlas(name: str, path: Path) -> dict:
+    """``atlas.json`` (2 MB: read once per case), or :class:`CaseNotAvailableError`."""
     if not path.exists():
         raise CaseNotAvailableError(
             f"the case {name!r} needs the claim atlas's {path}, which does not exist; run "
             f"the atlas first (`nox -s atlas` or `python -m softland.study atlas`), or use "
             f"{ENV_VAR}=baseline")
-    atlas = json.loads(path.read_text())
+    return json.loads(path.read_text())
+
+
+def _entry(name: str, atlas: dict, path: Path) -> dict[str, object]:
+    """The entry of :func:`atlas_entry` in the parsed ``atlas`` (read from ``path``)."""
     entry = (atlas.get("paper_like") if name == "paper_like"
              else (atlas.get("cases") or {}).get(name)) or {}
     if not entry.get("values"):
@@ -216,7 +225,9 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     name = case_name(name)
     if name == "baseline":
         return Case(name, CaseStudy(), paths.for_case(name))
-    entry = atlas_entry(name, atlas_path)
+    path = paths.ATLAS if atlas_path is None else Path(atlas_path)
+    parsed = _read_atlas(name, path)
+    entry = _entry(name, parsed, path)
     from softland.study import atlas
 
     # Exactly as atlas.evaluate builds it (configure applies the named rows' _rci_xq_max).
@@ -232,7 +243,7 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
                 qualifies=entry.get("qualifies", True), missed=tuple(missed or ()),
                 time_varying=bool(entry["values"].get("time_varying", False)),
                 criterion=entry.get("criterion"))
-    why = not_drawn(entry) or drawn_as(name, entry, atlas_path)
+    why = not_drawn(entry) or drawn_as(name, entry, parsed, path)
     if why:
         raise CaseNotAvailableError(f"no case {name!r}: {why}")
     if name == "paper_like" and not case.qualifies:
@@ -241,17 +252,18 @@ def selected(name: str | None = None, atlas_path: Path | None = None) -> Case:
     return case
 
 
-def drawn_as(name: str, entry: dict, atlas_path: Path | None = None) -> str | None:
+def drawn_as(name: str, entry: dict, atlas: dict, path: Path) -> str | None:
     """Why a case is not drawn again (None if it is drawn): an earlier case of
     ``paths.CASES`` that is drawn picks the same configuration (its id and values), so
-    its figures and Monte Carlo are this case's too."""
+    its figures and Monte Carlo are this case's too (``atlas``: the parsed ``path``)."""
+    from softland.study.atlas.space import same_configuration
+
     for earlier in paths.CASES[1:paths.CASES.index(name)]:
         try:
-            other = atlas_entry(earlier, atlas_path)
+            other = _entry(earlier, atlas, path)
         except CaseNotAvailableError:
             continue
-        if (other.get("id") is not None and other.get("id") == entry.get("id")
-                and other.get("values") == entry.get("values") and not not_drawn(other)):
+        if same_configuration(other, entry) and not not_drawn(other):
             return f"the same configuration as {earlier!r} ({entry.get('id')}), drawn once"
     return None
 

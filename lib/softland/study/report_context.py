@@ -234,9 +234,10 @@ def _not_decided(row: dict) -> str:
 def _is_drawn(entry: dict, drawn: dict | None) -> bool:
     """Whether the pipeline's case files are of this pick (its row and its values: an id
     of another run's Sobol design names other values)."""
+    from softland.study.atlas.space import same_configuration
+
     case = (drawn or {}).get("case") or {}
-    return (entry.get("id") is not None and case.get("atlas_id") == entry["id"]
-            and case.get("values") == entry.get("values"))
+    return same_configuration(entry, {"id": case.get("atlas_id"), "values": case.get("values")})
 
 
 def atlas_facts(atlas: dict | None, progress: list[int] | None,
@@ -247,6 +248,7 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
         return {"present": False, "done": done, "total": total}
     from softland.study import cases
     from softland.study.atlas import is_baseline, is_sobol, named_rows, version
+    from softland.study.atlas.space import same_configuration
 
     rows = atlas["rows"]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
@@ -300,14 +302,12 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
     for name in ("fig2_as_printed", "fig3_as_printed", "every_claim"):
         e = (atlas.get("cases") or {}).get(name) or {}
         case = (drawn or {}).get(name)
-        same = next((f["name"] for f in figure_cases if e.get("id") is not None
-                     and f.get("id") == e.get("id") and f.get("values") == e.get("values")),
-                    None)
+        same = next((f["name"] for f in figure_cases if same_configuration(e, f)), None)
         base = {d["name"]: d["baseline"] for d in atlas.get("dimensions", [])}
         differs = [(k, v, base[k]) for k, v in (e.get("values") or {}).items()
                    if k in base and v != base[k]]
         entry = {"name": name, **e, "same_as": same, "differs": differs,
-                 "drawn": bool(e.get("id") is not None and _is_drawn(e, case)),
+                 "drawn": _is_drawn(e, case),
                  "stale": e.get("version") != (atlas.get("versions") or {}).get("current")}
         if entry["drawn"]:
             mc = case.get("montecarlo") or {}

@@ -201,6 +201,14 @@ def tasks_for(configurations: int, seed: int) -> list[tuple[str, dict]]:
 CONFIGURATIONS, TRIALS, SEED = 256, 50, 20261216
 
 
+def same_configuration(a: dict, b: dict) -> bool:
+    """Whether two atlas entries (rows, picks or drawn cases: ``id`` and ``values``) name
+    one configuration: the same id and the same values (an id of another run's Sobol
+    design names other values)."""
+    return a.get("id") is not None and a.get("id") == b.get("id") \
+        and a.get("values") == b.get("values")
+
+
 def is_sobol(row: dict) -> bool:
     """A point of the Sobol design (the sample of the space), not a named row."""
     return str(row.get("id", "")).startswith("sobol_")
