@@ -117,6 +117,16 @@ def load_trajectories(path: Path = paths.TRAJECTORIES) -> dict[tuple[str, str], 
     return {k: [v[i] for i in sorted(v)] for k, v in out.items()}
 
 
+def record(path: Path, design, case, runs: dict[tuple[str, str], list[Trajectory]],
+           wc: dict | None, selected: tuple[str, str, int]) -> None:
+    """The rerun recording of ``runs`` over the projected X_rci and C, with the Fig. 3
+    trial ``selected`` and, given ``worst_case.json``'s data ``wc``, its searches replayed
+    with a plant per step in the box and the witness the figures show."""
+    worst = worst_case.replay(design, case, wc, "varying") if wc else None
+    write_recording(path, runs, *phase_plane(design.X_rci, design.C), selected=selected,
+                    worst=worst, witness=worst_case.shown_witness(wc, worst) if wc else None)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``python -m softland.study pipeline``."""
     parser.add_argument("--force", action="store_true", help="recompute the cached design")
@@ -151,10 +161,7 @@ def command(args: argparse.Namespace) -> None:
         # The worst case at the baseline only (minutes; the atlas's cases do not draw it).
         wc = worst_case.write(files.DATA / "worst_case.json", design, case, force=args.force)
         timings.strip(files.DATA / "worst_case.json")
-        worst = worst_case.replay(design, case, wc, "varying")
-        write_recording(paths.RECORDING, fixed, *phase_plane(design.X_rci, design.C),
-                        selected=fig3, worst=worst,
-                        witness=worst_case.shown_witness(wc, worst))
+        record(paths.RECORDING, design, case, fixed, wc, fig3)
     rule, tuning, trial = fig3
     flips = flip_fractions(shown[(rule, tuning)])
     files.CASE.write_text(json.dumps({

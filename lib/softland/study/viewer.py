@@ -243,23 +243,17 @@ def make_recording(path: Path = paths.RECORDING) -> Path:
     and trial count) and the worst case is the committed ``worst_case.json`` replayed, so
     the file equals the one ``nox -s figures`` writes, without touching ``figures/data``.
     """
-
-    from softland.study import worst_case
     from softland.study.case_study import CaseStudy
     from softland.study.cases import selected
     from softland.study.design import load_design
     from softland.study.montecarlo import run
-    from softland.study.recording import write_recording
-    from softland.study.vehicle import phase_plane
+    from softland.study.pipeline import record
 
     case, design = CaseStudy(), load_design(paths.DESIGN)
     runs = run(design, case)
     wc_path = paths.DATA / "worst_case.json"
     wc = json.loads(wc_path.read_text()) if wc_path.exists() else None
-    worst = worst_case.replay(design, case, wc, "varying") if wc else None
-    write_recording(path, runs, *phase_plane(design.X_rci, design.C),
-                    selected=selected("baseline").fig3_trial(runs), worst=worst,
-                    witness=worst_case.shown_witness(wc, worst) if wc else None)
+    record(path, design, case, runs, wc, selected("baseline").fig3_trial(runs))
     return path
 
 
