@@ -78,7 +78,9 @@ def dimension_effects(rows: list[dict], claim: str, bins: int = 4) -> list[dict[
     8th, start_distance: a test shows it), so the plot, not the rank, is the evidence.
     """
     ok = [r for r in rows if is_sobol(r) and claim in decided(r)]
-    scores = [measurement(r, claim) for r in ok]
+    # A row of atlas.json carries its measurements (atlas_json stores them).
+    scores = [r["measurements"][claim] if claim in r.get("measurements", {})
+              else measurement(r, claim) for r in ok]
     out = []
     for d in DIMENSIONS:
         groups: dict[object, list[float]] = {}
