@@ -148,19 +148,13 @@ class Case:
             return f"case {self.name}: the ledger's values"
         from softland.study.atlas import space
 
-        values = self.values or {}
-        factors, ranged = [], []
-        for d in space.DIMENSIONS:
-            v = values.get(d.name, d.baseline)
-            if v == d.baseline:
-                continue
-            if d.scale == "factor":
-                factors.append(_value_words(d.label, v))
-            else:
-                ranged.append((abs(d.unit(v) - d.unit(d.baseline)), _value_words(d.label, v)))
+        found = space.differences(self.values or {})
+        factors = [_value_words(d.label, d.value) for d in found
+                   if d.label is not None and d.unit is None]
         # A named row's override of a ledger value that is no dimension ('_rci_xq_max').
-        factors += [f"{k[1:]} = {v:g}" if isinstance(v, float) else f"{k[1:]} = {v}"
-                    for k, v in values.items() if k.startswith("_")]
+        factors += [f"{d.name} = {d.value:g}" if isinstance(d.value, float)
+                    else f"{d.name} = {d.value}" for d in found if d.label is None]
+        ranged = [(d.unit, _value_words(d.label, d.value)) for d in found if d.unit is not None]
         top = [w for _, w in sorted(ranged, key=lambda e: -e[0])[:CAPTION_DIMENSIONS]]
         lines = ["; ".join(part) for part in (factors, top) if part]
         return "\n".join([f"case {self.name} (atlas row {self.atlas_id})"

@@ -248,7 +248,7 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
         return {"present": False, "done": done, "total": total}
     from softland.study import cases
     from softland.study.atlas import is_baseline, is_sobol, named_rows, version
-    from softland.study.atlas.space import same_configuration
+    from softland.study.atlas.space import differences, same_configuration
 
     rows = atlas["rows"]
     ok = [r for r in rows if r.get("design") == "ok" and r.get("claims")]
@@ -303,9 +303,8 @@ def atlas_facts(atlas: dict | None, progress: list[int] | None,
         e = (atlas.get("cases") or {}).get(name) or {}
         case = (drawn or {}).get(name)
         same = next((f["name"] for f in figure_cases if same_configuration(e, f)), None)
-        base = {d["name"]: d["baseline"] for d in atlas.get("dimensions", [])}
-        differs = [(k, v, base[k]) for k, v in (e.get("values") or {}).items()
-                   if k in base and v != base[k]]
+        differs = [(d.name, d.value, d.baseline)
+                   for d in differences(e.get("values") or {}) if d.label is not None]
         entry = {"name": name, **e, "same_as": same, "differs": differs,
                  "drawn": _is_drawn(e, case),
                  "stale": e.get("version") != (atlas.get("versions") or {}).get("current")}

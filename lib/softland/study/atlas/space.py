@@ -214,18 +214,36 @@ def is_sobol(row: dict) -> bool:
     return str(row.get("id", "")).startswith("sobol_")
 
 
+class Difference(NamedTuple):
+    """Where a configuration differs from the ledger baseline: a dimension (``label``, its
+    unit-scale distance ``unit`` from the baseline, or None for a factor's level) or a
+    named row's override of a ledger value that is no dimension (``label`` None)."""
+
+    name: str
+    value: object
+    baseline: object
+    label: str | None
+    unit: float | None
+
+
+def differences(values: dict[str, object]) -> list[Difference]:
+    """The dimensions whose value in ``values`` differs from the baseline (a dimension
+    left out takes the baseline's), in the order of :data:`DIMENSIONS`, then the
+    overrides of ledger values that are no dimension (``_rci_xq_max``) that differ."""
+    out = []
+    for d in DIMENSIONS:
+        v = values.get(d.name, d.baseline)
+        if v != d.baseline:
+            out.append(Difference(d.name, v, d.baseline, d.label, None if d.scale == "factor"
+                                  else abs(d.unit(v) - d.unit(d.baseline))))
+    return out + [Difference(k[1:], v, getattr(_B, k[1:]), None, None)
+                  for k, v in values.items() if k.startswith("_") and v != getattr(_B, k[1:])]
+
+
 def distance(values: dict[str, object]) -> float:
     """Normalized distance of a configuration to the ledger baseline (the paper-like rule
-    of ``readings.READINGS``): Euclidean over the dimensions' unit scales, a factor 1
-    when its level differs."""
-    s = 0.0
-    for d in DIMENSIONS:
-        v, b = values.get(d.name, d.baseline), d.baseline
-        if d.scale == "factor":
-            s += float(v != b)
-        else:
-            s += (d.unit(v) - d.unit(b)) ** 2
-    # A named row's override of a ledger value that is not a dimension (``_rci_xq_max``)
-    # counts as a factor.
-    s += sum(float(v != getattr(_B, k[1:])) for k, v in values.items() if k.startswith("_"))
-    return math.sqrt(s)
+    of ``readings.READINGS``): Euclidean over the dimensions' unit scales, 1 for a factor
+    whose level differs and for an override of a ledger value (:func:`differences`)."""
+    found = differences(values)
+    s = sum(1.0 if d.unit is None else d.unit ** 2 for d in found if d.label is not None)
+    return math.sqrt(s + sum(1.0 for d in found if d.label is None))
