@@ -16,8 +16,7 @@ from softland.vertex_enumeration import enumerate_vertices
 
 @pytest.fixture(scope="module")
 def committed():
-    if not paths.DESIGN.exists():
-        pytest.skip("no committed design.json")
+    # design.json is committed (the figures pipeline writes it): its absence is a failure.
     d = load_design(paths.DESIGN)
     cert = certify(d.C, d.reduced, d.U, d.error_set, d.X_rci)
     checked = Polytope(d.C.A, d.C.b, cert.points)  # the vertices the certificate checked
