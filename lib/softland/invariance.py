@@ -534,7 +534,7 @@ def certify(C: Polytope, model: ReducedModel, U: Polytope, W: Polytope | None,
     optimum, once feasible for every row, is the full LP's optimum. The slack reported
     is the smallest row value (right-hand side minus H_C B_i u) over all rows,
     recomputed in numpy at u: a witness, not the LP's own s, which HiGHS enforces only
-    to its feasibility tolerance (u itself meets U to that tolerance, as before). C in
+    to its feasibility tolerance (u itself meets U to that tolerance). C in
     X: one LP per row of X.
 
     Raises

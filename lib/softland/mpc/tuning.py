@@ -40,7 +40,7 @@ class Tuning:
 
     Q and R are given as matrices or as their diagonals (1-D); a diagonal weight is stored
     as its diagonal (a tuple of floats), any other as its rows (a tuple of tuples), so a
-    tuning is hashable and a diagonal one serializes as before. Q is positive semidefinite
+    tuning is hashable and a diagonal one keys a cache by its diagonal. Q is positive semidefinite
     (a state may be left unweighted), R positive definite (H of the QP is then positive
     definite and its optimum unique). Their sizes are checked against the model by
     :class:`~softland.mpc.CondensedQP`, which also refuses a (Q, A) whose DARE has no
