@@ -45,3 +45,12 @@ def offline(case):
     import softland.study.design
 
     return softland.study.design.compute_design(case)
+
+
+@pytest.fixture(scope="session")
+def design():
+    """The baseline's committed design (``figures/data/design.json``), loaded once."""
+    import softland.study.design
+    import softland.study.paths
+
+    return softland.study.design.load_design(softland.study.paths.DESIGN)

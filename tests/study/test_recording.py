@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 
 from softland.polyhedra import polygon
-from softland.study import paths
-from softland.study.design import load_design
 from softland.study.montecarlo import run
 from softland.study.recording import APPLICATION_ID, TIMELINE, VELOCITY_SCALE, write_recording
 from softland.study.vehicle import phase_plane
@@ -121,11 +119,6 @@ def read_blueprint(path: Path) -> dict:
 
 # Not the ledger's trial: the recording must show the trial it is given.
 SELECTED = ("naive", "fast", 2)
-
-
-@pytest.fixture(scope="module")
-def design():
-    return load_design(paths.DESIGN)
 
 
 @pytest.fixture(scope="module")

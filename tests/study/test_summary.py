@@ -8,22 +8,10 @@ import json
 import numpy as np
 import pytest
 
-from softland.study import montecarlo, paths
-from softland.study.case_study import CaseStudy
-from softland.study.design import load_design
+from softland.study import montecarlo
 from softland.study.summary import RunSummary, by_key, sign_flips, summarize
 from softland.study.violations import shift_to
 from softland.tolerances import DEFAULT
-
-
-@pytest.fixture(scope="module")
-def design():
-    return load_design(paths.DESIGN)
-
-
-@pytest.fixture(scope="module")
-def case():
-    return CaseStudy()
 
 
 def test_a_summary_counts_what_its_trajectories_show(design, case):

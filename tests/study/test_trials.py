@@ -10,24 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softland.study import baselines, montecarlo, paths
+from softland.study import baselines, montecarlo
 from softland.study.atlas.row import AtlasRow
-from softland.study.case_study import CaseStudy
-from softland.study.design import load_design
 from softland.study.trials import run_paired
 
 ROOT = Path(__file__).resolve().parents[2]
 ROWS = sorted((ROOT / "figures/data/atlas_rows").glob("*.json"))
-
-
-@pytest.fixture(scope="module")
-def design():
-    return load_design(paths.DESIGN)
-
-
-@pytest.fixture(scope="module")
-def case():
-    return CaseStudy()
 
 
 def _loops(design, case, keys):

@@ -11,7 +11,6 @@ import pytest
 
 from softland.study import claims, worst_case
 from softland.study.case_study import CaseStudy
-from softland.study.design import load_design
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "figures/data"
@@ -23,11 +22,6 @@ def wc():
     if not path.exists():
         pytest.skip("worst_case.json not written yet (nox -s figures)")
     return json.loads(path.read_text())
-
-
-@pytest.fixture(scope="module")
-def design():
-    return load_design(DATA / "design.json")
 
 
 def test_the_designed_rule_has_no_witness_and_its_certificate_holds(wc, design):
