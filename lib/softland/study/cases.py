@@ -177,14 +177,6 @@ def case_name(name: str | None = None) -> str:
     return name
 
 
-def atlas_entry(name: str = "paper_like", atlas_path: Path | None = None) -> dict[str, object]:
-    """The atlas's pick for the case ``name``: ``atlas.json``'s ``paper_like`` entry, or its
-    ``cases[name]`` (a selection rule of :mod:`softland.study.atlas.figure_cases`);
-    :class:`CaseNotAvailableError` if the file is missing or the entry has no configuration."""
-    path = paths.ATLAS if atlas_path is None else Path(atlas_path)
-    return _entry(name, _read_atlas(name, path), path)
-
-
 def _read_atlas(name: str, path: Path) -> dict:
     """``atlas.json`` (2 MB: read once per case), or :class:`CaseNotAvailableError`."""
     if not path.exists():
@@ -196,7 +188,10 @@ def _read_atlas(name: str, path: Path) -> dict:
 
 
 def _entry(name: str, atlas: dict, path: Path) -> dict[str, object]:
-    """The entry of :func:`atlas_entry` in the parsed ``atlas`` (read from ``path``)."""
+    """The atlas's pick for the case ``name`` in the parsed ``atlas`` (read from ``path``):
+    its ``paper_like`` entry, or its ``cases[name]`` (a selection rule of
+    :mod:`softland.study.atlas.figure_cases`); :class:`CaseNotAvailableError` if the entry
+    has no configuration."""
     entry = (atlas.get("paper_like") if name == "paper_like"
              else (atlas.get("cases") or {}).get(name)) or {}
     if not entry.get("values"):
