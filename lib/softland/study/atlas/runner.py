@@ -209,8 +209,8 @@ def run_atlas(tasks: list[tuple[str, dict]], trials: int, scheduler: str | None 
     :mod:`softland.study.atlas.agreement`); with ``refresh`` a row of another version is
     recomputed and replaced; ``refresh_within`` (seconds) limits that to the rows whose
     stored run took at most so long (a partial refresh: the rest, and rows that recorded
-    no time, stay rows of their version and are read with it). With ``scheduler`` the tasks go to that
-    cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
+    no time, stay rows of their version and are read with it). With ``scheduler`` the
+    tasks go to that cluster; otherwise a ``LocalCluster`` of ``workers`` single-threaded processes
     (default: one per core) on 127.0.0.1, without the dashboard (the scheduler's small
     HTTP server of health routes stays, also on 127.0.0.1), closed on return or on an
     exception (a ``KeyboardInterrupt`` included): the rows done stay cached, so a rerun
