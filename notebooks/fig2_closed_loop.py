@@ -36,8 +36,11 @@
 # Whether each claim reproduces here is printed just before the figure, with the report's
 # rules (`softland.study.claims`).
 #
-# Every number below is computed here by the `softland` library (expensive calls through
-# `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone).
+# Every number below is computed by the `softland` library: here, or, for Algorithm 2 and
+# the exact recheck of its certificate (minutes on a case with a small dt), by the
+# pipeline that wrote the case's `design.json`, which this notebook loads; the certificate
+# of $\mathcal{C}$ is checked again here. Expensive calls go through
+# `softland.study.cache.cached`: the Fig. 1 notebook's calls are loaded, not redone.
 #
 # **Case.** `SOFTLAND_CASE` names the case study (`softland.study.cases`, one of
 # `softland.study.paths.CASES`): `baseline` (default, the ledger's values; data in
@@ -56,8 +59,7 @@ from softland import (
     Polytope,
     QuantizedMPC,
     admissible_set,
-    algorithm2,
-    exact_certificate,
+    certify,
     margin,
     reduce_cover,
 )
@@ -83,8 +85,8 @@ from softland.study.vehicle import (
 chosen = cases.selected()  # $SOFTLAND_CASE (default 'baseline'): one of paths.CASES
 # The expensive steps computed once per distinct input, then loaded (softland.study.cache):
 # the Fig. 1 notebook's calls are loaded here, not redone.
-polytopic_cover, algorithm2, exact_certificate, admissible_set, run = map(
-    memoized, (polytopic_cover, algorithm2, exact_certificate, admissible_set, run))
+polytopic_cover, certify, admissible_set, run = map(
+    memoized, (polytopic_cover, certify, admissible_set, run))
 # The ledger (every value with unit, equation and reason) and the case's files
 # (paths.DATA, paths.DESIGN, paths.figure(...)) under the names of softland.study.paths.
 case, paths = chosen.study, chosen.paths
@@ -127,30 +129,37 @@ print(f"kept {len(reduced.systems)} of {len(cover)} systems; D = "
 # ## 3. Algorithm 2 and its certificate (Prop. 4)
 #
 # The iteration stops when every vertex of $\Omega_k$ satisfies the rows of
-# $\Omega_{k+1}$ to within `tol.rci_stop`. The certificate is independent of the
-# iteration: one LP per vertex of $\mathcal{C}$ that finds $u \in \mathcal{U}$ keeping
-# every successor (each kept system, the worst $w \in \mathcal{W}$, the box $D$) in
-# $\mathcal{C}$ with the largest slack; $\mathcal{C}$ is robust control invariant iff
-# every slack is $\ge 0$. In the table, `gap` is how far the vertices of $\Omega_k$
-# lie outside $\Omega_{k+1}$ (the stopping measure) and `s` the seconds per iteration.
-# The iteration is capped by a look-ahead in seconds (the ledger's `rci_horizon` over
-# dt); an $\Omega_k$ with more than `tol.rci_max_facets` facets restarts with coarser
-# settings (`rci.coarse`, the margin below says which).
+# $\Omega_{k+1}$ to within `tol.rci_stop`. It is capped by a look-ahead in seconds (the
+# ledger's `rci_horizon` over dt); an $\Omega_k$ with more than `tol.rci_max_facets`
+# facets restarts with coarser settings (`coarse` below, and the margin, say which).
+# The pipeline ran it (`python -m softland.study pipeline`, through `design_for`):
+# `design.json` is reused while its input hash (the case's values, the tolerances and
+# the code that computes the design) matches, and `--force` recomputes it. Its record is
+# shown here: `gap` is how far the vertices of $\Omega_k$ lie outside $\Omega_{k+1}$
+# (the stopping measure), `step` how the lifted polytope was found (`full`: one
+# intersection of all its rows; `cut`: the previous one cut by the new rows; `kept`).
+#
+# The certificate is independent of the iteration, and is recomputed here on the loaded
+# $\mathcal{C}$: one LP per vertex of $\mathcal{C}$ that finds $u \in \mathcal{U}$
+# keeping every successor (each kept system, the worst $w \in \mathcal{W}$, the box $D$)
+# in $\mathcal{C}$ with the largest slack; $\mathcal{C}$ is robust control invariant iff
+# every slack is $\ge 0$.
 
 # %%
-rci = algorithm2(reduced, case.X_rci, alg1.U, alg1.error_set, tol,
-                 max_iterations=case.rci_iterations, dt=case.dt)
-cert = rci.certificate
-print(" k | facets | vertices | gap      | s")
+design = design_for(case, tol, paths.DESIGN)  # the pipeline's design, by its input hash
+record = design.raw["algorithm2"]
+print(" k | facets | vertices | gap      | step")
 print("\n".join(f"{it['k']:2d} | {it['facets']:6d} | {it['vertices']:8d} | {it['gap']:.2e} | "
-                f"{it['seconds']:.1f}" for it in rci.iterations))
-print(f"C: {len(rci.C.b)} facets, {len(rci.C.vertices)} vertices listed by Qhull (margin "
-      f"{rci.margin:g}); certificate: smallest slack {cert.min_slack:.2e} over all "
-      f"{len(cert.slack)} vertices ({cert.enumeration['method']}), C in X slack "
-      f"{cert.X_slack:.1e}, holds: {cert.holds}")
+                f"{it['method']}" for it in record["per_iteration"]))
+C = design.C
+cert = certify(C, reduced, alg1.U, alg1.error_set, case.X_rci, tol)  # Prop. 4, here
+print(f"C: {len(C.b)} facets, {len(C.vertices)} vertices listed by Qhull (margin "
+      f"{record['margin']:g}{', coarse settings' if record['coarse'] else ''}); certificate "
+      f"here: smallest slack {cert.min_slack:.2e} over all {len(cert.slack)} vertices "
+      f"({cert.enumeration['method']}), C in X slack {cert.X_slack:.1e}, holds: {cert.holds}")
 print("Qhull's list against the exact vertex set:", cert.listing)
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.4), constrained_layout=True)
-draw_history(axes[0], rci.iterations, "k", ("facets", "vertices"),
+draw_history(axes[0], record["per_iteration"], "k", ("facets", "vertices"),
              "Algorithm 2: size of Omega_k", log=True)
 draw_histogram(axes[1], cert.slack, "slack of the vertex LP", 0.0,
                "certificate: one LP per vertex of C")
@@ -161,7 +170,8 @@ plt.show()
 # from Qhull's list, which misses vertices that nearly coincide or sit on a nearly
 # straight edge (`cert.listing`: `missed`, and `missed_apart` for those far from any
 # listed one). Its LPs are floating point.
-# `softland.exact.exact_certificate` redoes the check in exact rational arithmetic: every
+# `softland.exact.exact_certificate` redoes the check in exact rational arithmetic (the
+# pipeline ran it on the certificate's vertices and inputs; its record is printed): every
 # number converted exactly, the vertex set enumerated again (its own adjacency pivots),
 # each vertex's input checked in $\mathcal{U}$ and for every successor. `invariant` is
 # its verdict: $\mathcal{C}$ is proven robust control invariant (for the kept systems
@@ -172,10 +182,8 @@ plt.show()
 # that puts them exactly inside (a relative move of at most 2^-k, k <= 52).
 
 # %%
-checked = Polytope(rci.C.A, rci.C.b, cert.points)  # the vertices the certificate checked
-exact = exact_certificate(checked, reduced, alg1.U, alg1.error_set, cert.inputs,
-               case.X_rci)
-print({k: v for k, v in exact.to_json().items() if k in (
+exact = design.exact_certificate
+print({k: v for k, v in exact.items() if k in (
     "invariant", "reason", "min_slack", "vertices", "listed_complete", "missing_vertices",
     "inputs_pulled_into_U", "in_X", "notes")})
 
@@ -187,7 +195,7 @@ print({k: v for k, v in exact.to_json().items() if k in (
 # \mathcal{U}$ (irredundant). The MPC constrains $(x_0, u_0)$ to it (11d).
 
 # %%
-C_xu = admissible_set(rci.C, reduced, alg1.U, alg1.error_set, tol)
+C_xu = admissible_set(C, reduced, alg1.U, alg1.error_set, tol)
 print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices")
 
 # %% [markdown]
@@ -205,7 +213,7 @@ print(f"C_xu: {len(C_xu.b)} rows in R^{C_xu.dim}, {len(C_xu.vertices)} vertices"
 # %%
 A_nom, B_nom = nominal_model(case)
 mpc = QuantizedMPC(A_nom, B_nom, case.X, alg1.U, C_xu, tunings(case)["slow"])
-x = initial_states(case, rci.C, np.random.default_rng(case.monte_carlo.seed),
+x = initial_states(case, C, np.random.default_rng(case.monte_carlo.seed),
                    case.monte_carlo.trials)[0]
 p = sample_parameters(case, np.random.default_rng([case.monte_carlo.seed, 0]), 1)[0]
 A_true, B_true = discrete_model(case, *p)
@@ -224,7 +232,7 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
     if shown_from is not None and k < shown_from + SHOWN_STEPS:
         print(f"{k:2d} | ({x[0]:+8.3f}, {x[1]:+6.3f}, {x[2]:+6.3f}) | ({u0[0]:+.3f}, "
               f"{u0[1]:+.3f}) | ({q[0]:+.0f}, {q[1]:+.1f}) | ({u0[0] - q[0]:+.3f}, "
-              f"{u0[1] - q[1]:+.3f}) | {margin(case.X, x)[0]:8.3f} | {margin(rci.C, x)[0]:8.3f}")
+              f"{u0[1] - q[1]:+.3f}) | {margin(case.X, x)[0]:8.3f} | {margin(C, x)[0]:8.3f}")
     x = A_true @ x + B_true @ q
     steps.append(x)
 
@@ -245,7 +253,6 @@ for k in range(TRIAL_STEPS):  # the documented step-by-step loop: the library's 
 # reached the target set.
 
 # %%
-design = design_for(case, tol, paths.DESIGN)
 # The realization the atlas scored the case with: parameters fixed per trial, or redrawn
 # every step (`chosen.time_varying`; the baseline's Fig. 2 has them fixed).
 runs = run(design, case, time_varying=chosen.time_varying)
@@ -273,12 +280,11 @@ print("\n".join(f"{r['controller']:9} {r['tuning']:6} | {r['violated_X']:4d}/{r[
 files = load(paths.DATA)
 d, mc = files["design"], files["montecarlo"]
 assert np.allclose(design.W_star, alg1.design.W, rtol=0, atol=1e-8)
-assert np.allclose(design.C.b, rci.C.b, rtol=0, atol=1e-8) and np.allclose(
-    design.C.A, rci.C.A, rtol=0, atol=1e-8), "C differs from design.json"
+assert np.allclose(design.reduced.D, reduced.D, rtol=0, atol=1e-8)
+# The certificate recomputed here on the loaded C is the pipeline's.
 assert abs(cert.min_slack - d["algorithm2"]["certificate"]["min_slack"]) <= 1e-8
-assert len(rci.iterations) == d["algorithm2"]["iterations"]
-assert {k: exact.to_json()[k] for k in ("invariant", "listed_complete", "vertices")} == {
-    k: d["exact_certificate"][k] for k in ("invariant", "listed_complete", "vertices")}
+assert len(cert.slack) == d["algorithm2"]["certificate"]["vertices"]
+assert exact["invariant"] and cert.holds
 assert np.allclose(design.C_xu.b, C_xu.b, rtol=0, atol=1e-8)
 first = run(design, case)[("designed", "slow")][0]  # fixed parameters, as above
 n = min(len(steps), len(first.x))  # the Monte Carlo's trial stops at the target
@@ -289,8 +295,8 @@ counted = ("trials", "violated_X", "left_C", "reached_target", "fallback_steps",
 assert [{k: r[k] for k in counted} for r in rows] == [
     {k: r[k] for k in counted} for r in mc[chosen.runs_key]], \
     "live Monte Carlo != montecarlo.json"
-print("live design and Monte Carlo = design.json and montecarlo.json; the step-by-step "
-      "trial = the Monte Carlo's trial 0")
+print("live W*, D, C's certificate, C_xu and Monte Carlo = design.json and montecarlo.json; "
+      "the step-by-step trial = the Monte Carlo's trial 0")
 shown_runs = claims.runs(mc, chosen.runs_key)
 print("\n".join(c.summary() for c in (claims.invariant_set_certified(d),
                                        claims.designed_rule_keeps_constraints(shown_runs),
@@ -313,7 +319,7 @@ assert {(r["controller"], r["tuning"]): {k: r[k] for k in shown}
         for r in mc[chosen.runs_key]} == fig2_counts(runs), \
     "Fig. 2's per-tuning counts are not montecarlo.json's"
 xlim, ylim = chosen.fig2_limits(runs)
-fig = figure2(runs, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
+fig = figure2(runs, *phase_plane(case.X_rci, C), xlim=xlim, ylim=ylim,
               labels=tuning_labels(case), caption=chosen.caption())
 fig.savefig(paths.figure("fig2"), dpi=150)
 fig.savefig(paths.figure("fig2", "pdf"))
@@ -342,7 +348,6 @@ if wc is None:
 else:
     from softland.study import worst_case
 
-    design = design_for(case, tol, paths.DESIGN)
     worst = worst_case.replay(design, case, wc, "varying")
     counts = fig2_counts(worst)
     # (rule, tuning): (witnesses outside X re-simulated here, in worst_case.json)
@@ -352,7 +357,7 @@ else:
     print("witnesses outside X, re-simulated here and in worst_case.json, of "
           f"{wc['starts']} starts:", both)
     assert all(here == there for here, there in both.values()), "a witness did not re-simulate"
-    fig = figure2(worst, *phase_plane(case.X_rci, rci.C), xlim=xlim, ylim=ylim,
+    fig = figure2(worst, *phase_plane(case.X_rci, C), xlim=xlim, ylim=ylim,
                   labels=tuning_labels(case),
                   caption=f"{chosen.caption()}\nFig. 2 in the worst case: the plant per step "
                           "chosen against each rule (box corners), from the Monte Carlo's starts")
