@@ -29,12 +29,15 @@ LOCK = "requirements/figures.lock"
 # its own step of the figures session).
 ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
        "SOURCE_DATE_EPOCH": "0", "SOFTLAND_CASE": "baseline"}
-# Executed in this order: the tutorial, then Fig. 1 (computes the design through the cache),
-# Fig. 2 (loads it, adds Algorithm 2 and the Monte Carlo), Fig. 3.
+# The baseline's notebooks in the order nox -s notebooks executes them: the tutorial, Fig. 1
+# (Algorithm 1 through the cache), Fig. 2 (loads it and the pipeline's design, rechecks the
+# certificate, adds the Monte Carlo), Fig. 3. nox -s figures runs the same in the baseline's
+# chain (softland.study.case_figures.BASELINE_NOTEBOOKS), the atlas's last.
 NOTEBOOKS = ["notebooks/00_your_plant.py", "notebooks/fig1_rounding.py",
              "notebooks/fig2_closed_loop.py", "notebooks/fig3_inputs.py", "notebooks/atlas.py",
              "notebooks/baselines.py"]
 ATLAS_JSON = Path("figures/data/atlas.json")
+ATLAS_NOTEBOOK = "notebooks/atlas.py"
 NOTEBOOK_LOCK = "requirements/notebooks.lock"
 BENCH_LOCK = "requirements/bench.lock"
 VIEWER_LOCK = "requirements/viewer.lock"
@@ -82,15 +85,17 @@ def _run_notebooks(session: nox.Session, notebooks=NOTEBOOKS, html: Path = NOTEB
     session.run("jupyter", "nbconvert", "--to", "html", *executed, env=env)
 
 
-def _atlas_cases(session: nox.Session) -> None:
-    """The atlas's cases: the paper-like configuration and the picks of the figure
-    selection rules, each with its pipeline and Fig. 1-3 notebooks, side by side on the
-    machine's cores (softland.study.case_figures), once atlas.json exists (the atlas
-    itself is ``nox -s atlas``, hours, not part of this session)."""
+def _chains(session: nox.Session) -> None:
+    """The baseline (pipeline, baselines, its notebooks but the atlas's) and the atlas's
+    cases (the paper-like configuration and the picks of the figure selection rules, each
+    with its pipeline and Fig. 1-3 notebooks, once atlas.json exists: the atlas itself is
+    ``nox -s atlas``, hours, not part of this session), side by side on the machine's
+    cores (softland.study.case_figures). ``nox -s figures -- --force`` recomputes the
+    baseline's design and worst case."""
     if not ATLAS_JSON.exists():
         session.log("figures/data/atlas.json not written yet: no atlas cases")
-        return
-    session.run("python", "-m", "softland.study", "cases", env=ENV)
+    session.run("python", "-m", "softland.study", "cases", "--baseline", *session.posargs,
+                env=ENV)
 
 
 def _record(session: nox.Session, install_s: float, t0: float) -> None:
@@ -131,10 +136,9 @@ def figures(session: nox.Session) -> None:
     (figures/fig*.png/.pdf, figures/notebooks/*.ipynb and .html); the report."""
     t0 = time.perf_counter()
     install_s = _install(session, NOTEBOOK_LOCK)
-    session.run("python", "-m", "softland.study", "pipeline", *session.posargs, env=ENV)
-    session.run("python", "-m", "softland.study", "baselines", env=ENV)
-    _run_notebooks(session)
-    _atlas_cases(session)
+    _chains(session)
+    # After the chains: it says which atlas cases were drawn.
+    _run_notebooks(session, [ATLAS_NOTEBOOK])
     _record(session, install_s, t0)
     # Last: the report reads everything written above.
     session.run("python", "-m", "softland.study", "report", env=ENV)

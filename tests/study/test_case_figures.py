@@ -26,13 +26,50 @@ def test_a_case_is_its_pipeline_then_its_notebooks_then_their_html(tmp_path):
         case_figures.NOTEBOOK_BACKEND}
 
 
+@pytest.mark.parametrize("force", [False, True])
+def test_the_baseline_is_its_pipeline_the_baselines_then_its_notebooks(tmp_path, force):
+    s = case_figures.steps("baseline", tmp_path, force=force)
+    assert s[0].argv[1:] == ("-m", "softland.study", "pipeline", *(("--force",) * force))
+    assert s[1].argv[1:] == ("-m", "softland.study", "baselines")
+    notebooks = case_figures.BASELINE_NOTEBOOKS
+    assert [st.argv[-1] for st in s[2:-1]] == list(notebooks)
+    executed = [str(tmp_path / f"{nb.split('/')[-1][:-3]}.ipynb") for nb in notebooks]
+    assert [st.argv[st.argv.index("--output") + 1] for st in s[2:-1]] == executed
+    assert list(s[-1].argv[5:]) == executed  # the HTML, in figures/notebooks itself
+    # The atlas's cases draw with the baseline's notebook commands, only --case differs.
+    assert not any("--force" in st.argv for st in case_figures.steps("paper_like", tmp_path))
+
+
+def test_the_figures_session_runs_every_notebook_of_the_notebooks_session_once():
+    """nox -s figures: the baseline's chain, then the atlas notebook; together the six
+    notebooks nox -s notebooks runs, in its order but the atlas's."""
+    import ast
+    from pathlib import Path
+
+    tree = ast.parse((Path(__file__).parents[2] / "noxfile.py").read_text())
+    values = {t.id: n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+              for t in n.targets if isinstance(t, ast.Name)}
+    notebooks = ast.literal_eval(values["NOTEBOOKS"])
+    atlas_nb = ast.literal_eval(values["ATLAS_NOTEBOOK"])
+    assert [nb for nb in notebooks if nb != atlas_nb] == list(case_figures.BASELINE_NOTEBOOKS)
+    assert atlas_nb in notebooks and atlas_nb not in case_figures.BASELINE_NOTEBOOKS
+
+
+def test_the_cases_command_wants_the_baseline_for_force(capsys):
+    from softland.study import cli
+
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["cases", "--force"])
+    assert exit_.value.code == 2 and "--baseline" in capsys.readouterr().err
+
+
 def test_a_failing_step_stops_its_case_and_names_case_command_and_output(tmp_path,
                                                                         monkeypatch):
     ran = tmp_path / "ran"
     script = [Step((sys.executable, "-c", "import os; print(os.environ['SOFTLAND_CASE'])")),
               Step((sys.executable, "-c", "import sys; print('boom'); sys.exit(3)")),
               Step((sys.executable, "-c", f"open({str(ran)!r}, 'w')"))]
-    monkeypatch.setattr(case_figures, "steps", lambda name, html: script)
+    monkeypatch.setattr(case_figures, "steps", lambda name, html, force=False: script)
     with pytest.raises(CaseFailedError) as err:
         case_figures.draw("paper_like", tmp_path)
     text = str(err.value)

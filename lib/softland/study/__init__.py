@@ -26,6 +26,6 @@ Built on the core :mod:`softland` and never imported by it:
   input-hash cache of expensive calls.
 
 One command line (:mod:`softland.study.cli`): ``python -m softland.study
-{design,pipeline,report,bench,search-bench,baselines,atlas,viewer}``. Needs the ``study``
+{design,pipeline,report,bench,search-bench,baselines,cases,atlas,viewer}``. Needs the ``study``
 extra (matplotlib, rerun-sdk).
 """

@@ -1,20 +1,24 @@
-"""The atlas's cases drawn side by side: ``python -m softland.study cases``.
+"""The cases drawn side by side: ``python -m softland.study cases``.
 
 Each case the atlas picks (``paths.CASES`` after the baseline) that can be drawn
 (:func:`softland.study.cases.unavailable` says why one cannot: no ``atlas.json`` yet, the
 baseline's own configuration, a row an earlier case draws) gets its pipeline
 (``python -m softland.study pipeline --case NAME``), then its Fig. 1-3 notebooks
 (:data:`CASE_NOTEBOOKS`) executed with a kernel into ``figures/notebooks/NAME/`` and
-converted to HTML, each step a subprocess with ``SOFTLAND_CASE=NAME``, in that order. The
-cases share no file, so they run side by side, one per worker (default: one per core):
-each case is single-threaded Python (one BLAS thread), so two cases on two cores take
-about the time of the longest. ``nox -s figures`` runs this after the baseline's
-notebooks.
+converted to HTML, each step a subprocess with ``SOFTLAND_CASE=NAME``, in that order.
+With ``--baseline`` the baseline is one more such chain, run first: its pipeline, the
+baselines' comparison and :data:`BASELINE_NOTEBOOKS` into ``figures/notebooks/``.
+
+The chains share no file, so they run side by side, one per worker (default: one per
+core): each is single-threaded Python (one BLAS thread), so on two cores the four chains
+of ``nox -s figures`` take about half their sum. The atlas notebook is not in a chain: it
+reports which cases were drawn, so ``nox -s figures`` runs it after this command.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import subprocess
 import sys
@@ -30,7 +34,11 @@ from softland.study.cli import UsageError
 #: computes what Fig. 2's loads through the cache).
 CASE_NOTEBOOKS = ("notebooks/fig1_rounding.py", "notebooks/fig2_closed_loop.py",
                   "notebooks/fig3_inputs.py")
-#: Executed notebooks (and their HTML) go under this folder, one subfolder per case.
+#: The baseline's notebooks, in the order they run: the tutorial, Fig. 1-3 (as for a
+#: case), the baselines' comparison (it reads what the ``baselines`` command wrote).
+BASELINE_NOTEBOOKS = ("notebooks/00_your_plant.py", *CASE_NOTEBOOKS, "notebooks/baselines.py")
+#: Executed notebooks (and their HTML) go under this folder, one subfolder per atlas
+#: case (the baseline's directly in it).
 HTML = Path("figures/notebooks")
 #: The kernel shows figures inline (into the HTML); savefig writes the same files as Agg.
 NOTEBOOK_BACKEND = "module://matplotlib_inline.backend_inline"
@@ -48,28 +56,39 @@ class Step:
     backend: str = "Agg"
 
 
-def steps(name: str, html: Path = HTML) -> list[Step]:
-    """The commands that draw case ``name``: its pipeline, each notebook, the HTML."""
-    out = html / name
-    executed = [str(out / f"{Path(nb).stem}.ipynb") for nb in CASE_NOTEBOOKS]
+def steps(name: str, html: Path = HTML, force: bool = False) -> list[Step]:
+    """The commands that draw case ``name``: its pipeline, each notebook, the HTML.
+
+    For ``"baseline"``: the pipeline (with ``--force`` if ``force``: the design and the
+    worst case recomputed), the ``baselines`` command, then :data:`BASELINE_NOTEBOOKS`
+    into ``html`` itself.
+    """
     py = sys.executable
-    return [Step((py, "-m", "softland.study", "pipeline", "--case", name)),
-            # --run-path .: the kernel runs in the repository root, as nox -s figures does.
+    if name == "baseline":
+        out, notebooks = html, BASELINE_NOTEBOOKS
+        first = [Step((py, "-m", "softland.study", "pipeline", *(("--force",) if force else ()))),
+                 Step((py, "-m", "softland.study", "baselines"))]
+    else:
+        out, notebooks = html / name, CASE_NOTEBOOKS
+        first = [Step((py, "-m", "softland.study", "pipeline", "--case", name))]
+    executed = [str(out / f"{Path(nb).stem}.ipynb") for nb in notebooks]
+    return [*first,
+            # --run-path .: the kernel runs in the repository root, as nox -s notebooks does.
             *(Step((py, "-m", "jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
                     "--output", ipynb, nb), NOTEBOOK_BACKEND)
-              for nb, ipynb in zip(CASE_NOTEBOOKS, executed)),
+              for nb, ipynb in zip(notebooks, executed)),
             Step((py, "-m", "nbconvert", "--to", "html", *executed), NOTEBOOK_BACKEND)]
 
 
-def draw(name: str, html: Path = HTML) -> dict[str, object]:
+def draw(name: str, html: Path = HTML, force: bool = False) -> dict[str, object]:
     """Run :func:`steps` of case ``name`` in order; return its name and seconds.
 
     Raises :class:`CaseFailedError` (the case, the command, the output's last 40 lines)
     at the first step that fails; the steps after it do not run.
     """
-    (html / name).mkdir(parents=True, exist_ok=True)
+    (html if name == "baseline" else html / name).mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    for step in steps(name, html):
+    for step in steps(name, html, force):
         env = {**os.environ, "SOFTLAND_CASE": name, "MPLBACKEND": step.backend}
         done = subprocess.run(step.argv, env=env, capture_output=True, text=True)
         if done.returncode != 0:
@@ -114,17 +133,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="cases drawn at the same time (default: one per core)")
     parser.add_argument("--case", action="append", choices=paths.CASES[1:], dest="names",
                         help="only this case (repeatable; default: every atlas case)")
+    parser.add_argument("--baseline", action="store_true",
+                        help="also the baseline's chain (pipeline, baselines, its notebooks), "
+                             "first")
+    parser.add_argument("--force", action="store_true",
+                        help="with --baseline: recompute the baseline's design and worst case")
 
 
 def command(args: argparse.Namespace) -> None:
     """``python -m softland.study cases``: what the module docstring describes."""
     if args.workers < 1:
         raise UsageError(f"--workers: at least 1, not {args.workers}")
+    if args.force and not args.baseline:
+        raise UsageError("--force recomputes the baseline's design: give --baseline too")
     names, why = drawable(tuple(args.names or paths.CASES[1:]))
     for name, reason in why.items():
         print(f"no case {name}: {reason}", file=sys.stderr)
+    names = ["baseline", *names] if args.baseline else names
     try:
-        for r in draw_all(names, args.workers):
+        for r in draw_all(names, args.workers,
+                          run=functools.partial(draw, force=args.force)):
             print(f"case {r['case']}: drawn in {r['seconds']:.0f} s")
     except CaseFailedError as err:
         print(err, file=sys.stderr)

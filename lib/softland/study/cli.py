@@ -45,7 +45,8 @@ COMMANDS = {
     "baselines": ("softland.study.baselines", "the four controllers' paired Monte Carlo "
                   "into figures/data/baselines.json"),
     "cases": ("softland.study.case_figures", "every atlas case's pipeline and Fig. 1-3 "
-              "notebooks, side by side (what nox -s figures runs after the baseline)"),
+              "notebooks, with --baseline the baseline's chain too, side by side (what nox "
+              "-s figures runs)"),
     "atlas": ("softland.study.atlas.runner", "the claim atlas on dask.distributed into "
               "figures/data/atlas.json"),
     "viewer": ("softland.study.viewer", "the rerun recording in the web viewer, "
