@@ -22,14 +22,12 @@ The case is named by ``--case`` (pipeline) or the environment variable ``SOFTLAN
 (default ``baseline``), so the same notebooks draw either case. To regenerate the
 paper-like figures once the atlas has written ``figures/data/atlas.json``::
 
-    python -m softland.study pipeline --case paper_like
-    SOFTLAND_CASE=paper_like jupytext --to ipynb --execute --run-path . \\
-        --output figures/notebooks/paper_like/fig1_rounding.ipynb notebooks/fig1_rounding.py
-    # ... and the same for fig2_closed_loop.py, fig3_inputs.py (in this order)
+    python -m softland.study cases --case paper_like
 
-(``nox -s notebooks`` draws the baseline only: the noxfile sets ``SOFTLAND_CASE=baseline``
-whatever the shell exports; ``nox -s figures`` draws each of the atlas's cases as a step
-of its own.)
+(its pipeline, then its Fig. 1-3 notebooks: :mod:`softland.study.case_figures`). ``nox -s
+notebooks`` draws the baseline only: the noxfile sets ``SOFTLAND_CASE=baseline`` whatever
+the shell exports; ``nox -s figures`` draws the baseline and each of the atlas's cases as
+chains of their own, side by side.
 """
 
 from __future__ import annotations
