@@ -120,12 +120,14 @@ def _merge_timings() -> None:
 @nox.session(python=PYTHON[0])
 def tests(session: nox.Session) -> None:
     """Unit, property and doctest suite (hypothesis profile 'ci'), with its 20 slowest
-    tests listed; the bench's and the viewer's locks too, so the declared imports of
+    tests listed, on one pytest-xdist worker per core (``-- -n 0`` runs it in one
+    process); the bench's and the viewer's locks too, so the declared imports of
     search_bench and viewer resolve."""
     t0 = time.perf_counter()
     install_s = _install(session, BENCH_LOCK, VIEWER_LOCK)
-    session.run("pytest", "lib/softland", "tests", "--durations=20", *session.posargs,
-                env={**ENV, "HYPOTHESIS_PROFILE": "ci"})
+    # Each test is single-threaded (one BLAS thread), so a worker per core.
+    session.run("pytest", "-n", "auto", "lib/softland", "tests", "--durations=20",
+                *session.posargs, env={**ENV, "HYPOTHESIS_PROFILE": "ci"})
     if not session.posargs:  # a full run, not a selection of tests
         _record(session, install_s, t0)
 
