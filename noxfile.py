@@ -25,8 +25,8 @@ LOCK = "requirements/figures.lock"
 # Multi-threaded OpenBLAS on this 2-core machine gave tail latencies 10-300x the median.
 # SOURCE_DATE_EPOCH: matplotlib then writes a fixed creation date into the PDFs, so a rerun
 # reproduces them byte for byte.
-# SOFTLAND_CASE: the baseline, whatever the caller's shell exports (the paper-like case is
-# its own step of the figures session).
+# SOFTLAND_CASE: the baseline, whatever the caller's shell exports (each atlas case's chain
+# sets its own: softland.study.case_figures).
 ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg",
        "SOURCE_DATE_EPOCH": "0", "SOFTLAND_CASE": "baseline"}
 # The baseline's notebooks in the order nox -s notebooks executes them: the tutorial, Fig. 1

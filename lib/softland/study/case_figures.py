@@ -56,6 +56,11 @@ class Step:
     backend: str = "Agg"
 
 
+def folder(name: str, html: Path = HTML) -> Path:
+    """Where case ``name``'s executed notebooks go: ``html/NAME``, the baseline's ``html``."""
+    return html if name == "baseline" else html / name
+
+
 def steps(name: str, html: Path = HTML, force: bool = False) -> list[Step]:
     """The commands that draw case ``name``: its pipeline, each notebook, the HTML.
 
@@ -65,13 +70,13 @@ def steps(name: str, html: Path = HTML, force: bool = False) -> list[Step]:
     """
     py = sys.executable
     if name == "baseline":
-        out, notebooks = html, BASELINE_NOTEBOOKS
+        notebooks = BASELINE_NOTEBOOKS
         first = [Step((py, "-m", "softland.study", "pipeline", *(("--force",) if force else ()))),
                  Step((py, "-m", "softland.study", "baselines"))]
     else:
-        out, notebooks = html / name, CASE_NOTEBOOKS
+        notebooks = CASE_NOTEBOOKS
         first = [Step((py, "-m", "softland.study", "pipeline", "--case", name))]
-    executed = [str(out / f"{Path(nb).stem}.ipynb") for nb in notebooks]
+    executed = [str(folder(name, html) / f"{Path(nb).stem}.ipynb") for nb in notebooks]
     return [*first,
             # --run-path .: the kernel runs in the repository root, as nox -s notebooks does.
             *(Step((py, "-m", "jupytext", "--to", "ipynb", "--execute", "--run-path", ".",
@@ -86,7 +91,7 @@ def draw(name: str, html: Path = HTML, force: bool = False) -> dict[str, object]
     Raises :class:`CaseFailedError` (the case, the command, the output's last 40 lines)
     at the first step that fails; the steps after it do not run.
     """
-    (html if name == "baseline" else html / name).mkdir(parents=True, exist_ok=True)
+    folder(name, html).mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     for step in steps(name, html, force):
         env = {**os.environ, "SOFTLAND_CASE": name, "MPLBACKEND": step.backend}
